@@ -1,0 +1,15 @@
+# Project-wide warning and assertion policy, applied to the targets the project builds
+# (not to consumers of the exported library).
+add_library(contour_build_flags INTERFACE)
+target_compile_options(contour_build_flags INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wdouble-promotion -Wnon-virtual-dtor
+  -Wcast-align -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough
+  $<$<BOOL:${CONTOUR_WARNINGS_AS_ERRORS}>:-Werror>)
+if(CONTOUR_ASSERTIONS)
+  target_compile_options(contour_build_flags INTERFACE -UNDEBUG)
+endif()
+if(CONTOUR_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
+  target_compile_options(contour_build_flags INTERFACE
+    -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(contour_build_flags INTERFACE -fsanitize=address,undefined)
+endif()

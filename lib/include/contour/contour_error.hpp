@@ -1,0 +1,388 @@
+// The 6-DOF synchronized contouring error (paper Section III-A/B, eqs. 4-11) and the
+// simpler estimates the baselines use, on a SampledReference.
+//
+// Sign convention. eps_p = r_p(t*) - p(t), the displacement that takes the TCP onto
+// the contour, and the orientation error is the rotation R_o(t*) Theta(t)^T that takes
+// the actual orientation onto the reference at t*: the inverse of eq. (4)'s
+// dTheta = Theta R_o(t*)^T. Both are then corrections, the form eqs. (13)-(14) add to
+// the reference (X + eps ~ F(q_d)); magnitudes, and so every performance index, are
+// the same either way.
+//
+// Newton CEE (eqs. 6-10). For the actual position p at sample j, minimise
+// J_c(t) = |r_p(t) - p|^2 / 2 from the initial guess t_j with
+//     t_{k+1} = t_k - eta J_c'(t_k) / J_c''(t_k),
+//     J_c' = (r_p - p)^T r_p',   J_c'' = (r_p - p)^T r_p'' + |r_p'|^2.
+// Safeguard. The plain step is unsafe where J_c'' <= 0 (p beyond the centre of
+// curvature, as at the ends of the Case 1 ellipse), where r_p' vanishes (the Case 2
+// cusps), or where it would leave the search window. And a converged Newton step is
+// only a local minimum. So every result is then checked over the window
+// [t_j - window, t_j + window]: each block of segments whose bounding sphere could
+// hold a point closer than the current best is searched segment by segment (again
+// pruned by each segment's Bezier hull), sign changes of J_c' on a sub-grid of each
+// surviving segment are refined by Newton steps kept inside their bracket (rtsafe),
+// and the closest of all is returned. The result is the closest point of the window
+// provided no two local minima of the distance lie within a quarter of one segment;
+// it says whether the plain Newton iteration already had it (outcome newton) or the
+// safeguard found it.
+#pragma once
+
+#include "contour/reference.hpp"
+#include "contour/rotation.hpp"
+#include "contour/span.hpp"
+#include "contour/status.hpp"
+#include "contour/types.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace contour {
+
+template <typename S>
+struct NewtonCeeOptions {
+  S step_size = S(1);  // eta of eq. (9)
+  // Converged when a step moves t by at most tolerance * dt.
+  S tolerance = std::numeric_limits<S>::digits > 30 ? S(1e-10) : S(1e-5);
+  std::int32_t max_iterations = 20;  // plain Newton iterations before the safeguard
+  S window = S(0.05);  // s, half-width of the searched neighbourhood of t_j
+};
+
+enum class CeeOutcome : std::uint8_t {
+  newton,         // the plain iteration of eq. (9) converged to the closest point
+  safeguarded,    // the safeguard found the closest point (unsafe step or a closer minimum)
+  reference_end,  // the closest point is the first or last point of the reference
+  window_edge,    // the closest point lies on the edge of the window: the true one may be outside
+  line,           // line approximation (C3)
+  tracking,       // tracking error: the reference at the sample's own time (C2 evaluation)
+};
+
+constexpr const char* name(CeeOutcome outcome) noexcept {
+  switch (outcome) {
+    case CeeOutcome::newton: return "newton";
+    case CeeOutcome::safeguarded: return "safeguarded";
+    case CeeOutcome::reference_end: return "reference end";
+    case CeeOutcome::window_edge: return "window edge";
+    case CeeOutcome::line: return "line";
+    case CeeOutcome::tracking: return "tracking";
+  }
+  return "unknown";
+}
+
+template <typename S>
+struct ContourError {
+  Vec3<S> position = Vec3<S>::Zero();        // eps_p = r_p(t*) - p(t), m
+  Mat3<S> rotation = Mat3<S>::Identity();    // R_o(t*) Theta(t)^T
+  Vec3<S> angles = Vec3<S>::Zero();          // XYZ angles of `rotation`: [dphi, dtheta, dpsi], rad
+  GridPoint<S> t_star{};                     // where on the reference
+  CeeOutcome outcome = CeeOutcome::newton;
+  std::uint8_t iterations = 0;               // plain Newton iterations used
+};
+
+namespace detail {
+
+// J_c' and J_c'' with respect to tau (time derivatives scaled by dt and dt^2, which
+// leaves the Newton step in tau equal to eq. (9)'s step in t divided by dt).
+template <typename S>
+struct DistanceDerivatives {
+  S j0;  // J_c = |d|^2 / 2
+  S j1;  // dJ_c/dtau
+  S j2;  // d2J_c/dtau2
+  S speed2;  // |dr/dtau|^2
+};
+
+// p_offset = (anchor - p) + start: the segment's first point relative to p.
+template <typename S>
+inline DistanceDerivatives<S> distance_derivatives(const HermiteSegment<S>& h, const Vec3<S>& p_offset, S tau) {
+  const Vec3<S> d = p_offset + tau * (h.a + tau * (h.b + tau * h.c));
+  const Vec3<S> r1 = h.a + tau * (S(2) * h.b + S(3) * tau * h.c);
+  const Vec3<S> r2 = S(2) * h.b + S(6) * tau * h.c;
+  DistanceDerivatives<S> out;
+  out.speed2 = r1.squaredNorm();
+  out.j0 = S(0.5) * d.squaredNorm();
+  out.j1 = d.dot(r1);
+  out.j2 = d.dot(r2) + out.speed2;
+  return out;
+}
+
+// Newton steps on tau kept inside [lo, hi], where J_c' changes sign from - to +
+// (Numerical Recipes' rtsafe: a Newton step leaving the bracket is replaced by bisection).
+template <typename S>
+inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_minus_p, S lo, S hi, S tol) {
+  S x = S(0.5) * (lo + hi);
+  for (int it = 0; it < 60; ++it) {
+    const DistanceDerivatives<S> f = distance_derivatives(h, origin_minus_p, x);
+    if (f.j1 < S(0)) {
+      lo = x;
+    } else {
+      hi = x;
+    }
+    S next = f.j2 > S(0) ? x - f.j1 / f.j2 : S(0.5) * (lo + hi);
+    if (!(next > lo && next < hi)) next = S(0.5) * (lo + hi);
+    const S step = std::abs(next - x);
+    x = next;
+    if (step <= tol || hi - lo <= tol) break;
+  }
+  return x;
+}
+
+}  // namespace detail
+
+// The closest point on the reference to p near `start`, searched within
+// +-options.window seconds. Writes `best` and the squared distance; returns the outcome.
+// p is relative to ref.origin(), as the stored samples are.
+template <typename S>
+[[nodiscard]] inline CeeOutcome closest_point(const ReferenceView<S>& ref, const Vec3<S>& p,
+                                              const GridPoint<S>& start, const NewtonCeeOptions<S>& options,
+                                              GridPoint<S>& best, S& best_distance2, std::uint8_t& iterations) {
+  const std::int32_t last_segment = ref.segments() - 1;
+  const std::int32_t half_window =
+      std::max<std::int32_t>(1, static_cast<std::int32_t>(std::ceil(options.window / ref.dt())));
+  const std::int32_t k_lo = std::max<std::int32_t>(0, start.segment - half_window);
+  const std::int32_t k_hi = std::min<std::int32_t>(last_segment, start.segment + half_window);
+
+  // 1. The plain Newton iteration of eq. (9) from the initial guess.
+  bool newton_ok = false;
+  GridPoint<S> g = start;
+  iterations = 0;
+  HermiteSegment<S> h = ref.segment(g.segment);
+  Vec3<S> o = (h.anchor - p) + h.start;
+  for (std::int32_t it = 0; it < options.max_iterations; ++it) {
+    const detail::DistanceDerivatives<S> f = detail::distance_derivatives(h, o, g.tau);
+    iterations = static_cast<std::uint8_t>(it + 1);
+    // Unsafe where the distance is not locally convex or the path speed vanishes.
+    if (!(f.j2 > S(0)) || f.speed2 <= std::numeric_limits<S>::min()) break;
+    const S step = -options.step_size * f.j1 / f.j2;
+    if (!std::isfinite(step) || std::abs(step) > S(half_window)) break;
+    S tau = g.tau + step;
+    std::int32_t k = g.segment;
+    while (tau > S(1) && k < k_hi) {
+      tau -= S(1);
+      ++k;
+    }
+    while (tau < S(0) && k > k_lo) {
+      tau += S(1);
+      --k;
+    }
+    if (tau < S(0) || tau > S(1)) break;  // left the window
+    if (k != g.segment) {
+      h = ref.segment(k);
+      o = (h.anchor - p) + h.start;
+    }
+    g = GridPoint<S>{k, tau};
+    if (std::abs(step) <= options.tolerance) {
+      newton_ok = true;
+      break;
+    }
+  }
+  const S huge = std::numeric_limits<S>::max();
+  best_distance2 = huge;
+  if (newton_ok) {
+    best = g;
+    best_distance2 = S(2) * detail::distance_derivatives(h, o, g.tau).j0;
+  }
+  const GridPoint<S> newton_point = g;
+
+  // 2. The safeguard: every other local minimum in the window that could be closer.
+  bool improved = false;
+  const std::int32_t b_lo = k_lo / reference_block_size;
+  const std::int32_t b_hi = k_hi / reference_block_size;
+  const S tol = options.tolerance;
+  for (std::int32_t b = b_lo; b <= b_hi; ++b) {
+    const BoundingSphere<S>& bb = ref.block_bound(b);
+    const S gap = (p - bb.centre).norm() - bb.radius;
+    if (gap > S(0) && gap * gap >= best_distance2) continue;
+    const std::int32_t first = std::max(k_lo, b * reference_block_size);
+    const std::int32_t last = std::min(k_hi, b * reference_block_size + reference_block_size - 1);
+    for (std::int32_t k = first; k <= last; ++k) {
+      const BoundingSphere<S> sb = ref.segment_bound(k);
+      const S sgap = (p - sb.centre).norm() - sb.radius;
+      if (sgap > S(0) && sgap * sgap >= best_distance2) continue;
+      const HermiteSegment<S> hk = ref.segment(k);
+      const Vec3<S> ok = (hk.anchor - p) + hk.start;
+      constexpr int sub = 4;
+      S tau_prev = S(0);
+      detail::DistanceDerivatives<S> f_prev = detail::distance_derivatives(hk, ok, S(0));
+      // A minimum at the window's (or the reference's) first point.
+      if (k == k_lo && f_prev.j1 >= S(0) && S(2) * f_prev.j0 < best_distance2) {
+        best = GridPoint<S>{k, S(0)};
+        best_distance2 = S(2) * f_prev.j0;
+        improved = true;
+      }
+      for (int i = 1; i <= sub; ++i) {
+        const S tau = S(i) / S(sub);
+        const detail::DistanceDerivatives<S> f = detail::distance_derivatives(hk, ok, tau);
+        // J_c' from <= 0 to >= 0 brackets a minimum; a zero exactly on a sub-grid point
+        // (as at a cusp knot, where r_p' = 0) belongs to the interval on either side.
+        if (f_prev.j1 <= S(0) && f.j1 >= S(0) && (f_prev.j1 < S(0) || f.j1 > S(0))) {
+          const S t_min = detail::refine_in_bracket(hk, ok, tau_prev, tau, tol);
+          const Vec3<S> d = ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c));
+          const S d2 = d.squaredNorm();
+          if (d2 < best_distance2) {
+            best = GridPoint<S>{k, t_min};
+            best_distance2 = d2;
+            improved = true;
+          }
+        }
+        tau_prev = tau;
+        f_prev = f;
+      }
+      // A minimum at the window's (or the reference's) last point.
+      if (k == k_hi && f_prev.j1 <= S(0) && S(2) * f_prev.j0 < best_distance2) {
+        best = GridPoint<S>{k, S(1)};
+        best_distance2 = S(2) * f_prev.j0;
+        improved = true;
+      }
+    }
+  }
+
+  const bool at_lo = best.segment == k_lo && best.tau <= S(0);
+  const bool at_hi = best.segment == k_hi && best.tau >= S(1);
+  if (at_lo || at_hi) {
+    const bool reference_edge = (at_lo && k_lo == 0) || (at_hi && k_hi == last_segment);
+    return reference_edge ? CeeOutcome::reference_end : CeeOutcome::window_edge;
+  }
+  if (newton_ok && improved) {
+    // The safeguard may only have found the Newton point again, to roundoff.
+    const S dtau = std::abs(S(best.segment - newton_point.segment) + best.tau - newton_point.tau);
+    if (dtau <= S(16) * tol) return CeeOutcome::newton;
+  }
+  return newton_ok && !improved ? CeeOutcome::newton : CeeOutcome::safeguarded;
+}
+
+// Validation shared by the per-sample estimators.
+template <typename S>
+[[nodiscard]] inline Status check_cee_input(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
+                                            const Mat3<S>& actual_rotation) {
+  if (!ref.finalized()) return Status(StatusCode::invalid_argument);
+  if (sample < 0 || sample >= ref.size()) return Status(StatusCode::out_of_range, sample);
+  if (!all_finite(p) || !all_finite(actual_rotation)) return Status(StatusCode::non_finite_input, sample);
+  return Status::success();
+}
+
+template <typename S>
+inline void fill_orientation(const ReferenceView<S>& ref, const GridPoint<S>& at, const Mat3<S>& actual_rotation,
+                             ContourError<S>& out) {
+  const Mat3<S> reference = ref.orientation(at).toRotationMatrix();
+  out.rotation.noalias() = reference * actual_rotation.transpose();
+  out.angles = xyz_angles_from_rotation(out.rotation);
+}
+
+// The 6-DOF synchronized contouring error of sample `sample` (eqs. 4-11): eps_p from
+// the closest point r_p(t*), and the orientation error against the reference
+// orientation at that same t* (eq. 11). On error `out` is not written.
+template <typename S>
+[[nodiscard]] inline Status newton_contour_error(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
+                                                 const Mat3<S>& actual_rotation, const NewtonCeeOptions<S>& options,
+                                                 ContourError<S>& out) {
+  CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
+  if (!(options.step_size > S(0)) || !(options.tolerance > S(0)) || options.max_iterations < 0 ||
+      !(options.window > S(0)) || !std::isfinite(options.window)) {
+    return Status(StatusCode::invalid_argument);
+  }
+  GridPoint<S> best{};
+  S d2 = S(0);
+  std::uint8_t iterations = 0;
+  // Relative to the origin, where a float keeps the digits of the contour's extent;
+  // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
+  const Vec3<S> p_relative = p - ref.origin();
+  const CeeOutcome outcome = closest_point(ref, p_relative, ref.at_sample(sample), options, best, d2, iterations);
+  out.position = ref.segment(best.segment).offset_from(p_relative, best.tau);
+  out.t_star = best;
+  out.outcome = outcome;
+  out.iterations = iterations;
+  fill_orientation(ref, best, actual_rotation, out);
+  return Status::success();
+}
+
+// The line-approximation contouring error of the paper's C3: the part of the tracking
+// error normal to the reference tangent at the sample's own time, and the orientation
+// tracking error at that time. At a cusp, where r_p' = 0, the tangent is the limit
+// direction r_p''.
+template <typename S>
+[[nodiscard]] inline Status line_contour_error(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
+                                               const Mat3<S>& actual_rotation, ContourError<S>& out) {
+  CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
+  const GridPoint<S> at = ref.at_sample(sample);
+  const PathPoint<S> r = ref.evaluate(at);
+  const Vec3<S> e = ref.segment(at.segment).offset_from(p - ref.origin(), at.tau);
+  Vec3<S> tangent = r.velocity;
+  const S tiny = std::sqrt(std::numeric_limits<S>::min());
+  if (tangent.norm() <= tiny * ref.dt()) tangent = r.acceleration;
+  const S n = tangent.norm();
+  out.position = n > tiny ? Vec3<S>(e - (e.dot(tangent) / (n * n)) * tangent) : e;
+  out.t_star = at;
+  out.outcome = CeeOutcome::line;
+  out.iterations = 0;
+  fill_orientation(ref, at, actual_rotation, out);
+  return Status::success();
+}
+
+// The tracking error at the sample's own time: r_p(t) - p(t) and R_o(t) Theta(t)^T.
+template <typename S>
+[[nodiscard]] inline Status tracking_error(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
+                                           const Mat3<S>& actual_rotation, ContourError<S>& out) {
+  CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
+  const GridPoint<S> at = ref.at_sample(sample);
+  out.position = ref.segment(at.segment).offset_from(p - ref.origin(), at.tau);
+  out.t_star = at;
+  out.outcome = CeeOutcome::tracking;
+  out.iterations = 0;
+  fill_orientation(ref, at, actual_rotation, out);
+  return Status::success();
+}
+
+// The performance indexes of Section IV-A over a set of samples:
+// ||eps_p||_rms, ||eps_p||_max, |dphi|_rms, |dtheta|_rms, |dpsi|_rms.
+template <typename S>
+struct PerformanceIndexes {
+  S eps_p_rms = S(0);   // m
+  S eps_p_max = S(0);   // m
+  S dphi_rms = S(0);    // rad
+  S dtheta_rms = S(0);  // rad
+  S dpsi_rms = S(0);    // rad
+  std::int32_t count = 0;
+};
+
+// Accumulates the indexes sample by sample, with compensated (Kahan) sums so that a
+// float pass of 50,000 samples keeps its digits.
+template <typename S>
+class IndexAccumulator {
+ public:
+  void add(const ContourError<S>& e) {
+    add_to(0, e.position.squaredNorm());
+    add_to(1, e.angles.x() * e.angles.x());
+    add_to(2, e.angles.y() * e.angles.y());
+    add_to(3, e.angles.z() * e.angles.z());
+    max_ = std::max(max_, e.position.norm());
+    ++count_;
+  }
+
+  [[nodiscard]] PerformanceIndexes<S> result() const {
+    PerformanceIndexes<S> out;
+    out.count = count_;
+    if (count_ == 0) return out;
+    const S n = S(count_);
+    out.eps_p_rms = std::sqrt(sum_[0] / n);
+    out.eps_p_max = max_;
+    out.dphi_rms = std::sqrt(sum_[1] / n);
+    out.dtheta_rms = std::sqrt(sum_[2] / n);
+    out.dpsi_rms = std::sqrt(sum_[3] / n);
+    return out;
+  }
+
+ private:
+  void add_to(int i, S value) {
+    const S y = value - carry_[i];
+    const S t = sum_[i] + y;
+    carry_[i] = (t - sum_[i]) - y;
+    sum_[i] = t;
+  }
+
+  S sum_[4] = {S(0), S(0), S(0), S(0)};
+  S carry_[4] = {S(0), S(0), S(0), S(0)};
+  S max_ = S(0);
+  std::int32_t count_ = 0;
+};
+
+}  // namespace contour

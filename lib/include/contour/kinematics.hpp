@@ -1,0 +1,271 @@
+// Serial-chain kinematics from standard Denavit-Hartenberg parameters: forward
+// kinematics of the TCP (paper eq. 2, X = F(q)), the 6 x Dof geometric Jacobian
+// (Xdot = J(q) qdot), singularity measures, and inverse kinematics by damped least
+// squares warm-started from a seed.
+//
+// Model/Data split: a SerialChain is the constant description of the robot (it can
+// live in flash); a ChainData is the preallocated workspace an algorithm writes. The
+// algorithms are free functions algo(model, data, q, ...).
+//
+// Joint convention. Each link follows standard DH, T_i = Rz(theta_i) Tz(d_i) Tx(a_i)
+// Rx(alpha_i), with theta_i = sign_i * q_i + offset_i, where q is the joint vector in
+// the robot controller's convention. Joint limits and every q in this API are in the
+// robot's convention; the Jacobian is with respect to that q.
+#pragma once
+
+#include "contour/rotation.hpp"
+#include "contour/status.hpp"
+#include "contour/types.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace contour {
+
+template <typename S>
+struct DhJoint {
+  S a = S(0);       // link length along x_i, m
+  S d = S(0);       // offset along z_{i-1}, m
+  S alpha = S(0);   // twist about x_i, rad
+  S offset = S(0);  // theta_i = sign * q_i + offset, rad
+  S sign = S(1);    // +1 or -1
+  S q_min = -pi_v<S>;  // joint limits in the robot's convention, rad
+  S q_max = pi_v<S>;
+};
+
+template <typename S, int Dof>
+struct SerialChain {
+  static_assert(Dof >= 1 && Dof <= 12, "a serial chain has 1 to 12 joints");
+  std::array<DhJoint<S>, Dof> joints{};
+  Pose<S> tool{};  // flange to TCP
+
+  // cos/sin of each twist, so forward kinematics evaluates only the joint's own trig.
+  std::array<S, Dof> cos_alpha{};
+  std::array<S, Dof> sin_alpha{};
+
+  // Build from DH rows and a tool; the twist trig is precomputed here.
+  [[nodiscard]] static SerialChain make(const std::array<DhJoint<S>, Dof>& rows, const Pose<S>& tool) {
+    SerialChain chain;
+    chain.joints = rows;
+    chain.tool = tool;
+    for (int i = 0; i < Dof; ++i) {
+      chain.cos_alpha[i] = std::cos(rows[i].alpha);
+      chain.sin_alpha[i] = std::sin(rows[i].alpha);
+    }
+    return chain;
+  }
+
+  [[nodiscard]] SerialChain with_tool(const Pose<S>& new_tool) const {
+    SerialChain chain = *this;
+    chain.tool = new_tool;
+    return chain;
+  }
+};
+
+template <typename S, int Dof>
+struct ChainData {
+  // axis[i], origin[i]: z_{i-1} and o_{i-1}, the axis and origin of joint i in the base
+  // frame (frame i-1 of DH), written by forward kinematics for the Jacobian.
+  std::array<Vec3<S>, Dof> axis{};
+  std::array<Vec3<S>, Dof> origin{};
+  Pose<S> flange{};
+  Pose<S> tcp{};
+  Jacobian<S, Dof> jacobian = Jacobian<S, Dof>::Zero();
+};
+
+// Status non_finite_input (index = joint) unless every q_i is finite.
+template <typename S, int Dof>
+[[nodiscard]] inline Status check_joints(const JointVector<S, Dof>& q) {
+  int bad = 0;
+  if (!all_finite(q, &bad)) return Status(StatusCode::non_finite_input, bad);
+  return Status::success();
+}
+
+// Status out_of_range (index = first joint outside its limits) or success.
+template <typename S, int Dof>
+[[nodiscard]] inline Status check_joint_limits(const SerialChain<S, Dof>& model,
+                                               const JointVector<S, Dof>& q) {
+  for (int i = 0; i < Dof; ++i) {
+    if (!(q[i] >= model.joints[i].q_min && q[i] <= model.joints[i].q_max)) {
+      return Status(StatusCode::out_of_range, i);
+    }
+  }
+  return Status::success();
+}
+
+// Forward kinematics of flange and TCP, F(q) of eq. (2). Writes data.axis, data.origin,
+// data.flange and data.tcp. Each link is composed as columns (x, y, z) of the
+// frame rotation: x_i = c x + s y, y' = -s x + c y, y_i = ca y' + sa z, z_i = -sa y' + ca z,
+// o_i = o_{i-1} + d z_{i-1} + a x_i; 30 multiplications a link instead of a 4x4 product.
+template <typename S, int Dof>
+[[nodiscard]] inline Status forward_kinematics(const SerialChain<S, Dof>& model,
+                                               ChainData<S, Dof>& data,
+                                               const JointVector<S, Dof>& q) {
+  CONTOUR_TRY(check_joints(q));
+  Vec3<S> x(S(1), S(0), S(0)), y(S(0), S(1), S(0)), z(S(0), S(0), S(1));
+  Vec3<S> o = Vec3<S>::Zero();
+  for (int i = 0; i < Dof; ++i) {
+    const DhJoint<S>& j = model.joints[i];
+    data.axis[i] = z;
+    data.origin[i] = o;
+    const S theta = j.sign * q[i] + j.offset;
+    const S c = std::cos(theta), s = std::sin(theta);
+    const S ca = model.cos_alpha[i], sa = model.sin_alpha[i];
+    const Vec3<S> x_new = c * x + s * y;
+    const Vec3<S> y_rot = c * y - s * x;
+    o += j.d * z + j.a * x_new;
+    y = ca * y_rot + sa * z;
+    z = ca * z - sa * y_rot;
+    x = x_new;
+  }
+  data.flange.rotation.col(0) = x;
+  data.flange.rotation.col(1) = y;
+  data.flange.rotation.col(2) = z;
+  data.flange.position = o;
+  data.tcp = data.flange.compose(model.tool);
+  return Status::success();
+}
+
+// The geometric Jacobian at the configuration of the last forward_kinematics call:
+// column i = sign_i [z_{i-1} x (p_tcp - o_{i-1}); z_{i-1}], linear and angular velocity
+// of the TCP in the base frame per unit robot joint rate.
+template <typename S, int Dof>
+inline void jacobian_from_frames(const SerialChain<S, Dof>& model, ChainData<S, Dof>& data) {
+  for (int i = 0; i < Dof; ++i) {
+    const S sign = model.joints[i].sign;
+    data.jacobian.template block<3, 1>(0, i) = sign * data.axis[i].cross(data.tcp.position - data.origin[i]);
+    data.jacobian.template block<3, 1>(3, i) = sign * data.axis[i];
+  }
+}
+
+// Forward kinematics and the geometric Jacobian in one call.
+template <typename S, int Dof>
+[[nodiscard]] inline Status forward_kinematics_jacobian(const SerialChain<S, Dof>& model,
+                                                        ChainData<S, Dof>& data,
+                                                        const JointVector<S, Dof>& q) {
+  CONTOUR_TRY(forward_kinematics(model, data, q));
+  jacobian_from_frames(model, data);
+  return Status::success();
+}
+
+// Yoshikawa's manipulability sqrt(det(J J^T)); 0 at a singularity. For a square
+// Jacobian it is |det J|.
+template <typename S, int Dof>
+[[nodiscard]] inline S manipulability(const Jacobian<S, Dof>& j) {
+  const Mat6<S> jjt = j * j.transpose();
+  return std::sqrt(std::max(S(0), jjt.determinant()));
+}
+
+// Smallest singular value of J (rows in m and rad, as J is): the distance to the
+// nearest singular Jacobian in the 2-norm, the singularity measure the IK reports.
+template <typename S, int Dof>
+[[nodiscard]] inline S min_singular_value(const Jacobian<S, Dof>& j) {
+  static_assert(Dof <= 6, "for redundant chains use the 6x6 J J^T instead");
+  const Eigen::Matrix<S, Dof, Dof> jtj = j.transpose() * j;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<S, Dof, Dof>> eig(jtj, Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(S(0), eig.eigenvalues()(0)));
+}
+
+// The 6-vector pose error that takes `actual` to `target`: [p_t - p; log(R_t R^T)], in
+// the base frame, the same frame as the Jacobian's rows.
+template <typename S>
+[[nodiscard]] inline Vec6<S> pose_error(const Pose<S>& target, const Pose<S>& actual) {
+  Vec6<S> e;
+  e.template head<3>() = target.position - actual.position;
+  e.template tail<3>() = so3_log<S>(orientation_error<S>(target.rotation, actual.rotation));
+  return e;
+}
+
+template <typename S>
+struct IkOptions {
+  int max_iterations = 30;
+  // Converged when |position error| <= position_tolerance (m) and |rotation error| <=
+  // orientation_tolerance (rad). The defaults sit a decade above the roundoff floor of
+  // forward kinematics at the Racer3's reach in each precision.
+  S position_tolerance = std::numeric_limits<S>::digits > 30 ? S(1e-11) : S(2e-6);
+  S orientation_tolerance = std::numeric_limits<S>::digits > 30 ? S(1e-11) : S(4e-6);
+  // Levenberg-Marquardt damping lambda = |e|^2 + damping_bias (Sugihara 2011): large
+  // far from the target, negligible near it, so the last steps are Gauss-Newton.
+  S damping_bias = S(1e-6);
+  S max_step = S(0.3);  // rad per joint per iteration, keeps a far seed on its branch
+  // Below this smallest singular value of J a stall is reported as ik_singular.
+  S singular_threshold = S(1e-3);
+};
+
+template <typename S>
+struct IkReport {
+  int iterations = 0;
+  S position_error = S(0);     // m, at the returned q
+  S orientation_error = S(0);  // rad, at the returned q
+  S min_singular_value = S(0); // of J at the returned q, only filled on failure
+};
+
+// Inverse kinematics by damped least squares, warm-started from `seed`:
+//     (J^T J + lambda I) dq = J^T e,   e = pose_error(target, F(q)).
+// On success q_out is the converged joint vector within the joint limits. On any
+// failure q_out is left exactly as it was (no partial write) and the status says why:
+// ik_not_converged, ik_singular, ik_joint_limit (index = joint), non_finite_input.
+// data holds the kinematics of the last iterate afterwards.
+template <typename S, int Dof>
+[[nodiscard]] inline Status inverse_kinematics(const SerialChain<S, Dof>& model,
+                                               ChainData<S, Dof>& data, const Pose<S>& target,
+                                               const JointVector<S, Dof>& seed,
+                                               const IkOptions<S>& options,
+                                               JointVector<S, Dof>& q_out,
+                                               IkReport<S>* report = nullptr) {
+  int bad = 0;
+  if (!all_finite(target.position, &bad)) return Status(StatusCode::non_finite_input, bad);
+  if (!all_finite(target.rotation, &bad)) return Status(StatusCode::non_finite_input, 3 + bad);
+  if (options.max_iterations < 1 || !(options.position_tolerance > S(0)) ||
+      !(options.orientation_tolerance > S(0)) || !(options.damping_bias >= S(0)) ||
+      !(options.max_step > S(0))) {
+    return Status(StatusCode::invalid_argument);
+  }
+  JointVector<S, Dof> q = seed;
+  CONTOUR_TRY(forward_kinematics_jacobian(model, data, q));
+  IkReport<S> local;
+  IkReport<S>& rep = report != nullptr ? *report : local;
+  rep = IkReport<S>{};
+  for (int iter = 0;; ++iter) {
+    const Vec6<S> e = pose_error(target, data.tcp);
+    rep.iterations = iter;
+    rep.position_error = e.template head<3>().norm();
+    rep.orientation_error = e.template tail<3>().norm();
+    if (rep.position_error <= options.position_tolerance &&
+        rep.orientation_error <= options.orientation_tolerance) {
+      break;
+    }
+    if (iter == options.max_iterations) {
+      rep.min_singular_value = min_singular_value(data.jacobian);
+      return Status(rep.min_singular_value < options.singular_threshold ? StatusCode::ik_singular
+                                                                         : StatusCode::ik_not_converged);
+    }
+    Eigen::Matrix<S, Dof, Dof> h;
+    h.noalias() = data.jacobian.transpose() * data.jacobian;
+    h.diagonal().array() += e.squaredNorm() + options.damping_bias;
+    JointVector<S, Dof> g;
+    g.noalias() = data.jacobian.transpose() * e;
+    JointVector<S, Dof> dq = h.ldlt().solve(g);
+    const S largest = dq.cwiseAbs().maxCoeff();
+    if (!std::isfinite(largest)) {
+      rep.min_singular_value = min_singular_value(data.jacobian);
+      return Status(StatusCode::ik_singular);
+    }
+    if (largest > options.max_step) dq *= options.max_step / largest;
+    q += dq;
+    CONTOUR_TRY(forward_kinematics_jacobian(model, data, q));
+  }
+  for (int i = 0; i < Dof; ++i) {
+    if (q[i] < model.joints[i].q_min || q[i] > model.joints[i].q_max) {
+      return Status(StatusCode::ik_joint_limit, i);
+    }
+  }
+  q_out = q;
+  return Status::success();
+}
+
+}  // namespace contour

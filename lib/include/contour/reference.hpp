@@ -1,0 +1,379 @@
+// The sampled task-space reference r_d(t) = [r_p(t); r_o(t)] of paper eq. (3), on a
+// uniform time grid t_k = t0 + k dt, k = 0 .. size-1.
+//
+// Storage per sample: position r_p(t_k), velocity r_p'(t_k) and orientation as a unit
+// quaternion (10 scalars: 40 bytes in float), plus one anchor point per block of
+// block_size samples. A position is stored as its offset from its block's anchor, and
+// anchors relative to the reference's origin (its first sample). So in float a
+// position's resolution is that of its block's extent, not of its distance to the
+// robot base (ulp 6e-8 m at 0.55 m): near a cusp, where segments shrink to
+// nanometres, the tangent of a segment is then still good to a few digits, where
+// absolute floats would leave it at noise. Between samples:
+//  - position is the C1 cubic Hermite interpolant of (r_p, r_p') at both ends, which
+//    gives r_p, r_p' and r_p'' anywhere, as the Newton search (eqs. 9-10) needs. Its
+//    error is O(dt^4): on the Case 1 ellipse, whose ends have a 0.25 mm radius of
+//    curvature at 0.15 m/s, the measured worst deviation from the exact curve is
+//    2.4 um at 500 Hz, 0.29 um at 1 kHz, 20 nm at 2 kHz and 0.5 nm at 5 kHz, against
+//    36, 11, 2.8 and 0.45 um for linear interpolation (the paper's choice), and the
+//    quintic Hermite (which would also store r_p'', +12 bytes a sample) reaches
+//    0.39 um / 17 nm / 0.3 nm / 1.4 pm. The cubic at >= 1 kHz keeps the interpolation
+//    below 0.3% of the paper's best contouring error for 60% of the quintic's memory.
+//  - orientation is the quaternion interpolation of eq. (11) (slerp).
+//
+// Velocities come from the exact derivative when the reference is analytic, or from
+// a C2 cubic spline fit of the positions (fit_velocities) when only positions are
+// known, as for a contour read from a file.
+//
+// Each block of block_size segments also keeps a bounding sphere of the convex hull of
+// its Bezier control points; the contouring error search uses them to prove a local
+// closest point global within its window (see contour_error.hpp).
+#pragma once
+
+#include "contour/rotation.hpp"
+#include "contour/span.hpp"
+#include "contour/status.hpp"
+#include "contour/types.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace contour {
+
+template <typename S>
+struct ReferenceSample {
+  Vec3<S> local_position = Vec3<S>::Zero();  // r_p(t_k) - origin - its block's anchor, m
+  Vec3<S> velocity = Vec3<S>::Zero();  // r_p'(t_k), m/s
+  Quat<S> orientation = Quat<S>::Identity();
+};
+
+// r_p and its first two time derivatives at one point of the reference.
+template <typename S>
+struct PathPoint {
+  Vec3<S> position;
+  Vec3<S> velocity;
+  Vec3<S> acceleration;
+};
+
+// The polynomial form of one Hermite segment relative to its first sample:
+// r(tau) - r_k = a tau + b tau^2 + c tau^3, tau in [0, 1], t = t_k + tau dt,
+// with r_k - origin = anchor + start (kept apart for precision; see above).
+template <typename S>
+struct HermiteSegment {
+  Vec3<S> anchor;  // the block anchor of sample k, relative to the reference's origin
+  Vec3<S> start;   // r_k - origin - anchor
+  Vec3<S> a, b, c;
+
+  // r(tau) - x for a point x given relative to the origin, summed small terms last.
+  [[nodiscard]] Vec3<S> offset_from(const Vec3<S>& x, S tau) const {
+    return (anchor - x) + (start + tau * (a + tau * (b + tau * c)));
+  }
+};
+
+template <typename S>
+struct BoundingSphere {
+  Vec3<S> centre = Vec3<S>::Zero();
+  S radius = S(0);
+};
+
+// A place on the reference: segment index and fraction within it. Kept apart rather
+// than as one time so that float keeps its resolution on long contours.
+template <typename S>
+struct GridPoint {
+  std::int32_t segment = 0;
+  S tau = S(0);
+};
+
+inline constexpr std::int32_t reference_block_size = 16;
+
+// The size-erased interface of every SampledReference, whatever its capacity: the
+// algorithms take this, so they are compiled once per scalar type.
+template <typename S>
+class ReferenceView {
+ public:
+  [[nodiscard]] std::int32_t size() const { return size_; }
+  [[nodiscard]] std::int32_t capacity() const { return capacity_; }
+  [[nodiscard]] std::int32_t segments() const { return size_ > 1 ? size_ - 1 : 0; }
+  [[nodiscard]] S t0() const { return t0_; }
+  [[nodiscard]] S dt() const { return dt_; }
+  [[nodiscard]] S time(std::int32_t k) const { return t0_ + S(k) * dt_; }
+  [[nodiscard]] S time(const GridPoint<S>& g) const { return t0_ + (S(g.segment) + g.tau) * dt_; }
+  // Samples [metric_begin, metric_end) are scored; the rest is lead-in or lead-out.
+  [[nodiscard]] std::int32_t metric_begin() const { return metric_begin_; }
+  [[nodiscard]] std::int32_t metric_end() const { return metric_end_; }
+  // True once finalize() has validated the samples and built the search bounds.
+  [[nodiscard]] bool finalized() const { return finalized_; }
+
+  [[nodiscard]] const Vec3<S>& origin() const { return origin_; }
+  // r_p(t_k) in the base frame, and relative to origin().
+  [[nodiscard]] Vec3<S> sample_position(std::int32_t k) const { return origin_ + relative_sample_position(k); }
+  [[nodiscard]] Vec3<S> relative_sample_position(std::int32_t k) const {
+    return anchors_[k / reference_block_size] + samples_[k].local_position;
+  }
+  [[nodiscard]] const Vec3<S>& sample_velocity(std::int32_t k) const { return samples_[k].velocity; }
+  [[nodiscard]] const Quat<S>& sample_orientation(std::int32_t k) const { return samples_[k].orientation; }
+  // r_p(t_j) - r_p(t_i), with the precision of the offsets where both share a block.
+  [[nodiscard]] Vec3<S> displacement(std::int32_t i, std::int32_t j) const {
+    const std::int32_t bi = i / reference_block_size, bj = j / reference_block_size;
+    const Vec3<S> local = samples_[j].local_position - samples_[i].local_position;
+    return bi == bj ? local : Vec3<S>(local + (anchors_[bj] - anchors_[bi]));
+  }
+
+  [[nodiscard]] HermiteSegment<S> segment(std::int32_t k) const {
+    const ReferenceSample<S>& s0 = samples_[k];
+    const ReferenceSample<S>& s1 = samples_[k + 1];
+    HermiteSegment<S> h;
+    h.anchor = anchors_[k / reference_block_size];
+    h.start = s0.local_position;
+    const Vec3<S> delta = displacement(k, k + 1);
+    const Vec3<S> m0 = dt_ * s0.velocity;
+    const Vec3<S> m1 = dt_ * s1.velocity;
+    h.a = m0;
+    h.b = S(3) * delta - S(2) * m0 - m1;
+    h.c = m0 + m1 - S(2) * delta;
+    return h;
+  }
+
+  // r_p (base frame), r_p', r_p'' at a grid point (time derivatives).
+  [[nodiscard]] PathPoint<S> evaluate(const GridPoint<S>& g) const {
+    const HermiteSegment<S> h = segment(g.segment);
+    const S t = g.tau;
+    const S inv_dt = S(1) / dt_;
+    PathPoint<S> p;
+    p.position = origin_ + (h.anchor + (h.start + t * (h.a + t * (h.b + t * h.c))));
+    p.velocity = (h.a + t * (S(2) * h.b + S(3) * t * h.c)) * inv_dt;
+    p.acceleration = (S(2) * h.b + S(6) * t * h.c) * (inv_dt * inv_dt);
+    return p;
+  }
+
+  // r_p at a grid point, in the base frame and relative to origin().
+  [[nodiscard]] Vec3<S> position(const GridPoint<S>& g) const { return origin_ + relative_position(g); }
+  [[nodiscard]] Vec3<S> relative_position(const GridPoint<S>& g) const {
+    const HermiteSegment<S> h = segment(g.segment);
+    return h.anchor + (h.start + g.tau * (h.a + g.tau * (h.b + g.tau * h.c)));
+  }
+
+  // Reference orientation at a grid point by eq. (11).
+  [[nodiscard]] Quat<S> orientation(const GridPoint<S>& g) const {
+    if (g.tau <= S(0)) return samples_[g.segment].orientation;
+    return slerp(samples_[g.segment].orientation, samples_[g.segment + 1].orientation, g.tau);
+  }
+
+  // The grid point of sample k (the last sample is the end of the last segment).
+  [[nodiscard]] GridPoint<S> at_sample(std::int32_t k) const {
+    if (k >= segments()) return GridPoint<S>{segments() - 1, S(1)};
+    return GridPoint<S>{k, S(0)};
+  }
+
+  [[nodiscard]] std::int32_t blocks() const {
+    return (segments() + reference_block_size - 1) / reference_block_size;
+  }
+  [[nodiscard]] const BoundingSphere<S>& block_bound(std::int32_t b) const { return bounds_[b]; }
+
+  // Bounding sphere (relative to origin()) of the convex hull of segment k's Bezier control points
+  // r_k, r_k + dt v_k / 3, r_k+1 - dt v_k+1 / 3, r_k+1, which contains the segment.
+  [[nodiscard]] BoundingSphere<S> segment_bound(std::int32_t k) const {
+    const S third = dt_ / S(3);
+    const Vec3<S> p0 = relative_sample_position(k);
+    const Vec3<S> p1 = relative_sample_position(k + 1);
+    const Vec3<S> c1 = p0 + third * samples_[k].velocity;
+    const Vec3<S> c2 = p1 - third * samples_[k + 1].velocity;
+    BoundingSphere<S> b;
+    b.centre = S(0.25) * (p0 + c1 + c2 + p1);
+    const S r2 = std::max(std::max((p0 - b.centre).squaredNorm(), (c1 - b.centre).squaredNorm()),
+                          std::max((c2 - b.centre).squaredNorm(), (p1 - b.centre).squaredNorm()));
+    // Inflated by the roundoff of forming the control points from anchors and offsets.
+    b.radius = std::sqrt(r2) * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
+               S(64) * std::numeric_limits<S>::epsilon() * b.centre.norm();
+    return b;
+  }
+
+ protected:
+  explicit ReferenceView(std::int32_t capacity) : capacity_(capacity) {}
+  ~ReferenceView() = default;
+  ReferenceView(const ReferenceView&) = delete;
+  ReferenceView& operator=(const ReferenceView&) = delete;
+
+  ReferenceSample<S>* samples_ = nullptr;  // set by the owning SampledReference
+  Vec3<S>* anchors_ = nullptr;             // one a block, relative to origin_
+  BoundingSphere<S>* bounds_ = nullptr;
+  std::int32_t capacity_;
+  std::int32_t size_ = 0;
+  Vec3<S> origin_ = Vec3<S>::Zero();
+  S t0_ = S(0);
+  S dt_ = S(1);
+  std::int32_t metric_begin_ = 0;
+  std::int32_t metric_end_ = 0;
+  bool finalized_ = false;
+};
+
+// A reference of at most Capacity samples in a fixed buffer. Build it with reset(),
+// push_back() of each sample (or set_position() + fit_velocities()), then finalize().
+template <typename S, std::int32_t Capacity>
+class SampledReference : public ReferenceView<S> {
+  static_assert(Capacity >= 2, "a reference needs at least two samples");
+  using Base = ReferenceView<S>;
+
+ public:
+  static constexpr std::int32_t max_blocks = (Capacity - 1 + reference_block_size - 1) / reference_block_size;
+
+  SampledReference() : Base(Capacity) {
+    this->samples_ = storage_.data();
+    this->anchors_ = anchors_storage_.data();
+    this->bounds_ = bounds_storage_.data();
+  }
+  SampledReference(const SampledReference&) = delete;
+  SampledReference& operator=(const SampledReference&) = delete;
+
+  // Empty the reference and set its time grid. invalid_argument unless dt > 0 and
+  // both are finite.
+  [[nodiscard]] Status reset(S t0, S dt) {
+    this->size_ = 0;
+    this->finalized_ = false;
+    this->metric_begin_ = 0;
+    this->metric_end_ = 0;
+    if (!std::isfinite(t0) || !std::isfinite(dt) || !(dt > S(0))) return Status(StatusCode::invalid_argument);
+    this->t0_ = t0;
+    this->dt_ = dt;
+    return Status::success();
+  }
+
+  // Append a sample: position in the base frame, in any precision P (a double position
+  // keeps its digits in a float reference: the offset from the origin is taken in P).
+  // The first sample becomes the origin. Errors (nothing appended): capacity_exceeded
+  // (index = capacity), non_finite_input and not_unit_quaternion (index = this sample).
+  template <typename P>
+  [[nodiscard]] Status push_back(const Vec3<P>& position, const Vec3<S>& velocity, const Quat<S>& orientation) {
+    const std::int32_t k = this->size_;
+    if (k >= Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
+    if (!all_finite(position) || !all_finite(velocity) || !all_finite(orientation.coeffs())) {
+      return Status(StatusCode::non_finite_input, k);
+    }
+    if (!is_unit(orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
+    if (k == 0) this->origin_ = position.template cast<S>();
+    const Vec3<P> relative = position - this->origin_.template cast<P>();
+    if (k % reference_block_size == 0) anchors_storage_[k / reference_block_size] = relative.template cast<S>();
+    ReferenceSample<S>& s = storage_[k];
+    s.local_position = (relative - anchors_storage_[k / reference_block_size].template cast<P>()).template cast<S>();
+    s.velocity = velocity;
+    s.orientation = orientation.normalized();
+    // Keep consecutive quaternions in one hemisphere so that interpolation and
+    // differences between neighbours never go the long way round.
+    if (k > 0 && storage_[k - 1].orientation.dot(s.orientation) < S(0)) s.orientation.coeffs() *= S(-1);
+    this->size_ = k + 1;
+    this->finalized_ = false;
+    return Status::success();
+  }
+
+  // Replace the velocities by those of the C2 cubic spline through the positions,
+  // with end slopes from one-sided third-order differences:
+  //     v_{k-1} + 4 v_k + v_{k+1} = 3 (r_{k+1} - r_{k-1}) / dt,
+  // solved by the Thomas algorithm in place. Interior error O(dt^4).
+  [[nodiscard]] Status fit_velocities() {
+    const std::int32_t n = this->size_;
+    if (n < 2) return Status(StatusCode::empty_input, n);
+    const S h = this->dt_;
+    auto& s = storage_;
+    if (n < 4) {  // too short for a spline: chord slopes
+      for (std::int32_t k = 0; k < n; ++k) {
+        const std::int32_t a = k > 0 ? k - 1 : 0, b = k + 1 < n ? k + 1 : n - 1;
+        s[k].velocity = this->displacement(a, b) / (S(b - a) * h);
+      }
+      this->finalized_ = false;
+      return Status::success();
+    }
+    // Clamped ends: v0 = (-11 r0 + 18 r1 - 9 r2 + 2 r3) / (6 h), mirrored at the end,
+    // written with displacements from r0 (and r_{n-1}) to keep their precision.
+    const Vec3<S> v_first = (S(18) * this->displacement(0, 1) - S(9) * this->displacement(0, 2) +
+                             S(2) * this->displacement(0, 3)) / (S(6) * h);
+    const Vec3<S> v_last = (S(18) * this->displacement(n - 2, n - 1) - S(9) * this->displacement(n - 3, n - 1) +
+                            S(2) * this->displacement(n - 4, n - 1)) / (S(6) * h);
+    s[0].velocity = v_first;
+    s[n - 1].velocity = v_last;
+    // Forward sweep over rows 1..n-2 of [1 4 1]: c'_k = 1 / (4 - c'_{k-1}), which
+    // converges to 2 - sqrt(3) within working precision after a few dozen rows, so the
+    // backward sweep recomputes it from a short table instead of storing n values.
+    constexpr std::int32_t table = 48;
+    S cprime[table];
+    S c = S(0);
+    for (std::int32_t k = 1; k <= n - 2; ++k) {
+      Vec3<S> rhs = S(3) * this->displacement(k - 1, k + 1) / h;
+      if (k == 1) rhs -= v_first;
+      if (k == n - 2) rhs -= v_last;
+      const S denom = S(4) - c;
+      const Vec3<S> prev = k > 1 ? s[k - 1].velocity : Vec3<S>::Zero();
+      s[k].velocity = (rhs - prev) / denom;
+      c = S(1) / denom;
+      if (k - 1 < table) cprime[k - 1] = c;
+    }
+    const S c_limit = S(2) - std::sqrt(S(3));
+    for (std::int32_t k = n - 3; k >= 1; --k) {
+      const S ck = k - 1 < table ? cprime[k - 1] : c_limit;
+      s[k].velocity -= ck * s[k + 1].velocity;
+    }
+    this->finalized_ = false;
+    return Status::success();
+  }
+
+  // Mark samples [begin, end) as the scored part (the rest is lead-in / lead-out).
+  [[nodiscard]] Status set_metric_range(std::int32_t begin, std::int32_t end) {
+    if (begin < 0 || end > this->size_ || begin >= end) return Status(StatusCode::out_of_range, begin);
+    this->metric_begin_ = begin;
+    this->metric_end_ = end;
+    return Status::success();
+  }
+
+  // Validate and build the search bounds. empty_input with fewer than two samples.
+  // A reference whose metric range was never set scores every sample.
+  [[nodiscard]] Status finalize() {
+    this->finalized_ = false;
+    if (this->size_ < 2) return Status(StatusCode::empty_input, this->size_);
+    if (this->metric_end_ == 0) {
+      this->metric_begin_ = 0;
+      this->metric_end_ = this->size_;
+    }
+    const std::int32_t segs = this->segments();
+    for (std::int32_t b = 0; b * reference_block_size < segs; ++b) {
+      const std::int32_t first = b * reference_block_size;
+      const std::int32_t last = std::min(segs, first + reference_block_size);  // exclusive
+      Vec3<S> lo = this->relative_sample_position(first), hi = lo;
+      const S third = this->dt_ / S(3);
+      for (std::int32_t k = first; k < last; ++k) {
+        const Vec3<S> p1 = this->relative_sample_position(k + 1);
+        const Vec3<S> c1 = this->relative_sample_position(k) + third * storage_[k].velocity;
+        const Vec3<S> c2 = p1 - third * storage_[k + 1].velocity;
+        lo = lo.cwiseMin(c1).cwiseMin(c2).cwiseMin(p1);
+        hi = hi.cwiseMax(c1).cwiseMax(c2).cwiseMax(p1);
+      }
+      BoundingSphere<S>& bound = bounds_storage_[b];
+      bound.centre = S(0.5) * (lo + hi);
+      // Half the box diagonal bounds every control point; a hair more covers the
+      // roundoff of evaluating the polynomial form instead of the Bezier form.
+      bound.radius = S(0.5) * (hi - lo).norm() * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
+                     S(64) * std::numeric_limits<S>::epsilon() * bound.centre.norm();
+    }
+    this->finalized_ = true;
+    return Status::success();
+  }
+
+  // Overwrite one sample's position (base frame); velocities must then be refit.
+  // out_of_range or non_finite_input (index = k), nothing written.
+  template <typename P>
+  [[nodiscard]] Status set_position(std::int32_t k, const Vec3<P>& position) {
+    if (k < 0 || k >= this->size_) return Status(StatusCode::out_of_range, k);
+    if (!all_finite(position)) return Status(StatusCode::non_finite_input, k);
+    const Vec3<P> anchor = (this->origin_ + anchors_storage_[k / reference_block_size]).template cast<P>();
+    storage_[k].local_position = (position - anchor).template cast<S>();
+    this->finalized_ = false;
+    return Status::success();
+  }
+
+ private:
+  std::array<ReferenceSample<S>, Capacity> storage_{};
+  std::array<Vec3<S>, (Capacity + reference_block_size - 1) / reference_block_size> anchors_storage_{};
+  std::array<BoundingSphere<S>, max_blocks> bounds_storage_{};
+};
+
+}  // namespace contour

@@ -1,0 +1,182 @@
+// Rotations: rotation matrices, unit quaternions, the paper's XYZ rotation angles,
+// the SO(3) exponential and logarithm, and quaternion slerp (paper eq. 11).
+//
+// XYZ rotation angles. The paper gives orientations as "rotation angles (XYZ)"
+// [phi, theta, psi] (eqs. 29, 30) without fixing the convention. This library uses
+// rotations about the fixed base axes X, then Y, then Z (roll-pitch-yaw):
+//
+//     R = Rz(psi) * Ry(theta) * Rx(phi),
+//
+// which is also the intrinsic Z-Y'-X'' sequence. It is the convention of most robot
+// controllers' XYZ/RPY pose format, and it puts the gimbal lock at theta = +-pi/2,
+// away from both paper cases (Case 1 theta = pi/6; Case 2 theta near pi, which maps to
+// an equivalent triple with |theta| near 0). For the small errors the paper reports
+// (eq. 4), all XYZ conventions agree to first order with the rotation vector of the
+// error, so the reported indexes do not depend on the choice.
+//
+// Angle ranges returned: phi, psi in [-pi, pi], theta in [-pi/2, pi/2].
+#pragma once
+
+#include "contour/types.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace contour {
+
+template <typename S>
+[[nodiscard]] inline Mat3<S> rotation_x(S angle) {
+  const S c = std::cos(angle), s = std::sin(angle);
+  Mat3<S> r;
+  r << S(1), S(0), S(0), S(0), c, -s, S(0), s, c;
+  return r;
+}
+
+template <typename S>
+[[nodiscard]] inline Mat3<S> rotation_y(S angle) {
+  const S c = std::cos(angle), s = std::sin(angle);
+  Mat3<S> r;
+  r << c, S(0), s, S(0), S(1), S(0), -s, S(0), c;
+  return r;
+}
+
+template <typename S>
+[[nodiscard]] inline Mat3<S> rotation_z(S angle) {
+  const S c = std::cos(angle), s = std::sin(angle);
+  Mat3<S> r;
+  r << c, -s, S(0), s, c, S(0), S(0), S(0), S(1);
+  return r;
+}
+
+// R = Rz(psi) Ry(theta) Rx(phi) for angles = [phi, theta, psi].
+template <typename S>
+[[nodiscard]] inline Mat3<S> rotation_from_xyz_angles(const Vec3<S>& angles) {
+  const S cf = std::cos(angles.x()), sf = std::sin(angles.x());
+  const S ct = std::cos(angles.y()), st = std::sin(angles.y());
+  const S cp = std::cos(angles.z()), sp = std::sin(angles.z());
+  Mat3<S> r;
+  r << cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,  //
+      sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,   //
+      -st, ct * sf, ct * cf;
+  return r;
+}
+
+// The inverse of rotation_from_xyz_angles. psi and theta come from the first column;
+// phi is then taken from Rz(psi)^T R = Ry(theta) Rx(phi), whose second row is
+// [0, cos phi, -sin phi], a combination of O(1) entries. So near the gimbal lock, where
+// psi and phi are not separable and psi is decided by two tiny entries, phi still
+// completes it exactly: the result is finite and reproduces R to roundoff for any R.
+// At the lock itself (|cos theta| within a few ulps of 0) phi is set to 0 and psi
+// carries the whole rotation about the vertical: R(0,1) = -sin(psi -+ phi),
+// R(1,1) = cos(psi -+ phi).
+template <typename S>
+[[nodiscard]] inline Vec3<S> xyz_angles_from_rotation(const Mat3<S>& r) {
+  const S cos_theta = std::sqrt(r(0, 0) * r(0, 0) + r(1, 0) * r(1, 0));
+  const S theta = std::atan2(-r(2, 0), cos_theta);
+  if (cos_theta <= S(16) * std::numeric_limits<S>::epsilon()) {
+    return Vec3<S>(S(0), theta, std::atan2(-r(0, 1), r(1, 1)));
+  }
+  const S psi = std::atan2(r(1, 0), r(0, 0));
+  const S cp = std::cos(psi), sp = std::sin(psi);
+  const S phi = std::atan2(sp * r(0, 2) - cp * r(1, 2), cp * r(1, 1) - sp * r(0, 1));
+  return Vec3<S>(phi, theta, psi);
+}
+
+// Unit quaternion of a rotation matrix, with w >= 0 (the canonical sign).
+template <typename S>
+[[nodiscard]] inline Quat<S> quaternion_from_rotation(const Mat3<S>& r) {
+  Quat<S> q(r);
+  q.normalize();
+  if (q.w() < S(0)) q.coeffs() = -q.coeffs();
+  return q;
+}
+
+// True when |q| is 1 within tol.
+template <typename S>
+[[nodiscard]] inline bool is_unit(const Quat<S>& q, S tol) {
+  return std::abs(q.norm() - S(1)) <= tol;
+}
+
+// The tolerance on |q| - 1 accepted for input quaternions: loose enough for values
+// printed with 7 (float) or 10 (double) significant digits, tight enough to catch
+// unnormalized data.
+template <typename S>
+[[nodiscard]] constexpr S unit_quaternion_tolerance() {
+  return std::numeric_limits<S>::digits > 30 ? S(1e-9) : S(1e-5);
+}
+
+// Rotation vector (axis * angle) to unit quaternion, exp(w/2).
+template <typename S>
+[[nodiscard]] inline Quat<S> quaternion_exp(const Vec3<S>& rotation_vector) {
+  const S angle = rotation_vector.norm();
+  const S half = S(0.5) * angle;
+  // sin(half)/angle; Taylor series below the point where it equals 1/2 to working precision.
+  const S k = angle > std::sqrt(std::numeric_limits<S>::epsilon())
+                  ? std::sin(half) / angle
+                  : S(0.5) - angle * angle / S(48);
+  return Quat<S>(std::cos(half), k * rotation_vector.x(), k * rotation_vector.y(),
+                 k * rotation_vector.z());
+}
+
+// Unit quaternion to rotation vector, angle in [0, pi] (the shorter way round).
+template <typename S>
+[[nodiscard]] inline Vec3<S> quaternion_log(const Quat<S>& q_in) {
+  Quat<S> q = q_in;
+  if (q.w() < S(0)) q.coeffs() = -q.coeffs();
+  const Vec3<S> v = q.vec();
+  const S n = v.norm();
+  // angle = 2 atan2(n, w); the factor angle/n stays well conditioned as n -> 0.
+  const S k = n > std::sqrt(std::numeric_limits<S>::epsilon())
+                  ? S(2) * std::atan2(n, q.w()) / n
+                  : S(2) / q.w() * (S(1) - n * n / (S(3) * q.w() * q.w()));
+  return k * v;
+}
+
+// SO(3) exponential (Rodrigues), finite and accurate for any angle.
+template <typename S>
+[[nodiscard]] inline Mat3<S> so3_exp(const Vec3<S>& w) {
+  const S angle = w.norm();
+  S a = S(1), b = S(0.5);  // sin(x)/x and (1 - cos(x))/x^2 = 2 sin^2(x/2)/x^2
+  if (angle > std::sqrt(std::numeric_limits<S>::epsilon())) {
+    const S half_sinc = std::sin(S(0.5) * angle) / (S(0.5) * angle);
+    a = std::sin(angle) / angle;
+    b = S(0.5) * half_sinc * half_sinc;
+  }
+  Mat3<S> k;
+  k << S(0), -w.z(), w.y(), w.z(), S(0), -w.x(), -w.y(), w.x(), S(0);
+  return Mat3<S>::Identity() + a * k + b * (k * k);
+}
+
+// SO(3) logarithm: the rotation vector of R, angle in [0, pi]. Goes through the
+// quaternion, which stays accurate near angle 0 and near angle pi where the
+// trace-based formula loses all its digits.
+template <typename S>
+[[nodiscard]] inline Vec3<S> so3_log(const Mat3<S>& r) {
+  return quaternion_log(quaternion_from_rotation(r));
+}
+
+// Quaternion interpolation of paper eq. (11):
+//     Q(t*) = (Q(t2) Q(t1)^*)^dt Q(t1),   dt = (t* - t1) / (t2 - t1),
+// the constant-angular-velocity (slerp) path from q1 to q2, taken the shorter way.
+// dt outside [0, 1] extrapolates along the same great circle.
+template <typename S>
+[[nodiscard]] inline Quat<S> slerp(const Quat<S>& q1, const Quat<S>& q2, S dt) {
+  Quat<S> delta = q2 * q1.conjugate();
+  if (delta.w() < S(0)) delta.coeffs() = -delta.coeffs();
+  Quat<S> out = quaternion_exp<S>(dt * quaternion_log(delta)) * q1;
+  out.normalize();
+  return out;
+}
+
+// Rotation of the synchronized orientation contouring error, paper eq. (4):
+// dTheta = Theta * R_o(t*)^T, the rotation that takes the reference orientation at
+// t* to the actual orientation, expressed in the base frame.
+template <typename S>
+[[nodiscard]] inline Mat3<S> orientation_error(const Mat3<S>& actual, const Mat3<S>& reference) {
+  Mat3<S> out;
+  out.noalias() = actual * reference.transpose();
+  return out;
+}
+
+}  // namespace contour

@@ -1,0 +1,24 @@
+// The few ARMv7-M System Control Block registers the port touches (ARMv7-M ARM, B3.2).
+// Private to the port: nothing above port/ should reach for core registers.
+#pragma once
+
+#include <cstdint>
+
+namespace contour::port::scb {
+
+inline volatile std::uint32_t& reg(std::uintptr_t address) {
+  return *reinterpret_cast<volatile std::uint32_t*>(address);
+}
+
+constexpr std::uintptr_t vtor = 0xE000ED08;   // vector table offset
+constexpr std::uintptr_t shcsr = 0xE000ED24;  // system handler control and state
+constexpr std::uintptr_t cfsr = 0xE000ED28;   // configurable fault status (MMFSR|BFSR|UFSR)
+constexpr std::uintptr_t hfsr = 0xE000ED2C;   // hard fault status
+constexpr std::uintptr_t mmfar = 0xE000ED34;  // memory manage fault address
+constexpr std::uintptr_t bfar = 0xE000ED38;   // bus fault address
+// CPACR (0xE000ED88) is written by the reset handler in assembly, before any C++ runs.
+
+// SHCSR enable bits of the MemManage, BusFault and UsageFault handlers.
+constexpr std::uint32_t shcsr_fault_enables = (1u << 16) | (1u << 17) | (1u << 18);
+
+}  // namespace contour::port::scb

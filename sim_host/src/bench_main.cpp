@@ -1,0 +1,147 @@
+// contour_bench: host timing of the library's hot paths in double and float.
+//   contour_bench [--out DIR] [--quick]
+// Prints median and worst-case nanoseconds per call and writes DIR/bench.json.
+// Build it from the host-release preset (-O3, NDEBUG) for meaningful figures.
+#include <contour/contour_error.hpp>
+#include <contour/paper_cases.hpp>
+#include <contour/racer3.hpp>
+#include <contour/sim/bench.hpp>
+
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace contour;
+
+template <typename S>
+std::vector<JointVector<S, 6>> random_configurations(const SerialChain<S, 6>& model, int count,
+                                                     std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::vector<JointVector<S, 6>> qs;
+  for (int k = 0; k < count; ++k) {
+    JointVector<S, 6> q;
+    for (int i = 0; i < 6; ++i) {
+      // Joint 6 spans +-2700 deg; sample it over one turn like the others.
+      const double lo = std::max(double(model.joints[i].q_min), -3.0);
+      const double hi = std::min(double(model.joints[i].q_max), 3.0);
+      q[i] = S(std::uniform_real_distribution<double>(lo, hi)(rng));
+    }
+    qs.push_back(q);
+  }
+  return qs;
+}
+
+template <typename S>
+void bench_kinematics(const char* suffix, int batches, std::vector<sim::BenchFigure>& out) {
+  const SerialChain<S, 6> model = racer3::model<S>();
+  ChainData<S, 6> data;
+  const auto qs = random_configurations(model, 1024, 7u);
+  volatile S sink = S(0);
+  const auto pick = [&](long i) -> const JointVector<S, 6>& { return qs[std::size_t(i) & 1023u]; };
+
+  out.push_back(sim::time_per_call(std::string("fk_") + suffix, batches, 200, [&](long i) {
+    if (forward_kinematics(model, data, pick(i)).ok()) sink = sink + data.tcp.position.x();
+  }));
+  out.push_back(sim::time_per_call(std::string("fk_jacobian_") + suffix, batches, 200, [&](long i) {
+    if (forward_kinematics_jacobian(model, data, pick(i)).ok()) sink = sink + data.jacobian(0, 0);
+  }));
+
+  // Warm-started IK as the learning update uses it: the seed is the previous sample's
+  // solution, here the true configuration moved by up to 2 mrad per joint.
+  std::mt19937 rng(11u);
+  std::uniform_real_distribution<double> nudge(-2e-3, 2e-3);
+  std::vector<Pose<S>> targets;
+  std::vector<JointVector<S, 6>> seeds;
+  for (const auto& q : qs) {
+    if (!forward_kinematics(model, data, q).ok()) continue;
+    targets.push_back(data.tcp);
+    JointVector<S, 6> seed = q;
+    for (int j = 0; j < 6; ++j) seed[j] += S(nudge(rng));
+    seeds.push_back(seed);
+  }
+  const IkOptions<S> options;
+  JointVector<S, 6> solution;
+  const std::size_t n = targets.size();
+  out.push_back(sim::time_per_call(std::string("ik_") + suffix, batches, 20, [&](long i) {
+    const std::size_t k = std::size_t(i) % n;
+    if (inverse_kinematics(model, data, targets[k], seeds[k], options, solution).ok()) sink = sink + solution[0];
+  }));
+}
+
+// Contouring error estimation per sample over a whole Case 1 pass at 5 kHz (the
+// ellipse: its ends are the hard part of the search), with an actual path offset from
+// the reference by a smooth 0.3 mm error and the time lag of a real servo (2 ms). Each
+// batch is one whole pass; the figure is the batch time over its sample count.
+template <typename S>
+void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchFigure>& out) {
+  static SampledReference<S, 40000> ref;
+  const paper::Case1Ellipse<S> ellipse;
+  if (!paper::sample_reference(ellipse, S(5000), ref).ok()) {
+    std::fprintf(stderr, "contour_bench: cannot sample Case 1\n");
+    return;
+  }
+  const std::int32_t begin = ref.metric_begin(), end = ref.metric_end();
+  std::vector<Vec3<S>> actual(static_cast<std::size_t>(ref.size()));
+  for (std::int32_t k = 0; k < ref.size(); ++k) {
+    const std::int32_t lagged = std::max(0, k - 10);
+    const double phase = 2.0 * 3.14159265358979 * k / 700.0;
+    const Vec3<S> offset(S(3e-4 * std::sin(phase)), S(3e-4 * std::cos(1.3 * phase)), S(1e-4 * std::sin(0.7 * phase)));
+    actual[static_cast<std::size_t>(k)] = ref.sample_position(lagged) + offset;
+  }
+  const Mat3<S> rotation = ellipse.rotation(S(0));
+  const NewtonCeeOptions<S> options;
+  volatile S sink = S(0);
+  const int samples = end - begin;
+  ContourError<S> e;
+  sim::BenchFigure newton = sim::time_per_call(std::string("cee_newton_") + suffix, passes, 1, [&](long) {
+    for (std::int32_t k = begin; k < end; ++k) {
+      if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e).ok()) sink = sink + e.position.x();
+    }
+  });
+  sim::BenchFigure line = sim::time_per_call(std::string("cee_line_") + suffix, passes, 1, [&](long) {
+    for (std::int32_t k = begin; k < end; ++k) {
+      if (line_contour_error(ref, k, actual[std::size_t(k)], rotation, e).ok()) sink = sink + e.position.x();
+    }
+  });
+  for (sim::BenchFigure* f : {&newton, &line}) {
+    f->median_ns /= samples;
+    f->max_ns /= samples;
+    f->unit = "sample (Case 1 at 5 kHz)";
+    out.push_back(*f);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out_dir = "out";
+  int batches = 2000;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
+      out_dir = argv[++i];
+    } else if (std::strcmp(argv[i], "--quick") == 0) {
+      batches = 100;
+    } else {
+      std::fprintf(stderr, "usage: contour_bench [--out DIR] [--quick]\n");
+      return 2;
+    }
+  }
+  std::vector<sim::BenchFigure> figures;
+  bench_kinematics<double>("double", batches, figures);
+  bench_kinematics<float>("float", batches, figures);
+  const int passes = batches >= 1000 ? 21 : 5;
+  bench_contour_error<double>("double", passes, figures);
+  bench_contour_error<float>("float", passes, figures);
+  sim::print_figures(figures);
+  const std::string path = out_dir + "/bench.json";
+  if (!sim::write_json(path, figures)) {
+    std::fprintf(stderr, "contour_bench: cannot write %s\n", path.c_str());
+    return 1;
+  }
+  std::printf("wrote %s\n", path.c_str());
+  return 0;
+}

@@ -1,0 +1,1 @@
+contour_add_test(test_contour_error test_contour_error.cpp)

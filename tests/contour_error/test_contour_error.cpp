@@ -1,0 +1,207 @@
+// Contouring error estimation against independent ground truth.
+//
+// Ground truth: the analytic curves of eqs. (29) and (30) in their own parameter u,
+// searched globally by brute force (a dense table of 40,000 points over the loop,
+// then golden-section refinement of the best bracket until the bracket is below
+// 1e-13 rad, i.e. < 1e-14 m along the curve). The closest point of a curve does not
+// depend on its time law, so the references under test are sampled uniformly in u
+// (u = w t) and extended by a quarter loop before and after, as a lead-in and
+// lead-out would: the seam of the loop is then inside the reference.
+//
+// Tolerances: double 1e-9 m (the bound; the cubic Hermite interpolation of
+// these grids deviates from the curves by < 1e-12 m, so this measures the search);
+// float 1e-6 m (positions near 0.5 m carry ulp 6e-8 m; the reference stores them
+// relative to its first sample and r - p is taken once per segment, so the estimate
+// keeps ~1e-7 m).
+#include <contour/contour_error.hpp>
+#include <support/random.hpp>
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace contour;
+using V3 = Eigen::Vector3d;
+constexpr double pi = 3.14159265358979323846;
+
+// Eq. (29), the Case 1 ellipse, and eq. (30), the Case 2 astroid, in their parameter u.
+V3 ellipse(double u) { return V3(-std::sqrt(3.0) / 400 * std::sin(u) + 0.55, 0.1 * std::cos(u), std::sin(u) / 400 + 0.65); }
+V3 ellipse_u(double u) { return V3(-std::sqrt(3.0) / 400 * std::cos(u), -0.1 * std::sin(u), std::cos(u) / 400); }
+V3 astroid(double u) {
+  const double c = std::cos(u), s = std::sin(u), s2 = std::sin(2 * u);
+  return V3(0.05 * c * c * c + 0.5, 0.05 * s * s * s, 0.005 * s2 * s2 + 0.2);
+}
+V3 astroid_u(double u) {
+  const double c = std::cos(u), s = std::sin(u);
+  return V3(-0.15 * c * c * s, 0.15 * s * s * c, 0.02 * std::sin(2 * u) * std::cos(2 * u));
+}
+
+struct Curve {
+  const char* name;
+  V3 (*r)(double);
+  V3 (*r_u)(double);
+  double period_s;  // time of one loop of the reference under test
+};
+
+const Curve curves[] = {{"ellipse (eq. 29)", ellipse, ellipse_u, 2.67}, {"astroid (eq. 30)", astroid, astroid_u, 2.0}};
+
+constexpr int loop_samples = 10001;    // samples over u in [0, 2 pi]
+constexpr int extension = loop_samples / 4;  // lead-in and lead-out, a quarter loop each
+constexpr int total_samples = loop_samples + 2 * extension;
+
+template <typename S>
+SampledReference<S, total_samples>& build_reference(const Curve& c) {
+  static SampledReference<S, total_samples> ref;
+  const double dt = c.period_s / (loop_samples - 1);
+  const double w = 2 * pi / c.period_s;
+  REQUIRE(ref.reset(S(0), S(dt)).ok());
+  for (int k = -extension; k < loop_samples + extension; ++k) {
+    const double u = 2 * pi * k / (loop_samples - 1);
+    REQUIRE(ref.push_back(c.r(u), (w * c.r_u(u)).template cast<S>(), Quat<S>::Identity()).ok());
+  }
+  REQUIRE(ref.set_metric_range(extension, extension + loop_samples).ok());
+  REQUIRE(ref.finalize().ok());
+  return ref;
+}
+
+// Brute-force global closest point of the analytic curve to p.
+struct Truth {
+  double u;
+  V3 eps;             // r(u*) - p
+  double runner_up;   // distance of the next-closest local minimum elsewhere on the curve
+};
+
+class BruteForce {
+ public:
+  explicit BruteForce(const Curve& c) : curve_(c), table_(table_size) {
+    for (int m = 0; m < table_size; ++m) table_[m] = c.r(2 * pi * m / table_size);
+  }
+  // Every local minimum of the table is refined; the closest wins, and the next
+  // closest is kept to tell an ambiguous point (two branches equally near) apart.
+  Truth closest(const V3& p) const {
+    std::vector<double> d2(table_size);
+    for (int m = 0; m < table_size; ++m) d2[m] = (table_[m] - p).squaredNorm();
+    Truth best{0, V3::Zero(), 1e300};
+    double best_d = 1e300;
+    for (int m = 0; m < table_size; ++m) {
+      const double prev = d2[(m + table_size - 1) % table_size], next = d2[(m + 1) % table_size];
+      if (!(d2[m] <= prev && d2[m] < next)) continue;
+      const double u = refine(p, m);
+      const V3 eps = curve_.r(u) - p;
+      const double d = eps.norm();
+      if (d < best_d) {
+        best.runner_up = best_d;
+        best_d = d;
+        best.u = u;
+        best.eps = eps;
+      } else {
+        best.runner_up = std::min(best.runner_up, d);
+      }
+    }
+    return best;
+  }
+
+ private:
+  // Golden-section search of |r(u) - p| over the table bracket around entry m.
+  double refine(const V3& p, int m) const {
+    const double du = 2 * pi / table_size;
+    double a = (m - 1) * du, b = (m + 1) * du;
+    const double g = 0.5 * (std::sqrt(5.0) - 1);
+    double x1 = b - g * (b - a), x2 = a + g * (b - a);
+    double f1 = (curve_.r(x1) - p).squaredNorm(), f2 = (curve_.r(x2) - p).squaredNorm();
+    while (b - a > 1e-13) {
+      if (f1 < f2) {
+        b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = (curve_.r(x1) - p).squaredNorm();
+      } else {
+        a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = (curve_.r(x2) - p).squaredNorm();
+      }
+    }
+    return 0.5 * (a + b);
+  }
+
+  static constexpr int table_size = 40000;
+  const Curve& curve_;
+  std::vector<V3> table_;
+};
+
+// Within 3 mm of an extreme point: the ellipse ends (u = 0, pi) and the astroid cusps.
+bool near_extreme(const Curve& c, double u) {
+  const int count = c.r == ellipse ? 2 : 4;
+  for (int i = 0; i <= count; ++i) {
+    if ((c.r(u) - c.r(2 * pi * i / count)).norm() < 3e-3) return true;
+  }
+  return false;
+}
+
+template <typename S>
+constexpr double position_tolerance() {
+  return std::is_same<S, double>::value ? 1e-9 : 1e-6;
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("Newton CEE equals the brute-force global closest point, offsets up to 2 mm", S, double, float) {
+  test::Rng rng(31);  // stream id of this test
+  CONTOUR_RANDOM_INFO(rng, loop_samples);
+  for (const Curve& c : curves) {
+    INFO("curve " << std::string(c.name));
+    auto& ref = build_reference<S>(c);
+    const BruteForce truth(c);
+    NewtonCeeOptions<S> options;
+    // In u-uniform time the ellipse ends are slow: the other branch's closest points
+    // lie up to ~0.4 s away, so this test widens the window (default 0.05 s).
+    options.window = S(0.5);
+    double worst = 0, worst_line = 0, worst_line_extreme = 0, sum_line2 = 0;
+    int outcomes[6] = {0, 0, 0, 0, 0, 0};
+    int extreme_count = 0, ambiguous_count = 0;
+    for (int j = 0; j < loop_samples; ++j) {
+      const double u = 2 * pi * j / (loop_samples - 1);
+      const V3 offset = rng.unit_vector() * rng.uniform(0.0, 2e-3);
+      // The truth is that of the point the estimator is given: p rounded to S. Near a
+      // cusp the closest point can amplify a change of p by far more than 1, so the
+      // rounding of the input is not the estimator's error.
+      const V3 p = (c.r(u) + offset).template cast<S>().template cast<double>();
+      const Truth t = truth.closest(p);
+      ContourError<S> e, line;
+      const int sample = j + extension;
+      REQUIRE(newton_contour_error<S>(ref, sample, p.template cast<S>(), Mat3<S>::Identity(), options, e).ok());
+      REQUIRE(line_contour_error<S>(ref, sample, p.template cast<S>(), Mat3<S>::Identity(), line).ok());
+      // Where two local minima are equally near within the tolerance the closest
+      // point is ill-posed and either is right: compare distances there, vectors elsewhere.
+      const bool ambiguous = t.runner_up - t.eps.norm() < 2 * position_tolerance<S>();
+      const double err = ambiguous ? std::abs(double(e.position.norm()) - t.eps.norm())
+                                   : (e.position.template cast<double>() - t.eps).norm();
+      const double err_line = (line.position.template cast<double>() - t.eps).norm();
+      ++outcomes[static_cast<int>(e.outcome)];
+      ambiguous_count += ambiguous ? 1 : 0;
+      if (err > position_tolerance<S>()) {
+        INFO("sample " << j << " u " << u << " p " << test::str(p) << " outcome " << name(e.outcome) << " |eps| "
+                       << e.position.norm() << " truth |eps| " << t.eps.norm() << " truth u " << t.u << " err "
+                       << err);
+        CHECK(err <= position_tolerance<S>());
+      }
+      worst = std::max(worst, err);
+      worst_line = std::max(worst_line, err_line);
+      sum_line2 += err_line * err_line;
+      if (near_extreme(c, u)) {
+        ++extreme_count;
+        worst_line_extreme = std::max(worst_line_extreme, err_line);
+      }
+    }
+    MESSAGE(std::string(c.name) << " (" << (sizeof(S) == 8 ? "double" : "float") << "): Newton CEE worst error " << worst
+                   << " m over " << loop_samples << " samples; outcomes newton " << outcomes[0] << ", safeguarded "
+                   << outcomes[1] << ", window edge " << outcomes[3] << "; " << ambiguous_count
+                   << " samples equidistant from two branches. Line approximation: worst " << worst_line
+                   << " m, rms " << std::sqrt(sum_line2 / loop_samples) << " m, worst within 3 mm of an extreme point "
+                   << worst_line_extreme << " m (" << extreme_count << " samples)");
+    CHECK(outcomes[static_cast<int>(CeeOutcome::window_edge)] == 0);
+    CHECK(outcomes[static_cast<int>(CeeOutcome::reference_end)] == 0);
+    // The paper's claim: the line approximation is much worse at the extreme points.
+    CHECK(worst_line_extreme > 100 * worst);
+  }
+}

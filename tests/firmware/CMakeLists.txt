@@ -1,0 +1,123 @@
+# Firmware checks, run from the HOST build:
+#
+# 1. The images of the cortex-m4f preset (build folder CONTOUR_FIRMWARE_DIR), run in
+#    QEMU: firmware_port_smoke and firmware_fk_matches_host. Registered whenever
+#    CONTOUR_FIRMWARE_DIR is set; `./run test` builds the preset before ctest, and a
+#    missing image fails its test with the command that builds it.
+# 2. The link audit, memory budget and fault probes (probes/), built by a throw-away
+#    cross configure inside this build folder: firmware_link_*, firmware_memory_*,
+#    firmware_fault_*. Registered when arm-none-eabi-g++ is installed.
+
+find_program(CONTOUR_QEMU_ARM qemu-system-arm)
+find_program(CONTOUR_ARM_GXX arm-none-eabi-g++)
+find_program(CONTOUR_TIMEOUT timeout)
+
+# The board and the semihosting console (its output arrives on QEMU's stderr); the
+# image path goes last. A hung image is killed after 60 s.
+set(qemu_command ${CONTOUR_QEMU_ARM} -M netduinoplus2 -nographic -monitor none -serial none
+  -semihosting-config enable=on,target=native -kernel)
+if(CONTOUR_TIMEOUT)
+  list(PREPEND qemu_command ${CONTOUR_TIMEOUT} 60)
+endif()
+set(expect_script ${CMAKE_CURRENT_SOURCE_DIR}/expect.cmake)
+
+# contour_expect_test(NAME <test> EXIT <0|nonzero|N> OUTPUT <regex>... COMMAND <cmd>...)
+# One CTest test that passes only if <cmd> exits as stated and prints every regex.
+function(contour_expect_test)
+  cmake_parse_arguments(PARSE_ARGV 0 arg "" "NAME;EXIT" "OUTPUT;COMMAND")
+  add_test(NAME ${arg_NAME} COMMAND ${CMAKE_COMMAND}
+    "-DCOMMAND=${arg_COMMAND}" "-DEXPECT_EXIT=${arg_EXIT}" "-DEXPECT_OUTPUT=${arg_OUTPUT}"
+    -P ${expect_script})
+  set_tests_properties(${arg_NAME} PROPERTIES TIMEOUT 300 LABELS firmware)
+endfunction()
+
+# --- 1. Images of the cortex-m4f preset, in QEMU ------------------------------------
+if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
+  set(images ${CONTOUR_FIRMWARE_DIR}/firmware)
+
+  # Every value of the FK + Jacobian check against the host (tolerances: see the file).
+  add_executable(fk_matches_host fk_matches_host.cpp)
+  target_include_directories(fk_matches_host PRIVATE ${contour_SOURCE_DIR}/port/firmware/fk_check)
+  target_link_libraries(fk_matches_host PRIVATE contour::contour contour_build_flags)
+  add_test(NAME firmware_fk_matches_host
+    COMMAND fk_matches_host ${images}/fk_check.elf ${qemu_command})
+  set_tests_properties(firmware_fk_matches_host PROPERTIES TIMEOUT 120 LABELS firmware)
+
+  # The port: start-up, FPU, Eigen, and the console's exact formatting.
+  contour_expect_test(NAME firmware_port_smoke EXIT 0
+    OUTPUT "port_smoke: 7 passed, 0 failed"
+           "console int 0 -1 2147483647 -2147483648"
+           "console hex 0x00000000 0xdeadbeef"
+           "console float 0x3f800000\\(1\\.000000\\) 0xbf000000\\(-0\\.500000\\) 0x00000000\\(0\\.000000\\) 0x80000000\\(-0\\.000000\\) 0x3eaaaaab\\(0\\.333333\\) 0x4996b438\\(1234567\\.000000\\) 0x7f800000\\(inf\\) 0xff800000\\(-inf\\) 0x7fc00000\\(nan\\)"
+    COMMAND ${qemu_command} ${images}/port_smoke.elf)
+elseif(CONTOUR_FIRMWARE_DIR)
+  message(WARNING "qemu-system-arm not found: the firmware images are not run")
+endif()
+
+# --- 2. Probes: a throw-away cross build of probes/ ---------------------------------
+if(NOT CONTOUR_ARM_GXX)
+  message(STATUS "arm-none-eabi-g++ not found: no firmware link or fault probes")
+  return()
+endif()
+
+set(probe_build ${CMAKE_CURRENT_BINARY_DIR}/probes)
+add_test(NAME firmware_probes_configure COMMAND ${CMAKE_COMMAND}
+  -S ${CMAKE_CURRENT_SOURCE_DIR}/probes -B ${probe_build} -G ${CMAKE_GENERATOR}
+  --toolchain ${contour_SOURCE_DIR}/toolchains/arm-none-eabi-cortex-m4f.cmake
+  -DCMAKE_BUILD_TYPE=Release -DCONTOUR_SOURCE_DIR=${contour_SOURCE_DIR}
+  -DCONTOUR_WARNINGS_AS_ERRORS=ON -DCONTOUR_ASSERTIONS=OFF)
+set_tests_properties(firmware_probes_configure PROPERTIES
+  FIXTURES_SETUP firmware_probes LABELS firmware TIMEOUT 300)
+
+# contour_probe_test(NAME <test> TARGET <probe> EXIT ... OUTPUT ... [RUN])
+# Builds one probe of probes/; with RUN the build must succeed and the image is then
+# run in QEMU, and EXIT/OUTPUT are about the run.
+function(contour_probe_test)
+  cmake_parse_arguments(PARSE_ARGV 0 arg "RUN" "NAME;TARGET;EXIT" "OUTPUT")
+  set(build ${CMAKE_COMMAND} --build ${probe_build} --target ${arg_TARGET})
+  if(arg_RUN)
+    add_test(NAME ${arg_NAME}_build COMMAND ${build})
+    set_tests_properties(${arg_NAME}_build PROPERTIES FIXTURES_REQUIRED firmware_probes
+      FIXTURES_SETUP ${arg_NAME} RESOURCE_LOCK firmware_probe_build LABELS firmware)
+    contour_expect_test(NAME ${arg_NAME} EXIT ${arg_EXIT} OUTPUT ${arg_OUTPUT}
+      COMMAND ${qemu_command} ${probe_build}/firmware/${arg_TARGET}.elf)
+    set_tests_properties(${arg_NAME} PROPERTIES FIXTURES_REQUIRED ${arg_NAME})
+  else()
+    contour_expect_test(NAME ${arg_NAME} EXIT ${arg_EXIT} OUTPUT ${arg_OUTPUT} COMMAND ${build})
+    # The probes share one build folder: one build at a time.
+    set_tests_properties(${arg_NAME} PROPERTIES FIXTURES_REQUIRED firmware_probes
+      RESOURCE_LOCK firmware_probe_build)
+  endif()
+endfunction()
+
+# The link audit: the control links; each forbidden use fails on its __wrap_ symbol.
+contour_probe_test(NAME firmware_link_control TARGET link_probe_control EXIT 0
+  OUTPUT "Built target link_probe_control")
+foreach(probe_symbol
+    "malloc:__wrap_malloc"
+    "new:__wrap__Znwj"
+    "virtual_destructor:__wrap__ZdlPvj"
+    "throw:__wrap___cxa_allocate_exception"
+    "printf:__wrap__malloc_r")
+  string(REPLACE ":" ";" pair ${probe_symbol})
+  list(GET pair 0 probe)
+  list(GET pair 1 symbol)
+  contour_probe_test(NAME firmware_link_rejects_${probe} TARGET link_probe_${probe} EXIT nonzero
+    OUTPUT "undefined reference to .${symbol}'")
+endforeach()
+
+# The memory budget: the linker script's ASSERTs refuse an image that does not fit.
+contour_probe_test(NAME firmware_memory_rejects_ram_overflow TARGET memory_probe_ram_overflow
+  EXIT nonzero OUTPUT "stack \\+ \\.data \\+ \\.bss do not fit in the 128 KB of SRAM")
+contour_probe_test(NAME firmware_memory_rejects_flash_overflow TARGET memory_probe_flash_overflow
+  EXIT nonzero OUTPUT "do not fit in the 1 MB of flash")
+
+# Faults end the run with a report and 128 + the exception number.
+if(CONTOUR_QEMU_ARM)
+  contour_probe_test(NAME firmware_fault_bus_fault TARGET fault_probe_bus_fault RUN EXIT 133
+    OUTPUT "FAULT BusFault .* bfar=0x10000000 pc=0x")
+  contour_probe_test(NAME firmware_fault_stack_overflow TARGET fault_probe_stack_overflow RUN
+    EXIT 133 OUTPUT "FAULT BusFault .*stack frame outside RAM")
+  contour_probe_test(NAME firmware_fault_at_out_of_range TARGET fault_probe_at_out_of_range RUN
+    EXIT 134 OUTPUT "ABORT")
+endif()

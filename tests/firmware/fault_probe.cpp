@@ -1,0 +1,41 @@
+// Fault probe: the image must end in its fault handler, which prints a FAULT line
+// and exits with 128 + the exception number (port/cortex_m/fault.cpp), or in abort().
+#include <contour/port/console.hpp>
+
+#include <array>
+#include <cstdint>
+
+namespace {
+
+#if defined(CONTOUR_PROBE_STACK_OVERFLOW)
+// A frame larger than the whole 2 KB stack. Written from its top down, the writes
+// run off the bottom of RAM (the stack sits there) and fault before they could
+// reach .data or .bss.
+[[gnu::noinline]] int overflow_the_stack() {
+  volatile std::uint8_t frame[4096];
+  for (int i = static_cast<int>(sizeof frame) - 1; i >= 0; --i) frame[i] = static_cast<std::uint8_t>(i);
+  return frame[0];
+}
+#endif
+
+volatile std::uint32_t index_source = 7;
+
+}  // namespace
+
+int main() {
+  contour::port::write_line("fault probe start");
+#if defined(CONTOUR_PROBE_BUS_FAULT)
+  // The real STM32F405 has CCM RAM here; QEMU 7.2 does not map it: BusFault (133).
+  const auto* ccm = reinterpret_cast<const volatile std::uint32_t*>(0x10000000u);
+  contour::port::write_hex(*ccm);
+#elif defined(CONTOUR_PROBE_STACK_OVERFLOW)
+  contour::port::write_int(overflow_the_stack());
+#elif defined(CONTOUR_PROBE_AT_OUT_OF_RANGE)
+  // A library "throw" under -fno-exceptions: libstdc++_nano calls abort(), which the
+  // port turns into "ABORT" and exit code 134 (port/cortex_m/runtime.cpp).
+  std::array<int, 4> values{};
+  contour::port::write_int(values.at(index_source));
+#endif
+  contour::port::write_line("fault probe survived: no fault was raised");
+  return 0;
+}

@@ -1,0 +1,353 @@
+// SampledReference (lib/include/contour/reference.hpp) built from the analytic paper
+// cases: accuracy of its cubic Hermite interpolant against the exact curve, compared
+// with plain linear interpolation of the same samples (the paper's choice, Sec. III-B);
+// the C2 spline velocities of fit_velocities(); and its handling of bad input.
+//
+// The truth is always the double-precision analytic case (paper_cases.hpp, validated by
+// finite differences and chord sums in test_paper_cases.cpp), evaluated at the exact
+// double time of each interpolation point; deviations are time-synchronous
+// |interpolant(t) - r_p(t)|, an upper bound of the distance to the curve.
+#include "contour/paper_cases.hpp"
+#include "support/random.hpp"
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <string>
+#include <type_traits>
+
+namespace {
+
+using contour::GridPoint;
+using contour::PathPoint;
+using contour::Quat;
+using contour::SampledReference;
+using contour::Status;
+using contour::StatusCode;
+using contour::Vec3;
+using contour::paper::Case1Ellipse;
+using contour::paper::Case2Astroid;
+using Vec3d = Eigen::Vector3d;
+
+constexpr std::int32_t big = 27000;  // Case 1 with lead-in and lead-out at 5 kHz: 26400
+
+template <typename S, std::int32_t N>
+std::unique_ptr<SampledReference<S, N>> make_reference() {
+  return std::make_unique<SampledReference<S, N>>();
+}
+
+template <typename Case>
+PathPoint<double> truth(const Case& c, double t) {
+  PathPoint<double> p;
+  REQUIRE(c.evaluate(t, p).ok());
+  return p;
+}
+
+struct Deviation {
+  double cubic = 0, linear = 0;
+};
+
+// Worst deviation over segments [first, last) at tau = j/8, j = 1..7 (both
+// interpolants err most mid-segment), of the reference's Hermite interpolant and of
+// linear interpolation of the same samples, from the double-precision truth.
+template <typename S, std::int32_t N, typename Truth>
+Deviation deviation(const SampledReference<S, N>& ref, const Truth& exact, std::int32_t first, std::int32_t last) {
+  Deviation d;
+  const double t0 = static_cast<double>(ref.t0()), dt = static_cast<double>(ref.dt());
+  // Positions relative to the reference's origin, added in double: the figures are
+  // those of the interpolant, not of rounding a base-frame position to S.
+  const Vec3d origin = ref.origin().template cast<double>();
+  for (std::int32_t k = first; k < last; ++k) {
+    for (int j = 1; j < 8; ++j) {
+      const S tau = static_cast<S>(j) / S(8);
+      const Vec3d r = truth(exact, t0 + (k + static_cast<double>(tau)) * dt).position;
+      const Vec3d cubic = origin + ref.relative_position(GridPoint<S>{k, tau}).template cast<double>();
+      const Vec3d linear =
+          origin + ((S(1) - tau) * ref.relative_sample_position(k) + tau * ref.relative_sample_position(k + 1))
+                       .template cast<double>();
+      d.cubic = std::max(d.cubic, (cubic - r).norm());
+      d.linear = std::max(d.linear, (linear - r).norm());
+    }
+  }
+  return d;
+}
+
+std::string type_name(float) { return "float"; }
+std::string type_name(double) { return "double"; }
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("Interpolation of the sampled paper cases: cubic Hermite vs linear at 1 and 5 kHz", S, float,
+                   double) {
+  auto ref = make_reference<S, big>();
+  const Case1Ellipse<S> c1;
+  const Case1Ellipse<double> exact1;
+  // Bounds, double: the Hermite error h^4 |r^(4)| / 384 with |r^(4)| ~ V^4 / rho^3 at the
+  // 0.25 mm ends (measured 2.9e-7 m at 1 kHz, 5.3e-10 m at 5 kHz over the loop);
+  // float adds the rounding of positions near 0.65 m and of the sample times (~1e-7 m).
+  const bool is_double = std::is_same_v<S, double>;
+  for (const double rate : {1000.0, 5000.0}) {
+    CAPTURE(rate);
+    REQUIRE(contour::paper::sample_reference(c1, static_cast<S>(rate), *ref).ok());
+    const Deviation loop = deviation(*ref, exact1, ref->metric_begin(), ref->metric_end() - 1);
+    const Deviation whole = deviation(*ref, exact1, 0, ref->segments());
+    MESSAGE(type_name(S{}), " Case 1 at ", rate, " Hz, scored loop: cubic ", loop.cubic, " m, linear ", loop.linear,
+            " m; whole path with lead-in/out: cubic ", whole.cubic, " m, linear ", whole.linear, " m");
+    const double bound = rate == 1000.0 ? 5e-7 : (is_double ? 1e-9 : 2e-7);
+    CHECK(loop.cubic <= bound);
+    CHECK(whole.cubic <= bound);
+    // The trade-off: linear is far worse (in float at 5 kHz both sit near the rounding).
+    if (is_double || rate == 1000.0) CHECK(loop.cubic * 10 <= loop.linear);
+  }
+  if constexpr (!std::is_same_v<S, double>) {
+    // A float reference sampled from the double case keeps the positions' digits
+    // (offsets from its origin): the interpolant, not the rounding, then dominates.
+    for (const double rate : {1000.0, 5000.0}) {
+      CAPTURE(rate);
+      REQUIRE(contour::paper::sample_reference(exact1, static_cast<S>(rate), *ref).ok());
+      const Deviation loop = deviation(*ref, exact1, ref->metric_begin(), ref->metric_end() - 1);
+      MESSAGE("float from the double case, Case 1 at ", rate, " Hz, scored loop: cubic ", loop.cubic, " m, linear ",
+              loop.linear, " m");
+      CHECK(loop.cubic <= (rate == 1000.0 ? 5e-7 : 5e-8));
+    }
+  }
+  const Case2Astroid<double> exact2;
+  for (const double rate : {1000.0, 5000.0}) {
+    CAPTURE(rate);
+    REQUIRE(contour::paper::sample_reference(Case2Astroid<S>{}, static_cast<S>(rate), *ref).ok());
+    const Deviation whole = deviation(*ref, exact2, 0, ref->segments());
+    MESSAGE(type_name(S{}), " Case 2 at ", rate, " Hz: cubic ", whole.cubic, " m, linear ", whole.linear, " m");
+    // |r^(4)| <= pi^4 * 0.6 ~ 60 m/s^4: h^4 * 60 / 384 = 1.6e-10 m at 1 kHz.
+    CHECK(whole.cubic <= (is_double ? (rate == 1000.0 ? 3e-10 : 1e-12) : 1e-7));
+  }
+}
+
+namespace {
+
+// max |r_p^(5)| along a case by a central third difference of the exact r_p'' (step and
+// grid 20 us, fine enough for the 1.7 ms ends of Case 1): the constant of the spline's
+// O(h^4) slope error.
+template <typename Case>
+double max_fifth_derivative(const Case& c, double t_begin, double t_end) {
+  const double h = 2e-5;
+  double worst = 0;
+  for (double t = t_begin; t <= t_end; t += 2e-5) {
+    const auto a = [&](double s) { return truth(c, s).acceleration; };
+    worst = std::max(worst, ((a(t + 2 * h) - 2 * a(t + h) + 2 * a(t - h) - a(t - 2 * h)) / (2 * h * h * h)).norm());
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("fit_velocities recovers r_p' from positions only to O(h^4)", S, float, double) {
+  auto exact_ref = make_reference<S, big>();
+  auto fitted = make_reference<S, big>();
+  const Case1Ellipse<double> exact1;
+  const Case2Astroid<double> exact2;
+  const double m5[2] = {max_fifth_derivative(exact1, 0, exact1.duration()), max_fifth_derivative(exact2, 0, 2)};
+  MESSAGE("max |r_p^(5)|: Case 1 ", m5[0], " m/s^5, Case 2 ", m5[1], " m/s^5");
+  for (int which = 0; which < 2; ++which) {
+    for (const double rate : {1000.0, 5000.0}) {
+      CAPTURE(which);
+      CAPTURE(rate);
+      const Status built = which == 0
+                               ? contour::paper::sample_reference(Case1Ellipse<S>{}, static_cast<S>(rate), *exact_ref)
+                               : contour::paper::sample_reference(Case2Astroid<S>{}, static_cast<S>(rate), *exact_ref);
+      REQUIRE(built.ok());
+      const std::int32_t n = exact_ref->size();
+      REQUIRE(fitted->reset(exact_ref->t0(), exact_ref->dt()).ok());
+      for (std::int32_t k = 0; k < n; ++k) {
+        const Vec3d position = exact_ref->origin().template cast<double>() +
+                               exact_ref->relative_sample_position(k).template cast<double>();
+        REQUIRE(fitted->push_back(position, Vec3<S>::Zero(), exact_ref->sample_orientation(k)).ok());
+      }
+      REQUIRE(fitted->fit_velocities().ok());
+      REQUIRE(fitted->finalize().ok());
+      // Interior: the one-sided O(h^3) end slopes' error decays by 2 - sqrt3 a sample.
+      const std::int32_t skip = 30;
+      double worst_v = 0;
+      for (std::int32_t k = skip; k < n - skip; ++k) {
+        const double t = static_cast<double>(fitted->t0()) + k * static_cast<double>(fitted->dt());
+        const Vec3d v = which == 0 ? truth(exact1, t).velocity : truth(exact2, t).velocity;
+        worst_v = std::max(worst_v, (fitted->sample_velocity(k).template cast<double>() - v).norm());
+      }
+      const double h = 1 / rate;
+      // Slope error of the C2 spline -h^4 r^(5) / 180 (local truncation of the
+      // [1 4 1] system), times 4 for r^(5) varying within a few samples at the 0.25 mm
+      // ends; float adds position rounding 6e-8 m * 3 / h.
+      const double tol_v = 4 * std::pow(h, 4) * m5[which] / 180 +
+                           (std::is_same_v<S, double> ? 1e-12 : 3 * 1e-7 / h);
+      const Deviation d_exact = which == 0 ? deviation(*exact_ref, exact1, skip, n - 1 - skip)
+                                           : deviation(*exact_ref, exact2, skip, n - 1 - skip);
+      const Deviation d_fit = which == 0 ? deviation(*fitted, exact1, skip, n - 1 - skip)
+                                         : deviation(*fitted, exact2, skip, n - 1 - skip);
+      // Slope errors e0, e1 move the Hermite curve by h (e0 tau (1 - tau)^2 - e1 tau^2 (1 - tau)),
+      // at most h max|e| tau (1 - tau) <= h max|e| / 4; float adds the rounding of the sum.
+      const double tol_p = d_exact.cubic + 0.25 * h * worst_v * 1.01 + (std::is_same_v<S, double> ? 1e-15 : 2e-8);
+      // And in absolute terms (measured 7.6e-7 / 5.8e-10 m for Case 1 in double).
+      const double limit = which == 0 ? (rate == 1000.0 ? 1e-6 : (std::is_same_v<S, double> ? 1e-9 : 2e-7))
+                                      : (std::is_same_v<S, double> ? 1e-12 : 1e-7);
+      MESSAGE(type_name(S{}), " Case ", which + 1, " at ", rate, " Hz: fitted velocity error ", worst_v,
+              " m/s (tolerance ", tol_v, "); interpolant with fitted velocities ", d_fit.cubic,
+              " m (exact velocities ", d_exact.cubic, " m, bound ", tol_p, ")");
+      CHECK(worst_v <= tol_v);
+      CHECK(d_fit.cubic <= tol_p);
+      CHECK(d_fit.cubic <= limit);
+    }
+  }
+}
+
+namespace {
+
+// A small reference with canaries on both sides, to see that nothing is written
+// outside it.
+template <typename S>
+struct Guarded {
+  std::array<unsigned char, 64> before{};
+  SampledReference<S, 8> ref;
+  std::array<unsigned char, 64> after{};
+  Guarded() {
+    before.fill(0xA5);
+    after.fill(0x5A);
+  }
+  [[nodiscard]] bool canaries_intact() const {
+    return std::all_of(before.begin(), before.end(), [](unsigned char c) { return c == 0xA5; }) &&
+           std::all_of(after.begin(), after.end(), [](unsigned char c) { return c == 0x5A; });
+  }
+};
+
+template <typename S>
+Vec3<S> sample_position(int k) {
+  return Vec3<S>(S(0.5) + S(0.01) * static_cast<S>(k), S(0.1), S(0.2));
+}
+
+// The first `count` samples still hold what was pushed.
+template <typename S>
+bool samples_intact(const SampledReference<S, 8>& ref, int count) {
+  for (int k = 0; k < count; ++k) {
+    if (ref.sample_position(k) != sample_position<S>(k) || ref.sample_velocity(k) != Vec3<S>::Zero()) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("SampledReference rejects bad input with the right code and index", S, float, double) {
+  auto g = std::make_unique<Guarded<S>>();
+  SampledReference<S, 8>& ref = g->ref;
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  const Quat<S> unit = Quat<S>::Identity();
+
+  SUBCASE("reset: dt <= 0 or not finite, t0 not finite") {
+    for (const S dt : {S(0), S(-1e-3), nan, inf, -inf}) {
+      CHECK(ref.reset(S(0), dt) == Status(StatusCode::invalid_argument));
+    }
+    CHECK(ref.reset(nan, S(1e-3)) == Status(StatusCode::invalid_argument));
+    CHECK(ref.reset(inf, S(1e-3)) == Status(StatusCode::invalid_argument));
+    CHECK_FALSE(ref.finalized());
+    CHECK(ref.dt() == S(1));  // the grid of a failed reset is not taken
+  }
+
+  REQUIRE(ref.reset(S(0), S(1e-3)).ok());
+  for (int k = 0; k < 3; ++k) REQUIRE(ref.push_back(sample_position<S>(k), Vec3<S>::Zero(), unit).ok());
+
+  SUBCASE("push_back: NaN or infinite position, velocity or quaternion") {
+    const Vec3<S> p = sample_position<S>(3);
+    CHECK(ref.push_back(Vec3<S>(nan, S(0), S(0)), Vec3<S>::Zero(), unit) == Status(StatusCode::non_finite_input, 3));
+    CHECK(ref.push_back(Vec3<S>(S(0), S(0), inf), Vec3<S>::Zero(), unit) == Status(StatusCode::non_finite_input, 3));
+    CHECK(ref.push_back(p, Vec3<S>(S(0), -inf, S(0)), unit) == Status(StatusCode::non_finite_input, 3));
+    CHECK(ref.push_back(p, Vec3<S>::Zero(), Quat<S>(nan, S(0), S(0), S(0))) ==
+          Status(StatusCode::non_finite_input, 3));
+    CHECK(ref.size() == 3);
+    CHECK(samples_intact(ref, 3));
+  }
+
+  SUBCASE("push_back: quaternion not unit within unit_quaternion_tolerance") {
+    const S tol = contour::unit_quaternion_tolerance<S>();
+    const Vec3<S> p = sample_position<S>(3);
+    CHECK(ref.push_back(p, Vec3<S>::Zero(), Quat<S>(S(1) + S(4) * tol, S(0), S(0), S(0))) ==
+          Status(StatusCode::not_unit_quaternion, 3));
+    CHECK(ref.push_back(p, Vec3<S>::Zero(), Quat<S>(S(0.5), S(0.5), S(0.5), S(0))) ==
+          Status(StatusCode::not_unit_quaternion, 3));
+    CHECK(ref.push_back(p, Vec3<S>::Zero(), Quat<S>(S(0), S(0), S(0), S(0))) ==
+          Status(StatusCode::not_unit_quaternion, 3));
+    CHECK(ref.size() == 3);
+    CHECK(samples_intact(ref, 3));
+    // Within the tolerance it is accepted and stored normalized.
+    REQUIRE(ref.push_back(p, Vec3<S>::Zero(), Quat<S>(S(1) + S(0.5) * tol, S(0), S(0), S(0))).ok());
+    CHECK(std::abs(ref.sample_orientation(3).norm() - S(1)) <= S(2) * std::numeric_limits<S>::epsilon());
+  }
+
+  SUBCASE("push_back beyond the capacity") {
+    for (int k = 3; k < 8; ++k) REQUIRE(ref.push_back(sample_position<S>(k), Vec3<S>::Zero(), unit).ok());
+    for (int extra = 0; extra < 3; ++extra) {
+      CHECK(ref.push_back(sample_position<S>(8), Vec3<S>::Zero(), unit) == Status(StatusCode::capacity_exceeded, 8));
+    }
+    CHECK(ref.size() == 8);
+    CHECK(samples_intact(ref, 8));
+    CHECK(g->canaries_intact());
+    REQUIRE(ref.finalize().ok());  // still a valid reference of 8 samples
+  }
+
+  SUBCASE("finalize and fit_velocities with fewer than two samples") {
+    REQUIRE(ref.reset(S(0), S(1e-3)).ok());
+    CHECK(ref.finalize() == Status(StatusCode::empty_input, 0));
+    CHECK(ref.fit_velocities() == Status(StatusCode::empty_input, 0));
+    REQUIRE(ref.push_back(sample_position<S>(0), Vec3<S>::Zero(), unit).ok());
+    CHECK(ref.finalize() == Status(StatusCode::empty_input, 1));
+    CHECK(ref.fit_velocities() == Status(StatusCode::empty_input, 1));
+    CHECK_FALSE(ref.finalized());
+    CHECK(ref.size() == 1);
+  }
+
+  SUBCASE("set_metric_range out of range") {
+    REQUIRE(ref.set_metric_range(1, 2).ok());
+    CHECK(ref.set_metric_range(-1, 2) == Status(StatusCode::out_of_range, -1));
+    CHECK(ref.set_metric_range(3, 3).code() == StatusCode::out_of_range);
+    CHECK(ref.set_metric_range(2, 1).code() == StatusCode::out_of_range);
+    CHECK(ref.set_metric_range(0, 4).code() == StatusCode::out_of_range);
+    CHECK(ref.metric_begin() == 1);  // the range set before is kept
+    CHECK(ref.metric_end() == 2);
+  }
+
+  SUBCASE("set_position out of range or not finite") {
+    CHECK(ref.set_position(3, sample_position<S>(3)) == Status(StatusCode::out_of_range, 3));
+    CHECK(ref.set_position(-1, sample_position<S>(3)) == Status(StatusCode::out_of_range, -1));
+    CHECK(ref.set_position(1, Vec3<S>(S(0), nan, S(0))) == Status(StatusCode::non_finite_input, 1));
+    CHECK(samples_intact(ref, 3));
+  }
+  CHECK(g->canaries_intact());
+}
+
+// Stricter than reference.hpp is today (see the report of tests/reference): a failed
+// reset() should leave the samples in place, set_metric_range() should name the bad
+// end, and a finite double position whose offset overflows a float reference should be
+// rejected. may_fail until reference.hpp takes the proposed fix.
+TEST_CASE_TEMPLATE("SampledReference: failed reset / set_metric_range change nothing and name the bad element" *
+                       doctest::may_fail(),
+                   S, float, double) {
+  auto ref = make_reference<S, 8>();
+  REQUIRE(ref->reset(S(0), S(1e-3)).ok());
+  for (int k = 0; k < 3; ++k) REQUIRE(ref->push_back(sample_position<S>(k), Vec3<S>::Zero(), Quat<S>::Identity()).ok());
+  REQUIRE(ref->finalize().ok());
+  CHECK(ref->reset(S(0), S(-1)) == Status(StatusCode::invalid_argument));
+  CHECK(ref->size() == 3);
+  CHECK(ref->finalized());
+  CHECK(ref->set_metric_range(0, 4) == Status(StatusCode::out_of_range, 4));
+  CHECK(ref->set_metric_range(2, 1) == Status(StatusCode::out_of_range, 1));
+  if constexpr (std::is_same_v<S, float>) {
+    // A double position that is finite but whose offset from the origin overflows float.
+    CHECK(ref->push_back(Eigen::Vector3d(1e39, 0, 0), Vec3<S>::Zero(), Quat<S>::Identity()) ==
+          Status(StatusCode::non_finite_input, 3));
+    CHECK(ref->size() == 3);
+    CHECK(ref->set_position(1, Eigen::Vector3d(0, -1e39, 0)) == Status(StatusCode::non_finite_input, 1));
+    CHECK(samples_intact(*ref, 3));
+  }
+}

@@ -1,0 +1,676 @@
+// Rotations (lib/include/contour/rotation.hpp): elementary rotations, the XYZ angles
+// R = Rz(psi) Ry(theta) Rx(phi), quaternions, the SO(3) exponential and logarithm,
+// slerp (paper eq. 11) and the orientation error of eq. (4).
+//
+// References are independent of the code under test: hand values, Eigen::AngleAxis and
+// Eigen::Quaternion (whose own conversions are not used by rotation.hpp except in
+// quaternion_from_rotation, which is checked against AngleAxis-built quaternions),
+// products of the elementary rotations, and invariants.
+//
+// Tolerances are multiples of the unit roundoff eps of the scalar (float 1.19e-7,
+// double 2.22e-16), so one statement covers both precisions; each is derived from the
+// few roundings of the operation next to it.
+#include "contour/rotation.hpp"
+
+#include "support/approx.hpp"
+#include "support/random.hpp"
+
+#include <doctest/doctest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+using contour::Mat3;
+using contour::Quat;
+using contour::Vec3;
+using contour::test::angle_between;
+using contour::test::eps;
+using contour::test::max_abs_diff;
+using contour::test::quat_diff_up_to_sign;
+using contour::test::str;
+using contour::test::wrap_angle;
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+template <typename S>
+Mat3<S> mat(double a00, double a01, double a02, double a10, double a11, double a12, double a20,
+            double a21, double a22) {
+  Mat3<S> m;
+  m << S(a00), S(a01), S(a02), S(a10), S(a11), S(a12), S(a20), S(a21), S(a22);
+  return m;
+}
+
+template <typename S>
+Quat<S> angle_axis_quat(S angle, const Vec3<S>& axis) {
+  return Quat<S>(Eigen::AngleAxis<S>(angle, axis));
+}
+
+template <typename S>
+Mat3<S> angle_axis_matrix(S angle, const Vec3<S>& axis) {
+  return Eigen::AngleAxis<S>(angle, axis).toRotationMatrix();
+}
+
+// Rotation matrix of a rotation vector through Eigen (reference for so3_exp).
+template <typename S>
+Mat3<S> reference_exp(const Vec3<S>& v) {
+  const S angle = v.norm();
+  if (angle == S(0)) return Mat3<S>::Identity();
+  return angle_axis_matrix<S>(angle, (v / angle).eval());
+}
+
+template <typename S>
+bool finite(const Vec3<S>& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------
+// Elementary rotations
+// ---------------------------------------------------------------------------------
+
+TEST_CASE_TEMPLATE("rotation_x/y/z: hand values at pi/2, pi/3 and -pi/6", S, float, double) {
+  // Right-handed rotations of the basis vectors (counter-clockwise seen from the tip of
+  // the axis): Rx(pi/2) y = z, Ry(pi/2) z = x, Rz(pi/2) x = y.
+  // cos(pi/3) = 1/2, sin(pi/3) = sqrt(3)/2; cos(-pi/6) = sqrt(3)/2, sin(-pi/6) = -1/2.
+  // Tolerance 4 eps: the angle argument is rounded to S (<= 1 eps at |angle| < 2) and
+  // libm sin/cos add <= 1 ulp; the exact entries 0 and 1 are copied.
+  const S tol = S(4) * eps<S>;
+  const double h = std::sqrt(3.0) / 2.0;
+
+  CHECK(max_abs_diff(contour::rotation_x(S(pi / 2)), mat<S>(1, 0, 0, 0, 0, -1, 0, 1, 0)) <= tol);
+  CHECK(max_abs_diff(contour::rotation_y(S(pi / 2)), mat<S>(0, 0, 1, 0, 1, 0, -1, 0, 0)) <= tol);
+  CHECK(max_abs_diff(contour::rotation_z(S(pi / 2)), mat<S>(0, -1, 0, 1, 0, 0, 0, 0, 1)) <= tol);
+
+  CHECK(max_abs_diff(contour::rotation_x(S(pi / 3)), mat<S>(1, 0, 0, 0, 0.5, -h, 0, h, 0.5)) <= tol);
+  CHECK(max_abs_diff(contour::rotation_y(S(pi / 3)), mat<S>(0.5, 0, h, 0, 1, 0, -h, 0, 0.5)) <= tol);
+  CHECK(max_abs_diff(contour::rotation_z(S(pi / 3)), mat<S>(0.5, -h, 0, h, 0.5, 0, 0, 0, 1)) <= tol);
+
+  CHECK(max_abs_diff(contour::rotation_x(S(-pi / 6)), mat<S>(1, 0, 0, 0, h, 0.5, 0, -0.5, h)) <= tol);
+  CHECK(max_abs_diff(contour::rotation_y(S(-pi / 6)), mat<S>(h, 0, -0.5, 0, 1, 0, 0.5, 0, h)) <= tol);
+  CHECK(max_abs_diff(contour::rotation_z(S(-pi / 6)), mat<S>(h, 0.5, 0, -0.5, h, 0, 0, 0, 1)) <= tol);
+
+  // Angle 0 is exactly the identity (cos 0 = 1, sin 0 = 0 exactly).
+  CHECK(contour::rotation_x(S(0)) == Mat3<S>::Identity());
+  CHECK(contour::rotation_y(S(0)) == Mat3<S>::Identity());
+  CHECK(contour::rotation_z(S(0)) == Mat3<S>::Identity());
+}
+
+TEST_CASE_TEMPLATE("rotation_x/y/z: orthonormal, det 1, composition adds angles", S, float, double) {
+  contour::test::Rng rng(101);
+  const int n = contour::test::cases(500);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // Orthonormality and det: a few roundings of products of entries <= 1: 4 eps.
+  // R(a) R(b) = R(a + b): the rounded sum a + b (|a + b| <= 2 pi, half an ulp <= 2 eps),
+  // trig (1 ulp each) and one 3x3 product (2 eps): 8 eps.
+  const S tol_orth = S(4) * eps<S>;
+  const S tol_comp = S(8) * eps<S>;
+  for (int k = 0; k < n; ++k) {
+    const S a = rng.uniform<S>(-pi, pi);
+    const S b = rng.uniform<S>(-pi, pi);
+    CAPTURE(a);
+    CAPTURE(b);
+    using Fn = Mat3<S> (*)(S);
+    const std::array<Fn, 3> fns{&contour::rotation_x<S>, &contour::rotation_y<S>, &contour::rotation_z<S>};
+    for (int axis = 0; axis < 3; ++axis) {
+      CAPTURE(axis);
+      const Mat3<S> r = fns[static_cast<std::size_t>(axis)](a);
+      CHECK(max_abs_diff((r * r.transpose()).eval(), Mat3<S>::Identity()) <= tol_orth);
+      CHECK(std::abs(r.determinant() - S(1)) <= tol_orth);
+      CHECK(max_abs_diff(fns[static_cast<std::size_t>(axis)](-a), r.transpose()) <= S(2) * eps<S>);
+      const Mat3<S> composed = r * fns[static_cast<std::size_t>(axis)](b);
+      CHECK(max_abs_diff(composed, fns[static_cast<std::size_t>(axis)](a + b)) <= tol_comp);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// XYZ angles
+// ---------------------------------------------------------------------------------
+
+TEST_CASE_TEMPLATE("rotation_from_xyz_angles equals Rz(psi) Ry(theta) Rx(phi)", S, float, double) {
+  // Hand values: one angle at a time gives the elementary rotation about that fixed axis.
+  CHECK(max_abs_diff(contour::rotation_from_xyz_angles(Vec3<S>(S(0.3), S(0), S(0))),
+                     contour::rotation_x(S(0.3))) <= S(2) * eps<S>);
+  CHECK(max_abs_diff(contour::rotation_from_xyz_angles(Vec3<S>(S(0), S(0.3), S(0))),
+                     contour::rotation_y(S(0.3))) <= S(2) * eps<S>);
+  CHECK(max_abs_diff(contour::rotation_from_xyz_angles(Vec3<S>(S(0), S(0), S(0.3))),
+                     contour::rotation_z(S(0.3))) <= S(2) * eps<S>);
+  // [pi/2, pi/2, 0] gives Ry(pi/2) Rx(pi/2), worked out on the basis vectors:
+  // Rx(pi/2): x -> x, y -> z, z -> -y; then Ry(pi/2): x -> -z, y -> y, z -> x. So
+  // x -> -z, y -> z -> x, z -> -y -> -y: columns (0,0,-1), (1,0,0), (0,-1,0).
+  CHECK(max_abs_diff(contour::rotation_from_xyz_angles(Vec3<S>(S(pi / 2), S(pi / 2), S(0))),
+                     mat<S>(0, 1, 0, 0, 0, -1, -1, 0, 0)) <= S(4) * eps<S>);
+
+  contour::test::Rng rng(102);
+  const int n = contour::test::cases(1000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // Each entry of the closed form and of the product is a sum of <= 2 products of
+  // <= 3 trig values (1 ulp each): <= 6 eps apart; 8 eps.
+  const S tol = S(8) * eps<S>;
+  for (int k = 0; k < n; ++k) {
+    const Vec3<S> a(rng.uniform<S>(-pi, pi), rng.uniform<S>(-pi, pi), rng.uniform<S>(-pi, pi));
+    INFO("angles = ", str(a));
+    const Mat3<S> product = contour::rotation_z(a.z()) * contour::rotation_y(a.y()) * contour::rotation_x(a.x());
+    CHECK(max_abs_diff(contour::rotation_from_xyz_angles(a), product) <= tol);
+  }
+}
+
+TEST_CASE_TEMPLATE("xyz_angles_from_rotation: random round trips", S, float, double) {
+  contour::test::Rng rng(103);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  const S spi = contour::pi_v<S>;
+  for (int k = 0; k < n; ++k) {
+    // (a) angles -> R -> angles inside the principal range, away from the lock
+    // (|theta| <= pi/2 - 0.05, so 1/cos(theta) <= 20). atan2 of entries that carry their
+    // own relative precision: a few ulps of the result (|angle| <= pi: ulp <= 2 eps);
+    // 16 eps absolute.
+    const Vec3<S> a(rng.uniform<S>(-pi, pi), rng.uniform<S>(-pi / 2 + 0.05, pi / 2 - 0.05),
+                    rng.uniform<S>(-pi, pi));
+    INFO("angles = ", str(a));
+    const Mat3<S> r = contour::rotation_from_xyz_angles(a);
+    const Vec3<S> b = contour::xyz_angles_from_rotation(r);
+    INFO("returned = ", str(b));
+    CHECK(std::abs(wrap_angle(b.x() - a.x())) <= S(16) * eps<S>);
+    CHECK(std::abs(b.y() - a.y()) <= S(16) * eps<S>);
+    CHECK(std::abs(wrap_angle(b.z() - a.z())) <= S(16) * eps<S>);
+    CHECK(std::abs(b.x()) <= spi);
+    CHECK(std::abs(b.y()) <= spi / S(2));
+    CHECK(std::abs(b.z()) <= spi);
+
+    // (b) A general rotation (Haar-random, built by Eigen: orthonormal to roundoff only)
+    // -> angles -> R. Tolerance 32 eps: the input is orthonormal to ~3 eps, atan2/sqrt/
+    // sin/cos add 1 ulp each and the rebuild ~6 eps; a well-conditioned extraction stays
+    // below 8 eps at every theta.
+    const Mat3<S> g = rng.rotation<S>();
+    INFO("R = ", str(g));
+    const Vec3<S> c = contour::xyz_angles_from_rotation(g);
+    INFO("angles(R) = ", str(c));
+    CHECK(finite(c));
+    CHECK(max_abs_diff(contour::rotation_from_xyz_angles(c), g) <= S(32) * eps<S>);
+    CHECK(std::abs(c.x()) <= spi);
+    CHECK(std::abs(c.y()) <= spi / S(2));
+    CHECK(std::abs(c.z()) <= spi);
+  }
+}
+
+TEST_CASE_TEMPLATE("xyz_angles_from_rotation: exactly at the gimbal lock", S, float, double) {
+  // theta = +pi/2 (st = 1, ct = 0), d = psi - phi:
+  //   R = [0 -sin d  cos d; 0 cos d  sin d; -1 0 0].
+  // theta = -pi/2 (st = -1, ct = 0), s = psi + phi:
+  //   R = [0 -sin s -cos s; 0 cos s -sin s;  1 0 0].
+  // Documented result at the lock: phi = 0, theta = +-pi/2, psi = d resp. s.
+  // Tolerances: the matrix entries are the rounded sin/cos of d (1 ulp); atan2 adds 1 ulp
+  // of the result (|psi| <= pi: 2 eps); the rebuild at theta = S(pi/2), whose cosine is
+  // not exactly 0 (6e-17 in double, -4.4e-8 = 0.37 eps in float), adds ~2 eps: 8 eps.
+  for (double d : {0.0, 0.7, -2.9, pi, -pi / 2}) {
+    CAPTURE(d);
+    const double c = std::cos(d), s = std::sin(d);
+    const Mat3<S> up = mat<S>(0, -s, c, 0, c, s, -1, 0, 0);
+    const Vec3<S> a_up = contour::xyz_angles_from_rotation(up);
+    INFO("angles(+lock) = ", str(a_up));
+    REQUIRE(finite(a_up));
+    CHECK(a_up.x() == S(0));
+    CHECK(std::abs(a_up.y() - S(pi / 2)) <= S(2) * eps<S>);
+    CHECK(std::abs(wrap_angle(a_up.z() - S(d))) <= S(8) * eps<S>);
+    CHECK(max_abs_diff(contour::rotation_from_xyz_angles(a_up), up) <= S(8) * eps<S>);
+
+    const Mat3<S> down = mat<S>(0, -s, -c, 0, c, -s, 1, 0, 0);
+    const Vec3<S> a_down = contour::xyz_angles_from_rotation(down);
+    INFO("angles(-lock) = ", str(a_down));
+    REQUIRE(finite(a_down));
+    CHECK(a_down.x() == S(0));
+    CHECK(std::abs(a_down.y() + S(pi / 2)) <= S(2) * eps<S>);
+    CHECK(std::abs(wrap_angle(a_down.z() - S(d))) <= S(8) * eps<S>);
+    CHECK(max_abs_diff(contour::rotation_from_xyz_angles(a_down), down) <= S(8) * eps<S>);
+  }
+}
+
+TEST_CASE_TEMPLATE("xyz_angles_from_rotation: near the gimbal lock", S, float, double) {
+  // theta = +-(pi/2 - delta), delta from 1e-7 to 1e-3 (the listed decades) and
+  // log-uniform random delta in [1e-9, 1e-2]; phi, psi random.
+  // Two inputs per case:
+  //  * structured: R = rotation_from_xyz_angles(angles), whose entries carry their own
+  //    relative precision;
+  //  * general: the same rotation passed through a random rotation and back,
+  //    G = Q (Q^T R), orthonormal to roundoff only, like any R out of forward kinematics.
+  // Both must come back finite, with theta in [-pi/2, pi/2], and rebuild their input to
+  // 40 eps: the documented lock branch (|cos theta| < 16 eps, phi set to 0) rebuilds
+  // R(2,1) = cos(theta) sin(phi) as 0 and R(2,2) = cos(theta) cos(phi) as cos(theta),
+  // errors up to 16 eps and 2 * 16 eps; plus ~8 eps of rounding in extraction and
+  // rebuild (see the random round trip, where a correct extraction stays below 8 eps).
+  contour::test::Rng rng(104);
+  const int n = contour::test::cases(400);
+  CONTOUR_RANDOM_INFO(rng, n);
+  std::vector<double> deltas{1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3};
+  for (int k = 0; k < n; ++k) deltas.push_back(rng.log_uniform(1e-9, 1e-2));
+  const S tol = S(40) * eps<S>;
+  S worst_structured = S(0), worst_general = S(0);
+  for (double delta : deltas) {
+    for (double sign : {1.0, -1.0}) {
+      const Vec3<S> a(rng.uniform<S>(-pi, pi), S(sign * (pi / 2 - delta)), rng.uniform<S>(-pi, pi));
+      const Mat3<S> q = rng.rotation<S>();
+      const Mat3<S> r = contour::rotation_from_xyz_angles(a);
+      const Mat3<S> g = q * (q.transpose() * r).eval();
+      CAPTURE(delta);
+      INFO("angles = ", str(a));
+      INFO("general R = ", str(g));
+      const Vec3<S> b = contour::xyz_angles_from_rotation(r);
+      const Vec3<S> c = contour::xyz_angles_from_rotation(g);
+      INFO("angles(structured) = ", str(b), "  angles(general) = ", str(c));
+      REQUIRE(finite(b));
+      REQUIRE(finite(c));
+      CHECK(std::abs(b.y()) <= contour::pi_v<S> / S(2));
+      CHECK(std::abs(c.y()) <= contour::pi_v<S> / S(2));
+      const S es = max_abs_diff(contour::rotation_from_xyz_angles(b), r);
+      const S eg = max_abs_diff(contour::rotation_from_xyz_angles(c), g);
+      CHECK(es <= tol);
+      CHECK(eg <= tol);
+      worst_structured = std::max(worst_structured, es);
+      worst_general = std::max(worst_general, eg);
+    }
+  }
+  MESSAGE("near-lock rebuild error (eps units): structured ", worst_structured / eps<S>,
+          ", general ", worst_general / eps<S>);
+}
+
+// ---------------------------------------------------------------------------------
+// Quaternions
+// ---------------------------------------------------------------------------------
+
+TEST_CASE_TEMPLATE("quaternion_from_rotation: hand values", S, float, double) {
+  // q = (cos(a/2), sin(a/2) n). Tolerance 4 eps: entries of R are 1-ulp sin/cos values;
+  // Eigen's conversion takes one sqrt and one division, then normalize.
+  const S tol = S(4) * eps<S>;
+  const double r2 = std::sqrt(0.5);
+  const Quat<S> qz = contour::quaternion_from_rotation(contour::rotation_z(S(pi / 2)));
+  CHECK(std::abs(qz.w() - S(r2)) <= tol);  // cos(pi/4)
+  CHECK(std::abs(qz.x()) <= tol);
+  CHECK(std::abs(qz.y()) <= tol);
+  CHECK(std::abs(qz.z() - S(r2)) <= tol);  // sin(pi/4)
+
+  const Quat<S> qx = contour::quaternion_from_rotation(contour::rotation_x(S(pi / 3)));
+  CHECK(std::abs(qx.w() - S(std::sqrt(3.0) / 2)) <= tol);  // cos(pi/6)
+  CHECK(std::abs(qx.x() - S(0.5)) <= tol);                  // sin(pi/6)
+  CHECK(std::abs(qx.y()) <= tol);
+  CHECK(std::abs(qx.z()) <= tol);
+
+  // A half turn about y: w = cos(pi/2) = 0, vector +-y; the canonical sign keeps w >= 0.
+  const Quat<S> qy = contour::quaternion_from_rotation(mat<S>(-1, 0, 0, 0, 1, 0, 0, 0, -1));
+  CHECK(qy.w() >= S(0));
+  CHECK(std::abs(qy.w()) <= tol);
+  CHECK(std::abs(std::abs(qy.y()) - S(1)) <= tol);
+
+  // A rotation with w < 0 in its AngleAxis form (angle 3 pi/2 about z) comes back with
+  // w >= 0, i.e. as the rotation by -pi/2: (cos(pi/4), 0, 0, -sin(pi/4)).
+  const Quat<S> qn = contour::quaternion_from_rotation(contour::rotation_z(S(3 * pi / 2)));
+  CHECK(std::abs(qn.w() - S(r2)) <= tol);
+  CHECK(std::abs(qn.z() + S(r2)) <= tol);
+}
+
+TEST_CASE_TEMPLATE("quaternion_from_rotation: random rotations, w >= 0, unit", S, float, double) {
+  contour::test::Rng rng(105);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // Tolerance 8 eps on coefficients: R from Eigen's quaternion (~3 eps per entry), then
+  // the conversion back (sqrt, division: ~3 eps). Unit norm: 4 eps after normalize.
+  for (int k = 0; k < n; ++k) {
+    Quat<S> ref = rng.quaternion<S>();
+    // Near the half turn too: every 8th case has angle pi - 10^-u.
+    if (k % 8 == 0) {
+      const S angle = S(pi - rng.log_uniform(1e-9, 1e-2));
+      ref = angle_axis_quat<S>(angle, rng.unit_vector<S>());
+    }
+    INFO("reference ", str(ref));
+    const Mat3<S> r = ref.toRotationMatrix();
+    const Quat<S> q = contour::quaternion_from_rotation(r);
+    INFO("returned ", str(q));
+    CHECK(q.w() >= S(0));
+    CHECK(std::abs(q.norm() - S(1)) <= S(4) * eps<S>);
+    CHECK(quat_diff_up_to_sign(q, ref) <= S(8) * eps<S>);
+  }
+}
+
+TEST_CASE_TEMPLATE("is_unit and unit_quaternion_tolerance", S, float, double) {
+  // The documented purpose of the tolerance: a unit quaternion printed with 10 (double)
+  // or 7 (float) significant digits and read back is still accepted, while a quaternion
+  // scaled by 1 + 10 tol is rejected.
+  // Printing error per coefficient <= 0.5e-9 (double) / 0.5e-6 (float) relative; the norm
+  // moves by at most sum |q_i| * that <= 2 * 0.5e-9 = 1e-9 resp. 1e-6 < 1e-5.
+  const S tol = contour::unit_quaternion_tolerance<S>();
+  const bool is_double = std::numeric_limits<S>::digits > 30;
+  contour::test::Rng rng(106);
+  const int n = contour::test::cases(500);
+  CONTOUR_RANDOM_INFO(rng, n);
+  for (int k = 0; k < n; ++k) {
+    const Quat<S> q = rng.quaternion<S>();
+    Quat<S> printed;
+    for (int i = 0; i < 4; ++i) {
+      char text[64];
+      std::snprintf(text, sizeof text, is_double ? "%.9e" : "%.6e", static_cast<double>(q.coeffs()[i]));
+      printed.coeffs()[i] = static_cast<S>(std::strtod(text, nullptr));
+    }
+    INFO("printed ", str(printed));
+    CHECK(contour::is_unit(printed, tol));
+    Quat<S> scaled = q;
+    scaled.coeffs() *= S(1) + S(10) * tol;
+    CHECK_FALSE(contour::is_unit(scaled, tol));
+    scaled.coeffs() = q.coeffs() * (S(1) - S(10) * tol);
+    CHECK_FALSE(contour::is_unit(scaled, tol));
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// SO(3) exponential and logarithm
+// ---------------------------------------------------------------------------------
+
+namespace {
+// Angles at which exp/log are probed: zero, tiny (series branch), around the series
+// threshold sqrt(eps) of each precision, moderate, and close to and at pi.
+template <typename S>
+std::vector<double> probe_angles() {
+  const double se = std::sqrt(static_cast<double>(eps<S>));
+  return {0.0,  1e-12, 1e-8, 0.5 * se, se, 2.0 * se, 1e-3, 0.1,          0.5,         1.0,
+          2.0,  3.0,   3.1,  pi - 1e-3, pi - 1e-6, pi - 1e-9, pi};
+}
+}  // namespace
+
+TEST_CASE_TEMPLATE("so3_exp against Eigen::AngleAxis", S, float, double) {
+  contour::test::Rng rng(107);
+  const int axes = contour::test::cases(40);
+  CONTOUR_RANDOM_INFO(rng, axes);
+  // Tolerance 8 eps: w = angle * axis is rounded (so |w| differs from angle by ~1 eps
+  // relative, moving R by <= eps * angle <= 4 eps), plus the roundings of Rodrigues'
+  // formula and of Eigen's reference (~2 eps each).
+  const S tol = S(8) * eps<S>;
+  CHECK(contour::so3_exp(Vec3<S>::Zero().eval()) == Mat3<S>::Identity());
+  // Hand value: a rotation vector along z is rotation_z.
+  CHECK(max_abs_diff(contour::so3_exp(Vec3<S>(S(0), S(0), S(0.8))), contour::rotation_z(S(0.8))) <= tol);
+  CHECK(max_abs_diff(contour::so3_exp(Vec3<S>(S(-2), S(0), S(0))), contour::rotation_x(S(-2))) <= tol);
+  for (int k = 0; k < axes; ++k) {
+    const Vec3<S> axis = rng.unit_vector<S>();
+    for (double angle : probe_angles<S>()) {
+      const Vec3<S> w = (S(angle) * axis).eval();
+      INFO("w = ", str(w));
+      const Mat3<S> r = contour::so3_exp(w);
+      CHECK(max_abs_diff(r, reference_exp(w)) <= tol);
+      // Rodrigues sums a K and b K^2 whose entries reach ~pi and ~2: each entry of R is
+      // rounded at magnitude ~3 (3 eps), and R R^T doubles that: 16 eps.
+      CHECK(max_abs_diff((r * r.transpose()).eval(), Mat3<S>::Identity()) <= S(16) * eps<S>);
+    }
+    // Beyond pi the exponential still is a rotation (no principal range on this side).
+    const Vec3<S> big = (rng.uniform<S>(3.2, 12.0) * axis).eval();
+    INFO("w = ", str(big));
+    // |w| up to 12: half an ulp of the rounded angle is up to 4 eps (ulp of [8, 16) is
+    // 8 eps) and sin/cos of it 1 ulp, on top of the 8 eps above: 16 eps.
+    CHECK(max_abs_diff(contour::so3_exp(big), reference_exp(big)) <= S(16) * eps<S>);
+  }
+}
+
+TEST_CASE_TEMPLATE("so3_log: round trips near 0, moderate, near and at pi", S, float, double) {
+  contour::test::Rng rng(108);
+  const int axes = contour::test::cases(40);
+  CONTOUR_RANDOM_INFO(rng, axes);
+  // The input R is built by Eigen from (angle, axis). Expected rotation vector:
+  // angle * axis, or for an angle above pi (only float: S(pi) = pi + 8.7e-8) the same
+  // rotation by 2 pi - angle about -axis. At the half turn (within 64 eps of pi) the
+  // sign of the axis is not determined by R: either sign is accepted.
+  // Tolerance 16 eps relative to the angle (so tiny angles are checked relatively):
+  // near 0 the skew part of R carries sin(angle) n with relative precision and the
+  // quaternion path keeps it; near pi the angle comes from atan2 with ~2 eps error and
+  // the axis from the largest-diagonal branch with ~4 eps.
+  for (int k = 0; k < axes; ++k) {
+    const Vec3<S> axis = rng.unit_vector<S>();
+    for (double angle_d : probe_angles<S>()) {
+      const S angle = S(angle_d);
+      const Mat3<S> r = angle == S(0) ? Mat3<S>::Identity() : angle_axis_matrix<S>(angle, axis);
+      INFO("angle = ", angle, ", axis = ", str(axis));
+      const Vec3<S> v = contour::so3_log(r);
+      INFO("log = ", str(v));
+      REQUIRE(finite(v));
+      CHECK(v.norm() <= contour::pi_v<S> * (S(1) + S(2) * eps<S>));
+      const double a = static_cast<double>(angle);
+      const double principal = a > pi ? 2 * pi - a : a;
+      const Vec3<S> expected = (S(a > pi ? -principal : principal) * axis).eval();
+      const S tol = S(16) * eps<S> * std::max(S(principal), std::numeric_limits<S>::min());
+      const S err = max_abs_diff(v, expected);
+      if (pi - principal <= 64 * static_cast<double>(eps<S>)) {
+        CHECK(std::min(err, max_abs_diff(v, (-expected).eval())) <= tol);
+      } else {
+        CHECK(err <= tol);
+      }
+      if (angle == S(0)) CHECK(v == Vec3<S>::Zero());
+      // And back to the same R (Eigen reference exponential), 16 eps.
+      CHECK(max_abs_diff(reference_exp(v), r) <= S(16) * eps<S>);
+    }
+  }
+}
+
+TEST_CASE_TEMPLATE("so3_log: random rotations round trip through so3_exp", S, float, double) {
+  contour::test::Rng rng(109);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // exp(log(R)) = R for Haar-random R: log ~4 eps in the rotation vector, exp ~4 eps,
+  // R's own non-orthonormality ~3 eps: 16 eps.
+  for (int k = 0; k < n; ++k) {
+    const Mat3<S> r = rng.rotation<S>();
+    INFO("R = ", str(r));
+    const Vec3<S> v = contour::so3_log(r);
+    CHECK(v.norm() <= contour::pi_v<S> * (S(1) + S(2) * eps<S>));
+    CHECK(max_abs_diff(contour::so3_exp(v), r) <= S(16) * eps<S>);
+  }
+}
+
+TEST_CASE_TEMPLATE("quaternion_exp and quaternion_log", S, float, double) {
+  contour::test::Rng rng(110);
+  const int axes = contour::test::cases(40);
+  CONTOUR_RANDOM_INFO(rng, axes);
+  // Reference for exp(v): Eigen's AngleAxis quaternion (cos(a/2), sin(a/2) n).
+  // w: 4 eps absolute; the vector part relative to its size (8 eps: norm, sin, division
+  // and product on each side, ~1 ulp each), so the series
+  // branch below sqrt(eps) (sin(a/2)/a = 1/2 - a^2/48) is checked at full precision.
+  // log(exp(v)) = v: 16 eps relative, as for so3_log.
+  for (int k = 0; k < axes; ++k) {
+    const Vec3<S> axis = rng.unit_vector<S>();
+    for (double angle_d : probe_angles<S>()) {
+      if (angle_d >= pi - 1e-9) continue;  // at pi the sign of log is free; covered by so3_log
+      const S angle = S(angle_d);
+      const Vec3<S> v = (angle * axis).eval();
+      INFO("v = ", str(v));
+      const Quat<S> q = contour::quaternion_exp(v);
+      INFO("exp(v) = ", str(q));
+      const Quat<S> ref = angle == S(0) ? Quat<S>::Identity() : angle_axis_quat<S>(v.norm(), (v / v.norm()).eval());
+      CHECK(std::abs(q.w() - ref.w()) <= S(4) * eps<S>);
+      CHECK(max_abs_diff(q.vec(), ref.vec()) <= S(8) * eps<S> * std::max(ref.vec().norm(), std::numeric_limits<S>::min()));
+      CHECK(std::abs(q.norm() - S(1)) <= S(4) * eps<S>);
+      const Vec3<S> back = contour::quaternion_log(q);
+      CHECK(max_abs_diff(back, v) <= S(16) * eps<S> * std::max(angle, std::numeric_limits<S>::min()));
+    }
+  }
+
+  // log of a random unit quaternion: the same for q and -q (exactly: the code negates),
+  // angle in [0, pi], and exp(log q) is q with w >= 0. Reference log in double/long
+  // double: 2 atan2(|vec|, |w|) * vec/|vec| * sign(w).
+  const int n = contour::test::cases(2000);
+  for (int k = 0; k < n; ++k) {
+    Quat<S> q = rng.quaternion<S>();
+    // Every 4th case with a tiny vector part around the series threshold of the log.
+    if (k % 4 == 0) {
+      const S small = rng.log_uniform<S>(0.1 * std::sqrt(static_cast<double>(eps<S>)),
+                                         10 * std::sqrt(static_cast<double>(eps<S>)));
+      const Vec3<S> dir = rng.unit_vector<S>();
+      q = Quat<S>(std::sqrt(S(1) - small * small), small * dir.x(), small * dir.y(), small * dir.z());
+    }
+    INFO("q = ", str(q));
+    const Vec3<S> v = contour::quaternion_log(q);
+    Quat<S> minus_q = q;
+    minus_q.coeffs() = -q.coeffs();
+    CHECK(contour::quaternion_log(minus_q) == v);
+    using Wide = long double;
+    const Wide n_vec = std::sqrt(Wide(q.x()) * Wide(q.x()) + Wide(q.y()) * Wide(q.y()) + Wide(q.z()) * Wide(q.z()));
+    const Wide w = q.w() < S(0) ? -Wide(q.w()) : Wide(q.w());
+    const Wide sgn = q.w() < S(0) ? Wide(-1) : Wide(1);
+    const Wide k_ref = n_vec > 0 ? Wide(2) * std::atan2(n_vec, w) / n_vec : Wide(2);
+    const Vec3<S> ref(S(sgn * k_ref * Wide(q.x())), S(sgn * k_ref * Wide(q.y())), S(sgn * k_ref * Wide(q.z())));
+    // 8 eps relative: q's norm is 1 +- 1 eps, atan2 and division 1 ulp each.
+    CHECK(max_abs_diff(v, ref) <= S(8) * eps<S> * std::max(ref.norm(), std::numeric_limits<S>::min()));
+    const Quat<S> e = contour::quaternion_exp(v);
+    Quat<S> canonical = q;
+    if (canonical.w() < S(0)) canonical.coeffs() = -canonical.coeffs();
+    CHECK(max_abs_diff(e.coeffs(), canonical.coeffs()) <= S(8) * eps<S>);
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// Slerp, paper eq. (11)
+// ---------------------------------------------------------------------------------
+
+TEST_CASE_TEMPLATE("slerp: endpoints", S, float, double) {
+  contour::test::Rng rng(111);
+  const int n = contour::test::cases(1000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  for (int k = 0; k < n; ++k) {
+    const Quat<S> q1 = rng.quaternion<S>();
+    const Quat<S> q2 = rng.quaternion<S>();
+    INFO("q1 = ", str(q1), "  q2 = ", str(q2));
+    // dt = 0: exp(0) is exactly (1, 0, 0, 0) and (1,0,0,0) * q1 = q1 exactly; only the
+    // final normalization of an already unit q1 remains: 1 ulp per coefficient, 2 eps.
+    const Quat<S> a = contour::slerp(q1, q2, S(0));
+    CHECK(max_abs_diff(a.coeffs(), q1.coeffs()) <= S(2) * eps<S>);
+    // dt = 1: exp(log(q2 q1*)) q1 = +-q2 up to a log, an exp and two products: 16 eps.
+    const Quat<S> b = contour::slerp(q1, q2, S(1));
+    CHECK(quat_diff_up_to_sign(b, q2) <= S(16) * eps<S>);
+    CHECK(std::abs(b.norm() - S(1)) <= S(2) * eps<S>);
+  }
+}
+
+TEST_CASE_TEMPLATE("slerp: rotations about one fixed axis interpolate the angle", S, float, double) {
+  // Hand value: from the identity to Rz(pi/2), the midpoint is Rz(pi/4):
+  // q = (cos(pi/8), 0, 0, sin(pi/8)) = (sqrt(2 + sqrt 2)/2, 0, 0, sqrt(2 - sqrt 2)/2).
+  const S tol = S(16) * eps<S>;  // a log, an exp and two quaternion products
+  {
+    const Quat<S> q1 = Quat<S>::Identity();
+    const Quat<S> q2(S(std::sqrt(0.5)), S(0), S(0), S(std::sqrt(0.5)));
+    const Quat<S> mid = contour::slerp(q1, q2, S(0.5));
+    CHECK(std::abs(mid.w() - S(std::sqrt(2 + std::sqrt(2.0)) / 2)) <= tol);
+    CHECK(std::abs(mid.x()) <= tol);
+    CHECK(std::abs(mid.y()) <= tol);
+    CHECK(std::abs(mid.z() - S(std::sqrt(2 - std::sqrt(2.0)) / 2)) <= tol);
+  }
+  contour::test::Rng rng(112);
+  const int n = contour::test::cases(500);
+  CONTOUR_RANDOM_INFO(rng, n);
+  for (int k = 0; k < n; ++k) {
+    // q(t) about a fixed axis n from angle a to angle b (|b - a| < pi, the short way) is
+    // the rotation by a + t (b - a) about n, for interpolation and extrapolation.
+    const Vec3<S> axis = rng.unit_vector<S>();
+    // a and b as rounded to S, so the reference uses the same end angles.
+    const double a = static_cast<double>(rng.uniform<S>(-pi, pi));
+    const double b = static_cast<double>(S(a + rng.uniform(-3.0, 3.0)));
+    const Quat<S> q1 = angle_axis_quat<S>(S(a), axis);
+    const Quat<S> q2 = angle_axis_quat<S>(S(b), axis);
+    INFO("axis = ", str(axis), " a = ", a, " b = ", b);
+    for (double t : {0.5, 0.1, 0.25, 0.75, 0.9, -0.5, 1.5}) {
+      CAPTURE(t);
+      const Quat<S> q = contour::slerp(q1, q2, S(t));
+      const Quat<S> expected = angle_axis_quat<S>(S(a + t * (b - a)), axis);
+      // The reference angle is rounded once more than the slerp's input angles; the
+      // extrapolated ones (|t| up to 1.5) scale the errors by < 2: 32 eps.
+      CHECK(quat_diff_up_to_sign(q, expected) <= S(32) * eps<S>);
+    }
+  }
+}
+
+TEST_CASE_TEMPLATE("slerp: constant angular velocity", S, float, double) {
+  // Samples at equal steps of dt are separated by the same rotation exp(w / N) in the
+  // base frame, w = log(q2 q1*): equal angle and equal axis between equal steps, with
+  // total angle = the angle between q1 and q2 (the shorter one, <= pi).
+  contour::test::Rng rng(113);
+  const int n = contour::test::cases(300);
+  CONTOUR_RANDOM_INFO(rng, n);
+  constexpr int steps = 16;
+  // Each sample carries ~16 eps; the relative rotation of two samples ~32 eps; 64 eps.
+  const S tol = S(64) * eps<S>;
+  for (int k = 0; k < n; ++k) {
+    const Quat<S> q1 = rng.quaternion<S>();
+    const Quat<S> q2 = rng.quaternion<S>();
+    INFO("q1 = ", str(q1), "  q2 = ", str(q2));
+    const S total = angle_between(q2, q1);
+    std::array<Quat<S>, steps + 1> samples;
+    for (int i = 0; i <= steps; ++i) samples[static_cast<std::size_t>(i)] = contour::slerp(q1, q2, S(i) / S(steps));
+    const Quat<S> first_step = samples[1] * samples[0].conjugate();
+    for (int i = 0; i < steps; ++i) {
+      CAPTURE(i);
+      const Quat<S>& a = samples[static_cast<std::size_t>(i)];
+      const Quat<S>& b = samples[static_cast<std::size_t>(i + 1)];
+      CHECK(std::abs(angle_between(b, a) - total / S(steps)) <= tol);
+      CHECK(quat_diff_up_to_sign(Quat<S>(b * a.conjugate()), first_step) <= tol);
+      // Angle travelled from q1 grows linearly: (i + 1)/N of the total.
+      CHECK(std::abs(angle_between(b, q1) - total * S(i + 1) / S(steps)) <= tol);
+    }
+  }
+}
+
+TEST_CASE_TEMPLATE("slerp: takes the shorter way when q1 . q2 < 0", S, float, double) {
+  // Hand case: q1 = identity, q2 = -(cos(pi/4), 0, 0, sin(pi/4)), i.e. Rz(pi/2) with a
+  // negative dot. The short path's midpoint is Rz(pi/4); the long one would be the
+  // rotation by pi/4 - pi = -3pi/4 about z.
+  const S tol = S(16) * eps<S>;
+  {
+    const Quat<S> q1 = Quat<S>::Identity();
+    const Quat<S> q2(S(-std::sqrt(0.5)), S(0), S(0), S(-std::sqrt(0.5)));
+    const Mat3<S> mid = contour::slerp(q1, q2, S(0.5)).toRotationMatrix();
+    const double c = std::sqrt(0.5);
+    CHECK(max_abs_diff(mid, mat<S>(c, -c, 0, c, c, 0, 0, 0, 1)) <= tol);
+  }
+  contour::test::Rng rng(114);
+  const int n = contour::test::cases(1000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  for (int k = 0; k < n; ++k) {
+    const Quat<S> q1 = rng.quaternion<S>();
+    Quat<S> q2 = rng.quaternion<S>();
+    if (q1.dot(q2) > S(0)) q2.coeffs() = -q2.coeffs();
+    INFO("q1 = ", str(q1), "  q2 = ", str(q2));
+    Quat<S> q2_pos = q2;
+    q2_pos.coeffs() = -q2.coeffs();
+    const S total = angle_between(q2, q1);  // in [0, pi]
+    for (double t : {0.25, 0.5, 0.75}) {
+      CAPTURE(t);
+      const Quat<S> q = contour::slerp(q1, q2, S(t));
+      // The same rotation as with the sign-flipped q2 (positive dot) ...
+      CHECK(quat_diff_up_to_sign(q, contour::slerp(q1, q2_pos, S(t))) <= tol);
+      // ... t of the short angle from q1 and 1 - t of it from q2 (sum = total <= pi).
+      CHECK(std::abs(angle_between(q, q1) - S(t) * total) <= S(32) * eps<S>);
+      CHECK(std::abs(angle_between(q, q2) - S(1 - t) * total) <= S(32) * eps<S>);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// Orientation error, paper eq. (4)
+// ---------------------------------------------------------------------------------
+
+TEST_CASE_TEMPLATE("orientation_error: composition property", S, float, double) {
+  // Hand value: about one axis the error is the difference of the angles.
+  CHECK(max_abs_diff(contour::orientation_error(contour::rotation_z(S(0.9)), contour::rotation_z(S(0.2))),
+                     contour::rotation_z(S(0.7))) <= S(8) * eps<S>);
+  contour::test::Rng rng(115);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // Two 3x3 products of orthonormal matrices: <= 3 eps each, plus the inputs'
+  // non-orthonormality ~3 eps: 16 eps.
+  for (int k = 0; k < n; ++k) {
+    const Mat3<S> r = rng.rotation<S>();
+    const Mat3<S> re = rng.rotation<S>();
+    INFO("R = ", str(r), "  R_e = ", str(re));
+    const Mat3<S> actual = re * r;
+    CHECK(max_abs_diff(contour::orientation_error(actual, r), re) <= S(16) * eps<S>);
+    CHECK(max_abs_diff(contour::orientation_error(r, r), Mat3<S>::Identity()) <= S(8) * eps<S>);
+  }
+}

@@ -1,0 +1,47 @@
+# Cortex-M4F (STM32F405 class): arm-none-eabi-gcc, single-precision FPU, hard float ABI.
+# Used by the cortex-m4f preset, which builds port/ (startup, linker script, images).
+set(CMAKE_SYSTEM_NAME Generic)
+set(CMAKE_SYSTEM_PROCESSOR cortex-m4)
+
+set(CMAKE_C_COMPILER arm-none-eabi-gcc)
+set(CMAKE_CXX_COMPILER arm-none-eabi-g++)
+set(CMAKE_ASM_COMPILER arm-none-eabi-gcc)
+set(CMAKE_OBJCOPY arm-none-eabi-objcopy CACHE FILEPATH "")
+set(CMAKE_SIZE arm-none-eabi-size CACHE FILEPATH "")
+# The compiler cannot link a test program without our startup code and linker script.
+set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
+
+# The CPU and ABI go in every compile and link line: libgcc, newlib and libstdc++ are
+# chosen by them (thumb/v7e-m+fp/hard), and a mismatch fails the link.
+set(CONTOUR_CPU_FLAGS "-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16")
+# -fno-threadsafe-statics: single core, no RTOS, so no __cxa_guard_* locking.
+# -fno-use-cxa-atexit: static destructors go through atexit(), which the port
+#   defines as a no-op (an image ends through semihosting, never by returning).
+# -fstack-usage: a .su file beside each object gives the stack use of each function.
+set(CMAKE_CXX_FLAGS_INIT
+  "${CONTOUR_CPU_FLAGS} -fno-exceptions -fno-rtti -fno-threadsafe-statics -fno-use-cxa-atexit -ffunction-sections -fdata-sections -fstack-usage")
+set(CMAKE_C_FLAGS_INIT "${CONTOUR_CPU_FLAGS} -ffunction-sections -fdata-sections")
+set(CMAKE_ASM_FLAGS_INIT "${CONTOUR_CPU_FLAGS}")
+# -O2 rather than CMake's -O3 for Release: -O3's unrolling grows flash without a
+# measured gain on an in-order core with no cache. A cache entry, because CMake
+# appends its own -O3 to any *_FLAGS_RELEASE_INIT.
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING "Flags of Release builds")
+set(CMAKE_C_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING "Flags of Release builds")
+# -nostartfiles: the port brings its own reset handler and C++ start-up (no crt0).
+# nano.specs: newlib-nano and libstdc++_nano (whose internal "throws" call abort()).
+# No nosys.specs and no rdimon.specs on purpose: a call that needs a system call
+# (printf, fopen, ...) stays an undefined reference and fails the link. The port adds
+# the linker script, a map per image and the heap/exception audit
+# (port/cmake/contour_firmware.cmake).
+set(CMAKE_EXE_LINKER_FLAGS_INIT "${CONTOUR_CPU_FLAGS} -nostartfiles --specs=nano.specs -Wl,--gc-sections")
+
+# Eigen is a header-only host package; find it in the host's prefix.
+set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
+set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
+set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
+set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
+# How to run an image of this build (e.g. add_test in a cross project). Semihosting
+# output arrives on QEMU's stderr; the image's exit code becomes QEMU's.
+set(CMAKE_CROSSCOMPILING_EMULATOR
+  qemu-system-arm;-M;netduinoplus2;-nographic;-monitor;none;-serial;none;-semihosting-config;enable=on,target=native;-kernel
+  CACHE STRING "")
