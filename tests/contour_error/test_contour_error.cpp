@@ -205,3 +205,139 @@ TEST_CASE_TEMPLATE("Newton CEE equals the brute-force global closest point, offs
     CHECK(worst_line_extreme > 100 * worst);
   }
 }
+
+namespace {
+
+// A straight reference along x at 0.1 m/s whose orientation turns about z at 0.5 rad/s,
+// sampled at 1 kHz for 1 s: at time t, r_p = (0.4 + 0.1 t, 0, 0.3), R_o = Rz(0.5 t).
+template <typename S>
+SampledReference<S, 1001>& line_reference() {
+  static SampledReference<S, 1001> ref;
+  REQUIRE(ref.reset(S(0), S(1e-3)).ok());
+  for (int k = 0; k <= 1000; ++k) {
+    const double t = 1e-3 * k;
+    const Quat<S> q(Eigen::AngleAxis<S>(S(0.5 * t), Vec3<S>::UnitZ()));
+    REQUIRE(ref.push_back(V3(0.4 + 0.1 * t, 0.0, 0.3), Vec3<S>(S(0.1), S(0), S(0)), q).ok());
+  }
+  REQUIRE(ref.finalize().ok());
+  return ref;
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("synchronized orientation error uses the reference orientation at t*", S, double, float) {
+  // Hand-built: the TCP lags the reference by 12.5 ms along the line and sits 0.4 mm off
+  // it, so t* = t_j - 0.0125 exactly; its orientation is R_o(t*) turned by a known
+  // 2 mrad about x. Then eps_p = (0, 0, -0.4 mm), the synchronized error rotation is
+  // R_o(t*) Theta^T = Rx(-2 mrad) and its XYZ angles (-2 mrad, 0, 0). The tracking
+  // error instead compares with R_o(t_j), 6.25 mrad further about z.
+  auto& ref = line_reference<S>();
+  const int j = 500;  // t_j = 0.5 s
+  const double t_star = 0.5 - 0.0125;
+  const Vec3<S> p(S(0.4 + 0.1 * t_star), S(0), S(0.3 + 4e-4));
+  const Mat3<S> r_star = rotation_z(S(0.5 * t_star));
+  const Mat3<S> theta = rotation_x(S(2e-3)) * r_star;
+  ContourError<S> e, tracking;
+  REQUIRE(newton_contour_error<S>(ref, j, p, theta, NewtonCeeOptions<S>{}, e).ok());
+  REQUIRE(tracking_error<S>(ref, j, p, theta, tracking).ok());
+  // double: roundoff of a 1 kHz line; float: positions of 0.45 m (ulp 3e-8) and
+  // quaternions near 1 (ulp 6e-8), slerp through log/exp.
+  const double tol_t = sizeof(S) == 8 ? 1e-12 : 2e-6;
+  const double tol_p = sizeof(S) == 8 ? 1e-12 : 1e-7;
+  const double tol_a = sizeof(S) == 8 ? 1e-12 : 2e-6;
+  CHECK(std::abs(double(ref.time(e.t_star)) - t_star) <= tol_t);
+  CHECK(std::abs(double(e.position.x())) <= tol_p);
+  CHECK(std::abs(double(e.position.y())) <= tol_p);
+  CHECK(std::abs(double(e.position.z()) + 4e-4) <= tol_p);
+  CHECK(std::abs(double(e.angles.x()) + 2e-3) <= tol_a);
+  CHECK(std::abs(double(e.angles.y())) <= tol_a);
+  CHECK(std::abs(double(e.angles.z())) <= tol_a);
+  CHECK((e.rotation - rotation_x(S(-2e-3))).cwiseAbs().maxCoeff() <= S(tol_a));
+  // Tracking: eps = r_p(t_j) - p = (1.25 mm, 0, -0.4 mm); rotation Rz(6.25 mrad) Rx(-2 mrad).
+  CHECK(std::abs(double(tracking.position.x()) - 1.25e-3) <= tol_p);
+  CHECK((tracking.rotation - rotation_z(S(6.25e-3)) * rotation_x(S(-2e-3))).cwiseAbs().maxCoeff() <= S(tol_a));
+}
+
+TEST_CASE_TEMPLATE("line approximation: exact on a line, tangent from r_p'' at a cusp", S, double, float) {
+  auto& ref = line_reference<S>();
+  ContourError<S> e;
+  // On a straight reference the normal part of the tracking error is the contouring error.
+  const Vec3<S> p(S(0.45 + 3e-3), S(2e-4), S(0.3 - 1e-4));
+  REQUIRE(line_contour_error<S>(ref, 500, p, Mat3<S>::Identity(), e).ok());
+  const double tol = sizeof(S) == 8 ? 1e-12 : 1e-7;
+  CHECK(std::abs(double(e.position.x())) <= tol);
+  CHECK(std::abs(double(e.position.y()) + 2e-4) <= tol);
+  CHECK(std::abs(double(e.position.z()) - 1e-4) <= tol);
+
+  // A cusp: r_p(t) = (t^2, 0, 0) - its velocity vanishes at t = 0, where the limit
+  // tangent is r_p'' = (2, 0, 0). A point at (0.001, 0.002, 0) then has line error
+  // (0, -0.002, 0) at the cusp sample.
+  static SampledReference<S, 21> cusp;
+  REQUIRE(cusp.reset(S(-0.01), S(1e-3)).ok());
+  for (int k = 0; k <= 20; ++k) {
+    const double t = -0.01 + 1e-3 * k;
+    REQUIRE(cusp.push_back(V3(t * t, 0.0, 0.0), Vec3<S>(S(2 * t), S(0), S(0)), Quat<S>::Identity()).ok());
+  }
+  REQUIRE(cusp.finalize().ok());
+  REQUIRE(line_contour_error<S>(cusp, 10, Vec3<S>(S(1e-3), S(2e-3), S(0)), Mat3<S>::Identity(), e).ok());
+  CHECK(std::abs(double(e.position.x())) <= tol);
+  CHECK(std::abs(double(e.position.y()) + 2e-3) <= tol);
+}
+
+TEST_CASE_TEMPLATE("contouring error estimators reject bad input without writing", S, double, float) {
+  auto& ref = line_reference<S>();
+  ContourError<S> e;
+  e.position = Vec3<S>(S(7), S(7), S(7));  // sentinel
+  const Vec3<S> good(S(0.45), S(0), S(0.3));
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S inf = std::numeric_limits<S>::infinity();
+  const NewtonCeeOptions<S> options;
+  CHECK(newton_contour_error<S>(ref, 5, Vec3<S>(nan, S(0), S(0)), Mat3<S>::Identity(), options, e) ==
+        Status(StatusCode::non_finite_input, 5));
+  CHECK(newton_contour_error<S>(ref, 6, Vec3<S>(S(0), inf, S(0)), Mat3<S>::Identity(), options, e) ==
+        Status(StatusCode::non_finite_input, 6));
+  Mat3<S> bad_rotation = Mat3<S>::Identity();
+  bad_rotation(1, 2) = nan;
+  CHECK(line_contour_error<S>(ref, 7, good, bad_rotation, e) == Status(StatusCode::non_finite_input, 7));
+  CHECK(tracking_error<S>(ref, 1001, good, Mat3<S>::Identity(), e) == Status(StatusCode::out_of_range, 1001));
+  CHECK(tracking_error<S>(ref, -1, good, Mat3<S>::Identity(), e) == Status(StatusCode::out_of_range, -1));
+  NewtonCeeOptions<S> bad = options;
+  bad.window = S(-1);
+  CHECK(newton_contour_error<S>(ref, 5, good, Mat3<S>::Identity(), bad, e).code() == StatusCode::invalid_argument);
+  bad = options;
+  bad.tolerance = nan;
+  CHECK(newton_contour_error<S>(ref, 5, good, Mat3<S>::Identity(), bad, e).code() == StatusCode::invalid_argument);
+  // A reference that was changed after finalize() must be finalized again.
+  static SampledReference<S, 4> unfinished;
+  REQUIRE(unfinished.reset(S(0), S(1)).ok());
+  REQUIRE(unfinished.push_back(V3(0, 0, 0), Vec3<S>::Zero(), Quat<S>::Identity()).ok());
+  REQUIRE(unfinished.push_back(V3(1, 0, 0), Vec3<S>::Zero(), Quat<S>::Identity()).ok());
+  CHECK(newton_contour_error<S>(unfinished, 0, good, Mat3<S>::Identity(), options, e).code() ==
+        StatusCode::invalid_argument);
+  CHECK(e.position == Vec3<S>(S(7), S(7), S(7)));
+}
+
+TEST_CASE_TEMPLATE("performance indexes of Section IV-A", S, double, float) {
+  // Three samples by hand: |eps_p| = 3e-4, 5e-4 (a 3-4-5 triangle) and 0, so
+  // rms = sqrt((9 + 25) e-8 / 3) and max = 5e-4; the angles likewise per axis.
+  IndexAccumulator<S> acc;
+  ContourError<S> e;
+  e.position = Vec3<S>(S(3e-4), S(0), S(0));
+  e.angles = Vec3<S>(S(1e-3), S(-2e-3), S(0));
+  acc.add(e);
+  e.position = Vec3<S>(S(3e-4), S(4e-4), S(0));  // |.| = 5e-4
+  e.angles = Vec3<S>(S(-1e-3), S(0), S(3e-3));
+  acc.add(e);
+  e.position = Vec3<S>::Zero();
+  e.angles = Vec3<S>::Zero();
+  acc.add(e);
+  const PerformanceIndexes<S> r = acc.result();
+  const double tol = sizeof(S) == 8 ? 1e-15 : 1e-9;
+  CHECK(r.count == 3);
+  CHECK(std::abs(double(r.eps_p_rms) - std::sqrt((9e-8 + 25e-8) / 3)) <= tol);
+  CHECK(std::abs(double(r.eps_p_max) - 5e-4) <= tol);
+  CHECK(std::abs(double(r.dphi_rms) - std::sqrt(2e-6 / 3)) <= tol);
+  CHECK(std::abs(double(r.dtheta_rms) - std::sqrt(4e-6 / 3)) <= tol);
+  CHECK(std::abs(double(r.dpsi_rms) - std::sqrt(9e-6 / 3)) <= tol);
+  CHECK(IndexAccumulator<S>{}.result().count == 0);
+}
