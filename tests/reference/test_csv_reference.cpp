@@ -134,8 +134,9 @@ TEST_CASE_TEMPLATE("CSV round trip of Case 2 at 200 Hz", S, float, double) {
       worst_v = std::max(worst_v, (ref->sample_velocity(k).template cast<double>() - exact[k].velocity).norm());
     }
   }
-  // Velocities from the spline fit: h^4 |r^(5)| / 180 with h = 5 ms, |r^(5)| <= pi^5 *
-  // 0.6 * 10 ~ 2e3 m/s^5: 7e-9 m/s; float adds position rounding 3 * 6e-8 m / h.
+  // Velocities from the spline fit: h^4 |r^(5)| / 180 with h = 5 ms and |r^(5)| = 1.2e3
+  // m/s^5 (measured in test_sampled_reference): 4.2e-9 m/s; float adds the position
+  // rounding, 3 * 6e-8 m / h = 4e-5 m/s at most.
   MESSAGE(std::string(std::is_same_v<S, double> ? "double" : "float"), ": fitted velocity error ", worst_v, " m/s");
   CHECK(worst_v <= (std::is_same_v<S, double> ? 2e-8 : 1e-4));
 }

@@ -216,7 +216,8 @@ TEST_CASE("Cases 1 and 2: r_p' and r_p'' match central differences of r_p (doubl
   // Case 1: see fd_model.
   CHECK(worst[0][0] <= fd_velocity_tolerance);
   CHECK(worst[0][1] <= fd_acceleration_tolerance);
-  // Case 2: |r^(5)|, |r^(6)| <= pi^6 * 0.6 ~ 600: 2e-15 and 7e-12, plus roundoff.
+  // Case 2: |r^(5)| = 1.2e3 (measured), |r^(6)| <= 2e4 m/s^n (pi^6 times the u-derivative
+  // bounds of eq. 30): truncation 4e-15 and 2e-10, roundoff 1e-12 and 3e-10.
   CHECK(worst[1][0] <= 1e-11);
   CHECK(worst[1][1] <= 1e-8);
 }

@@ -88,8 +88,8 @@ TEST_CASE_TEMPLATE("Interpolation of the sampled paper cases: cubic Hermite vs l
   auto ref = make_reference<S, big>();
   const Case1Ellipse<S> c1;
   const Case1Ellipse<double> exact1;
-  // Bounds, double: the Hermite error h^4 |r^(4)| / 384 with |r^(4)| ~ V^4 / rho^3 at the
-  // 0.25 mm ends (measured 2.9e-7 m at 1 kHz, 5.3e-10 m at 5 kHz over the loop);
+  // Bounds, double: the Hermite error h^4 |r^(4)| / 384 with |r^(4)| <= 1.3e8 m/s^4 at the
+  // 0.25 mm ends (measured in test_paper_cases): 3.4e-7 m at 1 kHz, 5.4e-10 m at 5 kHz;
   // float adds the rounding of positions near 0.65 m and of the sample times (~1e-7 m).
   const bool is_double = std::is_same_v<S, double>;
   for (const double rate : {1000.0, 5000.0}) {
@@ -123,8 +123,9 @@ TEST_CASE_TEMPLATE("Interpolation of the sampled paper cases: cubic Hermite vs l
     REQUIRE(contour::paper::sample_reference(Case2Astroid<S>{}, static_cast<S>(rate), *ref).ok());
     const Deviation whole = deviation(*ref, exact2, 0, ref->segments());
     MESSAGE(type_name(S{}), " Case 2 at ", rate, " Hz: cubic ", whole.cubic, " m, linear ", whole.linear, " m");
-    // |r^(4)| <= pi^4 * 0.6 ~ 60 m/s^4: h^4 * 60 / 384 = 1.6e-10 m at 1 kHz.
-    CHECK(whole.cubic <= (is_double ? (rate == 1000.0 ? 3e-10 : 1e-12) : 1e-7));
+    // |r^(4)| <= pi^4 |(1.05, 1.05, 0.64)| = 157 m/s^4 (the u-derivative bounds of eq. 30):
+    // h^4 * 157 / 384 = 4.1e-13 m at 1 kHz; at 5 kHz 6.5e-16 m, under the rounding.
+    CHECK(whole.cubic <= (is_double ? (rate == 1000.0 ? 1e-12 : 1e-14) : 1e-7));
   }
 }
 
@@ -326,12 +327,9 @@ TEST_CASE_TEMPLATE("SampledReference rejects bad input with the right code and i
   CHECK(g->canaries_intact());
 }
 
-// Stricter than reference.hpp is today (see the report of tests/reference): a failed
-// reset() should leave the samples in place, set_metric_range() should name the bad
-// end, and a finite double position whose offset overflows a float reference should be
-// rejected. may_fail until reference.hpp takes the proposed fix.
-TEST_CASE_TEMPLATE("SampledReference: failed reset / set_metric_range change nothing and name the bad element" *
-                       doctest::may_fail(),
+// A failed reset() leaves the samples in place, set_metric_range() names the bad end,
+// and a finite double position whose offset overflows a float reference is rejected.
+TEST_CASE_TEMPLATE("SampledReference: failed reset / set_metric_range change nothing and name the bad element",
                    S, float, double) {
   auto ref = make_reference<S, 8>();
   REQUIRE(ref->reset(S(0), S(1e-3)).ok());

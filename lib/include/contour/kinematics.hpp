@@ -222,7 +222,7 @@ template <typename S, int Dof>
   if (!all_finite(target.rotation, &bad)) return Status(StatusCode::non_finite_input, 3 + bad);
   if (options.max_iterations < 1 || !(options.position_tolerance > S(0)) ||
       !(options.orientation_tolerance > S(0)) || !(options.damping_bias >= S(0)) ||
-      !(options.max_step > S(0))) {
+      !(options.max_step > S(0)) || !(options.singular_threshold >= S(0))) {
     return Status(StatusCode::invalid_argument);
   }
   JointVector<S, Dof> q = seed;

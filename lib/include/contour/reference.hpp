@@ -52,9 +52,9 @@ struct ReferenceSample {
 // r_p and its first two time derivatives at one point of the reference.
 template <typename S>
 struct PathPoint {
-  Vec3<S> position;
-  Vec3<S> velocity;
-  Vec3<S> acceleration;
+  Vec3<S> position = Vec3<S>::Zero();
+  Vec3<S> velocity = Vec3<S>::Zero();
+  Vec3<S> acceleration = Vec3<S>::Zero();
 };
 
 // The polynomial form of one Hermite segment relative to its first sample:
@@ -228,13 +228,13 @@ class SampledReference : public ReferenceView<S> {
   SampledReference& operator=(const SampledReference&) = delete;
 
   // Empty the reference and set its time grid. invalid_argument unless dt > 0 and
-  // both are finite.
+  // both are finite; the reference is then left as it was.
   [[nodiscard]] Status reset(S t0, S dt) {
+    if (!std::isfinite(t0) || !std::isfinite(dt) || !(dt > S(0))) return Status(StatusCode::invalid_argument);
     this->size_ = 0;
     this->finalized_ = false;
     this->metric_begin_ = 0;
     this->metric_end_ = 0;
-    if (!std::isfinite(t0) || !std::isfinite(dt) || !(dt > S(0))) return Status(StatusCode::invalid_argument);
     this->t0_ = t0;
     this->dt_ = dt;
     return Status::success();
@@ -252,11 +252,17 @@ class SampledReference : public ReferenceView<S> {
       return Status(StatusCode::non_finite_input, k);
     }
     if (!is_unit(orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
-    if (k == 0) this->origin_ = position.template cast<S>();
-    const Vec3<P> relative = position - this->origin_.template cast<P>();
-    if (k % reference_block_size == 0) anchors_storage_[k / reference_block_size] = relative.template cast<S>();
+    // Finite in P is not enough: the stored offsets must stay finite once rounded to S.
+    const std::int32_t block = k / reference_block_size;
+    const Vec3<S> origin = k == 0 ? Vec3<S>(position.template cast<S>()) : this->origin_;
+    const Vec3<P> relative = position - origin.template cast<P>();
+    const Vec3<S> anchor = k % reference_block_size == 0 ? Vec3<S>(relative.template cast<S>()) : anchors_storage_[block];
+    const Vec3<S> local = (relative - anchor.template cast<P>()).template cast<S>();
+    if (!all_finite(origin) || !all_finite(anchor) || !all_finite(local)) return Status(StatusCode::non_finite_input, k);
+    this->origin_ = origin;
+    anchors_storage_[block] = anchor;
     ReferenceSample<S>& s = storage_[k];
-    s.local_position = (relative - anchors_storage_[k / reference_block_size].template cast<P>()).template cast<S>();
+    s.local_position = local;
     s.velocity = velocity;
     s.orientation = orientation.normalized();
     // Keep consecutive quaternions in one hemisphere so that interpolation and
@@ -319,7 +325,8 @@ class SampledReference : public ReferenceView<S> {
 
   // Mark samples [begin, end) as the scored part (the rest is lead-in / lead-out).
   [[nodiscard]] Status set_metric_range(std::int32_t begin, std::int32_t end) {
-    if (begin < 0 || end > this->size_ || begin >= end) return Status(StatusCode::out_of_range, begin);
+    if (begin < 0 || begin >= this->size_) return Status(StatusCode::out_of_range, begin);
+    if (end <= begin || end > this->size_) return Status(StatusCode::out_of_range, end);
     this->metric_begin_ = begin;
     this->metric_end_ = end;
     return Status::success();
@@ -365,7 +372,9 @@ class SampledReference : public ReferenceView<S> {
     if (k < 0 || k >= this->size_) return Status(StatusCode::out_of_range, k);
     if (!all_finite(position)) return Status(StatusCode::non_finite_input, k);
     const Vec3<P> anchor = (this->origin_ + anchors_storage_[k / reference_block_size]).template cast<P>();
-    storage_[k].local_position = (position - anchor).template cast<S>();
+    const Vec3<S> local = (position - anchor).template cast<S>();
+    if (!all_finite(local)) return Status(StatusCode::non_finite_input, k);
+    storage_[k].local_position = local;
     this->finalized_ = false;
     return Status::success();
   }
