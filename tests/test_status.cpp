@@ -20,7 +20,7 @@ using contour::Status;
 using contour::StatusCode;
 
 // Every enumerator of StatusCode, in declaration order, typed from status.hpp.
-constexpr std::array<StatusCode, 13> all_codes{
+constexpr std::array<StatusCode, 22> all_codes{
     StatusCode::ok,
     StatusCode::non_finite_input,
     StatusCode::not_unit_quaternion,
@@ -34,6 +34,15 @@ constexpr std::array<StatusCode, 13> all_codes{
     StatusCode::ik_joint_limit,
     StatusCode::ik_singular,
     StatusCode::search_not_converged,
+    StatusCode::encoder_stale,
+    StatusCode::encoder_comm_error,
+    StatusCode::encoder_fault,
+    StatusCode::drive_fault,
+    StatusCode::drive_disabled,
+    StatusCode::servo_not_ready,
+    StatusCode::pass_aborted,
+    StatusCode::learning_diverged,
+    StatusCode::learning_rejected,
 };
 
 // Compile-time behaviour: a Status is a literal type usable in constant expressions.

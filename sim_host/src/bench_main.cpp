@@ -8,6 +8,8 @@
 #include <contour/sim/bench.hpp>
 
 #include <cstdio>
+#include <filesystem>
+#include <system_error>
 #include <cstring>
 #include <random>
 #include <string>
@@ -137,6 +139,8 @@ int main(int argc, char** argv) {
   bench_contour_error<double>("double", passes, figures);
   bench_contour_error<float>("float", passes, figures);
   sim::print_figures(figures);
+  std::error_code made;
+  std::filesystem::create_directories(out_dir, made);
   const std::string path = out_dir + "/bench.json";
   if (!sim::write_json(path, figures)) {
     std::fprintf(stderr, "contour_bench: cannot write %s\n", path.c_str());

@@ -349,3 +349,57 @@ TEST_CASE_TEMPLATE("SampledReference: failed reset / set_metric_range change not
     CHECK(samples_intact(*ref, 3));
   }
 }
+
+// The search bounds finalize() builds for the contouring-error safeguard
+// (contour_error.hpp): every block's and super-block's sphere holds every point of its
+// segments, and speed_min <= |dr/dtau| and |d2r/dtau2| <= accel_max hold on them. Checked
+// on 33 points a segment of both paper cases at 1 and 5 kHz, against the polynomial the
+// search itself evaluates. A super-block sphere must also hold its blocks' spheres.
+TEST_CASE_TEMPLATE("Block and super-block bounds hold the reference's points, speeds and accelerations", S, float,
+                   double) {
+  const auto ref = std::make_unique<SampledReference<S, big>>();
+  for (int which = 0; which < 2; ++which) {
+    for (const double rate : {1000.0, 5000.0}) {
+      CAPTURE(which);
+      CAPTURE(rate);
+      REQUIRE((which == 0 ? contour::paper::sample_reference(Case1Ellipse<S>{}, static_cast<S>(rate), *ref)
+                          : contour::paper::sample_reference(Case2Astroid<S>{}, static_cast<S>(rate), *ref))
+                  .ok());
+      // Roundoff of evaluating the polynomial in S, relative to the extent and to the speeds.
+      const S slack = S(8) * std::numeric_limits<S>::epsilon();
+      double worst_sphere = -1e300, worst_speed = -1e300, worst_accel = -1e300;
+      std::int32_t convex_blocks = 0;
+      for (std::int32_t b = 0; b < ref->blocks(); ++b) {
+        const contour::BlockBound<S>& bb = ref->block_bound(b);
+        const contour::BlockBound<S>& sb = ref->super_block_bound(b / contour::reference_super_block_blocks);
+        CHECK((bb.centre - sb.centre).norm() + bb.radius <= sb.radius * (S(1) + slack) + slack);
+        CHECK(sb.speed_min <= bb.speed_min);
+        CHECK(sb.accel_max >= bb.accel_max);
+        if (bb.speed_min > S(0)) ++convex_blocks;
+        const std::int32_t first = b * contour::reference_block_size;
+        const std::int32_t last = std::min(ref->segments(), first + contour::reference_block_size);
+        for (std::int32_t k = first; k < last; ++k) {
+          const contour::HermiteSegment<S> h = ref->segment(k);
+          for (int i = 0; i <= 32; ++i) {
+            const S tau = S(i) / S(32);
+            const Vec3<S> r = h.anchor + (h.start + tau * (h.a + tau * (h.b + tau * h.c)));
+            const Vec3<S> r1 = h.a + tau * (S(2) * h.b + S(3) * tau * h.c);
+            const Vec3<S> r2 = S(2) * h.b + S(6) * tau * h.c;
+            const S scale = r.norm() + S(1e-3);
+            worst_sphere = std::max(worst_sphere, double((r - bb.centre).norm() - bb.radius) / double(scale));
+            worst_speed = std::max(worst_speed, double(bb.speed_min - r1.norm()) / double(r1.norm() + S(1e-30)));
+            worst_accel = std::max(worst_accel, double(r2.norm() - bb.accel_max) / double(bb.accel_max + S(1e-30)));
+          }
+        }
+      }
+      MESSAGE(which, " at ", rate, " Hz: ", ref->blocks(), " blocks, ", convex_blocks,
+              " with a positive speed bound; worst (|r - c| - R)/|r| = ", worst_sphere,
+              ", (speed_min - |r'|)/|r'| = ", worst_speed, ", (|r''| - accel_max)/accel_max = ", worst_accel);
+      CHECK(worst_sphere <= double(slack));
+      CHECK(worst_speed <= double(slack));
+      CHECK(worst_accel <= double(slack));
+      // The bounds are not vacuous: away from the astroid's cusps nearly every block has a speed bound.
+      CHECK(convex_blocks >= ref->blocks() * 9 / 10);
+    }
+  }
+}

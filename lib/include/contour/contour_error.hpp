@@ -16,14 +16,22 @@
 // curvature, as at the ends of the Case 1 ellipse), where r_p' vanishes (the Case 2
 // cusps), or where it would leave the search window. And a converged Newton step is
 // only a local minimum. So every result is then checked over the window
-// [t_j - window, t_j + window]: each block of segments whose bounding sphere could
-// hold a point closer than the current best is searched segment by segment (again
-// pruned by each segment's Bezier hull), sign changes of J_c' on a sub-grid of each
-// surviving segment are refined by Newton steps kept inside their bracket (rtsafe),
-// and the closest of all is returned. The result is the closest point of the window
-// provided no two local minima of the distance lie within a quarter of one segment;
-// it says whether the plain Newton iteration already had it (outcome newton) or the
-// safeguard found it.
+// [t_j - window, t_j + window], by super-blocks of 256 segments and blocks of 16, each
+// clipped to the window:
+// - a block whose bounding sphere cannot hold a point closer than the best so far is
+//   skipped;
+// - a block on which J_c'' > 0 is proven from its speed and acceleration bounds
+//   (BlockBound in reference.hpp) holds at most one minimum, where J_c' changes sign
+//   from - to +: it is the Newton point if that lies in the block, else it is found by
+//   bisecting the knots' J_c' and refining in that segment;
+// - any other block (near the ellipse ends, the cusps, the window's edges) is searched
+//   segment by segment, each pruned by its Bezier hull's sphere: sign changes of J_c'
+//   on a sub-grid of each surviving segment are refined by Newton steps kept inside
+//   their bracket (rtsafe).
+// The closest of all is returned. It is the closest point of the window provided no
+// two local minima of the distance lie within a quarter of one segment of an uncertified
+// block; the result says whether the plain Newton iteration already had it (outcome
+// newton) or the safeguard found it.
 #pragma once
 
 #include "contour/reference.hpp"
@@ -185,30 +193,75 @@ template <typename S>
 
   // 2. The safeguard: every other local minimum in the window that could be closer.
   bool improved = false;
-  const std::int32_t b_lo = k_lo / reference_block_size;
-  const std::int32_t b_hi = k_hi / reference_block_size;
   const S tol = options.tolerance;
-  for (std::int32_t b = b_lo; b <= b_hi; ++b) {
-    const BoundingSphere<S>& bb = ref.block_bound(b);
-    const S gap = (p - bb.centre).norm() - bb.radius;
-    if (gap > S(0) && gap * gap >= best_distance2) continue;
-    const std::int32_t first = std::max(k_lo, b * reference_block_size);
-    const std::int32_t last = std::min(k_hi, b * reference_block_size + reference_block_size - 1);
+  const S dt = ref.dt();
+  S best_distance = newton_ok ? std::sqrt(best_distance2) : huge;
+  const auto consider = [&](const GridPoint<S>& at, S d2) {
+    if (d2 < best_distance2) {
+      best = at;
+      best_distance2 = d2;
+      best_distance = std::sqrt(d2);
+      improved = true;
+    }
+  };
+  // False for a bound that cannot hold a point closer than the best so far; else true,
+  // and whether J_c'' > 0 on all of it is proven (see BlockBound).
+  const auto examine = [&](const BlockBound<S>& bound, bool& convex) {
+    const S centre_distance2 = (p - bound.centre).squaredNorm();
+    if (best_distance < huge) {
+      const S reach = bound.radius + best_distance;
+      if (centre_distance2 >= reach * reach) return false;
+    }
+    const S dmax = std::sqrt(centre_distance2) + bound.radius;
+    convex = bound.speed_min * bound.speed_min > dmax * bound.accel_max;
+    return true;
+  };
+  // J_c' at knot k in tau units, (r_k - p) . dt v_k: continuous across knots.
+  const auto knot_slope = [&](std::int32_t k) {
+    return (ref.relative_sample_position(k) - p).dot(dt * ref.sample_velocity(k));
+  };
+  // Segments [first, last] on which J_c' increases hold one minimum at most.
+  const auto monotone_range = [&](std::int32_t first, std::int32_t last) {
+    if (newton_ok && newton_point.segment >= first && newton_point.segment <= last) return;  // it is the Newton point
+    const S s0 = knot_slope(first);
+    const S s1 = knot_slope(last + 1);
+    if (first == k_lo && s0 >= S(0)) {
+      consider(GridPoint<S>{first, S(0)}, (ref.relative_sample_position(first) - p).squaredNorm());
+    }
+    if (last == k_hi && s1 <= S(0)) {
+      consider(GridPoint<S>{last, S(1)}, (ref.relative_sample_position(last + 1) - p).squaredNorm());
+    }
+    if (!(s0 < S(0) && s1 > S(0))) return;
+    std::int32_t lo_k = first, hi_k = last + 1;  // J_c'(lo_k) < 0 < J_c'(hi_k)
+    while (hi_k - lo_k > 1) {
+      const std::int32_t mid = lo_k + (hi_k - lo_k) / 2;
+      if (knot_slope(mid) < S(0)) {
+        lo_k = mid;
+      } else {
+        hi_k = mid;
+      }
+    }
+    const HermiteSegment<S> hk = ref.segment(lo_k);
+    const Vec3<S> ok = (hk.anchor - p) + hk.start;
+    const S t_min = detail::refine_in_bracket(hk, ok, S(0), S(1), tol);
+    consider(GridPoint<S>{lo_k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
+  };
+  // Segment by segment, each pruned by the sphere of its Bezier hull, with sign
+  // changes of J_c' on a sub-grid refined in their bracket.
+  const auto scan_segments = [&](std::int32_t first, std::int32_t last) {
     for (std::int32_t k = first; k <= last; ++k) {
       const BoundingSphere<S> sb = ref.segment_bound(k);
-      const S sgap = (p - sb.centre).norm() - sb.radius;
-      if (sgap > S(0) && sgap * sgap >= best_distance2) continue;
+      if (best_distance < huge) {
+        const S reach = sb.radius + best_distance;
+        if ((p - sb.centre).squaredNorm() >= reach * reach) continue;
+      }
       const HermiteSegment<S> hk = ref.segment(k);
       const Vec3<S> ok = (hk.anchor - p) + hk.start;
       constexpr int sub = 4;
       S tau_prev = S(0);
       detail::DistanceDerivatives<S> f_prev = detail::distance_derivatives(hk, ok, S(0));
       // A minimum at the window's (or the reference's) first point.
-      if (k == k_lo && f_prev.j1 >= S(0) && S(2) * f_prev.j0 < best_distance2) {
-        best = GridPoint<S>{k, S(0)};
-        best_distance2 = S(2) * f_prev.j0;
-        improved = true;
-      }
+      if (k == k_lo && f_prev.j1 >= S(0)) consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
       for (int i = 1; i <= sub; ++i) {
         const S tau = S(i) / S(sub);
         const detail::DistanceDerivatives<S> f = detail::distance_derivatives(hk, ok, tau);
@@ -216,22 +269,35 @@ template <typename S>
         // (as at a cusp knot, where r_p' = 0) belongs to the interval on either side.
         if (f_prev.j1 <= S(0) && f.j1 >= S(0) && (f_prev.j1 < S(0) || f.j1 > S(0))) {
           const S t_min = detail::refine_in_bracket(hk, ok, tau_prev, tau, tol);
-          const Vec3<S> d = ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c));
-          const S d2 = d.squaredNorm();
-          if (d2 < best_distance2) {
-            best = GridPoint<S>{k, t_min};
-            best_distance2 = d2;
-            improved = true;
-          }
+          consider(GridPoint<S>{k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
         }
         tau_prev = tau;
         f_prev = f;
       }
       // A minimum at the window's (or the reference's) last point.
-      if (k == k_hi && f_prev.j1 <= S(0) && S(2) * f_prev.j0 < best_distance2) {
-        best = GridPoint<S>{k, S(1)};
-        best_distance2 = S(2) * f_prev.j0;
-        improved = true;
+      if (k == k_hi && f_prev.j1 <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * f_prev.j0);
+    }
+  };
+  // Two levels: super-blocks of 256 segments, then blocks of 16, each clipped to the window.
+  const std::int32_t sb_lo = k_lo / reference_super_block_size;
+  const std::int32_t sb_hi = k_hi / reference_super_block_size;
+  for (std::int32_t sb = sb_lo; sb <= sb_hi; ++sb) {
+    bool convex = false;
+    if (!examine(ref.super_block_bound(sb), convex)) continue;
+    const std::int32_t sb_first = std::max(k_lo, sb * reference_super_block_size);
+    const std::int32_t sb_last = std::min(k_hi, sb * reference_super_block_size + reference_super_block_size - 1);
+    if (convex) {
+      monotone_range(sb_first, sb_last);
+      continue;
+    }
+    for (std::int32_t b = sb_first / reference_block_size; b <= sb_last / reference_block_size; ++b) {
+      if (!examine(ref.block_bound(b), convex)) continue;
+      const std::int32_t first = std::max(sb_first, b * reference_block_size);
+      const std::int32_t last = std::min(sb_last, b * reference_block_size + reference_block_size - 1);
+      if (convex) {
+        monotone_range(first, last);
+      } else {
+        scan_segments(first, last);
       }
     }
   }

@@ -78,6 +78,21 @@ struct BoundingSphere {
   S radius = S(0);
 };
 
+// What the contouring-error search knows of a block of reference_block_size segments
+// without visiting them: a sphere holding the block, and bounds on the path's speed
+// and acceleration over it in the segment parameter tau (dr/dtau = dt dr/dt):
+// speed_min <= |r'(tau)| and |r''(tau)| <= accel_max everywhere in the block.
+// With them, J_c'' = (r - p).r'' + |r'|^2 >= speed_min^2 - dmax accel_max > 0 for a
+// point p whose distance to the block is at most dmax: J_c' then increases through
+// the whole block, which holds at most one local minimum of the distance.
+template <typename S>
+struct BlockBound {
+  Vec3<S> centre = Vec3<S>::Zero();
+  S radius = S(0);
+  S speed_min = S(0);
+  S accel_max = S(0);
+};
+
 // A place on the reference: segment index and fraction within it. Kept apart rather
 // than as one time so that float keeps its resolution on long contours.
 template <typename S>
@@ -87,6 +102,9 @@ struct GridPoint {
 };
 
 inline constexpr std::int32_t reference_block_size = 16;
+// Blocks a super-block (the second level of the search bounds): 256 segments.
+inline constexpr std::int32_t reference_super_block_blocks = 16;
+inline constexpr std::int32_t reference_super_block_size = reference_block_size * reference_super_block_blocks;
 
 // The size-erased interface of every SampledReference, whatever its capacity: the
 // algorithms take this, so they are compiled once per scalar type.
@@ -170,7 +188,12 @@ class ReferenceView {
   [[nodiscard]] std::int32_t blocks() const {
     return (segments() + reference_block_size - 1) / reference_block_size;
   }
-  [[nodiscard]] const BoundingSphere<S>& block_bound(std::int32_t b) const { return bounds_[b]; }
+  [[nodiscard]] const BlockBound<S>& block_bound(std::int32_t b) const { return bounds_[b]; }
+  // The same bounds over super-block s: blocks [16 s, 16 s + 16).
+  [[nodiscard]] std::int32_t super_blocks() const {
+    return (blocks() + reference_super_block_blocks - 1) / reference_super_block_blocks;
+  }
+  [[nodiscard]] const BlockBound<S>& super_block_bound(std::int32_t s) const { return super_bounds_[s]; }
 
   // Bounding sphere (relative to origin()) of the convex hull of segment k's Bezier control points
   // r_k, r_k + dt v_k / 3, r_k+1 - dt v_k+1 / 3, r_k+1, which contains the segment.
@@ -198,7 +221,8 @@ class ReferenceView {
 
   ReferenceSample<S>* samples_ = nullptr;  // set by the owning SampledReference
   Vec3<S>* anchors_ = nullptr;             // one a block, relative to origin_
-  BoundingSphere<S>* bounds_ = nullptr;
+  BlockBound<S>* bounds_ = nullptr;
+  BlockBound<S>* super_bounds_ = nullptr;
   std::int32_t capacity_;
   std::int32_t size_ = 0;
   Vec3<S> origin_ = Vec3<S>::Zero();
@@ -218,11 +242,14 @@ class SampledReference : public ReferenceView<S> {
 
  public:
   static constexpr std::int32_t max_blocks = (Capacity - 1 + reference_block_size - 1) / reference_block_size;
+  static constexpr std::int32_t max_super_blocks =
+      (max_blocks + reference_super_block_blocks - 1) / reference_super_block_blocks;
 
   SampledReference() : Base(Capacity) {
     this->samples_ = storage_.data();
     this->anchors_ = anchors_storage_.data();
     this->bounds_ = bounds_storage_.data();
+    this->super_bounds_ = super_bounds_storage_.data();
   }
   SampledReference(const SampledReference&) = delete;
   SampledReference& operator=(const SampledReference&) = delete;
@@ -347,19 +374,55 @@ class SampledReference : public ReferenceView<S> {
       const std::int32_t last = std::min(segs, first + reference_block_size);  // exclusive
       Vec3<S> lo = this->relative_sample_position(first), hi = lo;
       const S third = this->dt_ / S(3);
+      S speed_min = std::numeric_limits<S>::max();
+      S accel_max = S(0);
       for (std::int32_t k = first; k < last; ++k) {
         const Vec3<S> p1 = this->relative_sample_position(k + 1);
         const Vec3<S> c1 = this->relative_sample_position(k) + third * storage_[k].velocity;
         const Vec3<S> c2 = p1 - third * storage_[k + 1].velocity;
         lo = lo.cwiseMin(c1).cwiseMin(c2).cwiseMin(p1);
         hi = hi.cwiseMax(c1).cwiseMax(c2).cwiseMax(p1);
+        // r'' = 2b + 6c tau is linear in tau, so |r''| peaks at an end. r' moves from
+        // a to a + 2b + 3c at most accel tau: |r'(tau)| >= max(|r'0| - A tau, |r'1| - A (1 - tau)),
+        // whose least value over tau is (|r'0| + |r'1| - A) / 2.
+        const HermiteSegment<S> h = this->segment(k);
+        const S accel = std::max((S(2) * h.b).norm(), (S(2) * h.b + S(6) * h.c).norm());
+        const S v0 = h.a.norm();
+        const S v1 = (h.a + S(2) * h.b + S(3) * h.c).norm();
+        accel_max = std::max(accel_max, accel);
+        speed_min = std::min(speed_min, std::max(S(0), S(0.5) * (v0 + v1 - accel)));
       }
-      BoundingSphere<S>& bound = bounds_storage_[b];
+      BlockBound<S>& bound = bounds_storage_[b];
       bound.centre = S(0.5) * (lo + hi);
       // Half the box diagonal bounds every control point; a hair more covers the
       // roundoff of evaluating the polynomial form instead of the Bezier form.
       bound.radius = S(0.5) * (hi - lo).norm() * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
                      S(64) * std::numeric_limits<S>::epsilon() * bound.centre.norm();
+      // The bounds' own roundoff: a relative margin far above it.
+      bound.speed_min = speed_min * (S(1) - S(1e-3));
+      bound.accel_max = accel_max * (S(1) + S(1e-3));
+    }
+    // Super-blocks: the box of their blocks' spheres, the least speed, the largest acceleration.
+    const std::int32_t block_count = this->blocks();
+    for (std::int32_t sb = 0; sb * reference_super_block_blocks < block_count; ++sb) {
+      const std::int32_t first = sb * reference_super_block_blocks;
+      const std::int32_t last = std::min(block_count, first + reference_super_block_blocks);  // exclusive
+      const Vec3<S> r0 = Vec3<S>::Constant(bounds_storage_[first].radius);
+      Vec3<S> lo = bounds_storage_[first].centre - r0, hi = bounds_storage_[first].centre + r0;
+      S speed_min = bounds_storage_[first].speed_min, accel_max = bounds_storage_[first].accel_max;
+      for (std::int32_t b = first + 1; b < last; ++b) {
+        const Vec3<S> r = Vec3<S>::Constant(bounds_storage_[b].radius);
+        lo = lo.cwiseMin(bounds_storage_[b].centre - r);
+        hi = hi.cwiseMax(bounds_storage_[b].centre + r);
+        speed_min = std::min(speed_min, bounds_storage_[b].speed_min);
+        accel_max = std::max(accel_max, bounds_storage_[b].accel_max);
+      }
+      BlockBound<S>& bound = super_bounds_storage_[sb];
+      bound.centre = S(0.5) * (lo + hi);
+      bound.radius = S(0.5) * (hi - lo).norm() * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
+                     S(64) * std::numeric_limits<S>::epsilon() * bound.centre.norm();
+      bound.speed_min = speed_min;
+      bound.accel_max = accel_max;
     }
     this->finalized_ = true;
     return Status::success();
@@ -382,7 +445,8 @@ class SampledReference : public ReferenceView<S> {
  private:
   std::array<ReferenceSample<S>, Capacity> storage_{};
   std::array<Vec3<S>, (Capacity + reference_block_size - 1) / reference_block_size> anchors_storage_{};
-  std::array<BoundingSphere<S>, max_blocks> bounds_storage_{};
+  std::array<BlockBound<S>, max_blocks> bounds_storage_{};
+  std::array<BlockBound<S>, max_super_blocks> super_bounds_storage_{};
 };
 
 }  // namespace contour

@@ -78,7 +78,8 @@ template <typename S>
     return Vec3<S>(S(0), theta, std::atan2(-r(0, 1), r(1, 1)));
   }
   const S psi = std::atan2(r(1, 0), r(0, 0));
-  const S cp = std::cos(psi), sp = std::sin(psi);
+  // cos psi and sin psi from the first column itself: no trigonometry.
+  const S cp = r(0, 0) / cos_theta, sp = r(1, 0) / cos_theta;
   const S phi = std::atan2(sp * r(0, 2) - cp * r(1, 2), cp * r(1, 1) - sp * r(0, 1));
   return Vec3<S>(phi, theta, psi);
 }

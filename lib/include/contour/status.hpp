@@ -27,6 +27,17 @@ enum class StatusCode : std::uint8_t {
   ik_singular,           // stalled at a singular configuration
   // Numerical searches.
   search_not_converged,  // a bounded search ended without meeting its tolerance
+  // Hardware (HAL) and the servo loop; index = the axis.
+  encoder_stale,         // the encoder did not deliver a new value for this latch
+  encoder_comm_error,    // the encoder link failed (CRC, timeout)
+  encoder_fault,         // the encoder reports an internal fault
+  drive_fault,           // the joint drive reports a fault (overcurrent, overtemperature, ...)
+  drive_disabled,        // a torque command to a drive that is not enabled
+  servo_not_ready,       // the servo has no reference loaded or was not started
+  pass_aborted,          // the pass was stopped by an earlier fault; drives are disabled
+  // Learning.
+  learning_diverged,     // the update would grow the error beyond the guard's bound
+  learning_rejected,     // the update was refused; the last good reference is kept
 };
 
 // A short, stable, human-readable name for each code.
@@ -45,6 +56,15 @@ constexpr const char* name(StatusCode code) noexcept {
     case StatusCode::ik_joint_limit: return "inverse kinematics solution violates a joint limit";
     case StatusCode::ik_singular: return "inverse kinematics stalled at a singularity";
     case StatusCode::search_not_converged: return "search did not converge";
+    case StatusCode::encoder_stale: return "encoder data stale";
+    case StatusCode::encoder_comm_error: return "encoder communication error";
+    case StatusCode::encoder_fault: return "encoder fault";
+    case StatusCode::drive_fault: return "drive fault";
+    case StatusCode::drive_disabled: return "drive not enabled";
+    case StatusCode::servo_not_ready: return "servo not ready";
+    case StatusCode::pass_aborted: return "pass aborted";
+    case StatusCode::learning_diverged: return "learning update would diverge";
+    case StatusCode::learning_rejected: return "learning update rejected";
   }
   return "unknown status";
 }
