@@ -12,3 +12,6 @@ target_link_libraries(contour_bench PRIVATE contour_sim_host contour_build_flags
 
 add_executable(contour_demo src/demo_main.cpp)
 target_link_libraries(contour_demo PRIVATE contour_sim_host contour_build_flags)
+
+add_executable(contour_sim src/sim_main.cpp)
+target_link_libraries(contour_sim PRIVATE contour_sim_host contour_build_flags)

@@ -14,7 +14,7 @@ function(contour_add_test name)
 endfunction()
 
 # Suites kept in their own folders, each with its own owner and CMakeLists.txt.
-foreach(suite reference contour_error dynamics servo plant learning)
+foreach(suite reference contour_error dynamics servo plant learning sim)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()

@@ -12,6 +12,7 @@
 #include "contour/racer3.hpp"
 
 #include "support/alloc_counter.hpp"
+#include "support/no_heap_region.hpp"
 
 #include <doctest/doctest.h>
 
@@ -35,18 +36,7 @@ using contour::Status;
 using contour::StatusCode;
 using contour::Vec3;
 
-// Arms the counting allocator, then forbids Eigen's heap; undone in reverse order.
-class NoHeapRegion {
- public:
-  NoHeapRegion() { Eigen::internal::set_is_malloc_allowed(false); }
-  ~NoHeapRegion() { Eigen::internal::set_is_malloc_allowed(true); }
-  NoHeapRegion(const NoHeapRegion&) = delete;
-  NoHeapRegion& operator=(const NoHeapRegion&) = delete;
-  [[nodiscard]] alloc::Counts counts() const { return guard_.counts(); }
-
- private:
-  alloc::Guard guard_;  // constructed (armed) before the body, destroyed after it
-};
+using contour::test::NoHeapRegion;
 
 // Escapes a pointer so the allocation it came from cannot be elided.
 void* volatile sink = nullptr;

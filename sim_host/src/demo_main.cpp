@@ -1,65 +1,193 @@
-// contour_demo: the project's main job. For now it demonstrates the kinematics of the
-// default robot: forward kinematics and singularity measures at named configurations,
-// then inverse kinematics warm-started along a 50 mm circle sampled at 5 kHz for 1 s,
-// the way the learning update regenerates a joint reference, with the round-trip error.
-#include <contour/racer3.hpp>
+// contour_demo: the project's main job. The paper's experiment in simulation: both
+// paper cases (eqs. 29 and 30) under all four controllers, C1 PID, C2 joint-space ILC,
+// C3 cross-coupled ILC with the line approximation, C4 the task-space Newton-ILC, on
+// the Racer3-class lumped-model plant with one parameter set and seeded noise. Prints
+// Table I and Table II of the simulation beside the paper's, checks the claims the
+// issue lists, and writes summary.json, trace.csv and the plots of every run.
+//   contour_demo [--out DIR] [--iterations N] [--seed S] [--precision float|double] [--jobs J]
+// Defaults: out/demo, 30 iterations, seed 1, double, as many jobs as cores (at most 8).
+#include <contour/sim/experiment.hpp>
+#include <contour/sim/paper_figures.hpp>
 
 #include <algorithm>
-#include <chrono>
-#include <cmath>
+#include <atomic>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+#include <vector>
 
-int main() {
-  using namespace contour;
-  const SerialChain<double, 6> model = racer3::model<double>();
-  ChainData<double, 6> data;
+namespace {
 
-  struct Named {
-    const char* name;
-    double q[6];
+using contour::sim::Controller;
+using contour::sim::ExperimentOptions;
+using contour::sim::ExperimentResult;
+using contour::sim::IterationFigures;
+using contour::sim::PaperRow;
+
+struct Run {
+  std::string case_name;
+  Controller controller;
+  ExperimentResult result;
+};
+
+const IterationFigures& last(const Run& r) { return r.result.passes.back(); }
+
+double best_rms(const Run& r) {
+  double best = 1e300;
+  for (const IterationFigures& p : r.result.passes) best = std::min(best, p.eps_p_rms_mm);
+  return best;
+}
+
+void print_table(const char* title, const std::vector<const Run*>& runs, const std::array<PaperRow, 4>& paper) {
+  std::printf("\n%s (last pass; paper's values in brackets)\n", title);
+  std::printf("%-4s %-11s %19s %19s %19s %19s %19s\n", "", "controller", "eps_p rms mm", "eps_p max mm",
+              "dphi rms mrad", "dtheta rms mrad", "dpsi rms mrad");
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const IterationFigures& f = last(*runs[i]);
+    const PaperRow& p = paper[i];
+    std::printf("%-4s %-11s %9.4f [%7.4f] %9.4f [%7.4f] %9.4f [%7.4f] %9.4f [%7.4f] %9.4f [%7.4f]\n", p.controller,
+                contour::sim::controller_name(runs[i]->controller), f.eps_p_rms_mm, p.eps_p_rms_mm, f.eps_p_max_mm,
+                p.eps_p_max_mm, f.dphi_rms_mrad, p.dphi_rms_mrad, f.dtheta_rms_mrad, p.dtheta_rms_mrad,
+                f.dpsi_rms_mrad, p.dpsi_rms_mrad);
+  }
+}
+
+// The claims of the paper that the issue asks the simulation to show; each printed as
+// met or not met, with the numbers.
+int check_claims(const char* case_name, const std::vector<const Run*>& runs, double paper_reduction) {
+  const IterationFigures& c1 = last(*runs[0]);
+  const IterationFigures& c2 = last(*runs[1]);
+  const IterationFigures& c3 = last(*runs[2]);
+  const IterationFigures& c4 = last(*runs[3]);
+  int unmet = 0;
+  const auto claim = [&](bool ok, const std::string& what) {
+    std::printf("  [%s] %s\n", ok ? "met" : "NOT met", what.c_str());
+    if (!ok) ++unmet;
   };
-  const Named configurations[] = {
-      {"zero (candle)", {0, 0, 0, 0, 0, 0}},
-      {"work pose", {0.0, 0.6, -0.6, 0.0, -1.2, 0.0}},
-      {"wrist singular", {0.3, 0.4, -0.5, 0.7, 0.0, -0.4}},
-      {"reach forward", {0.0, 1.2, -0.2, 0.0, -1.0, 0.0}},
-  };
-  std::printf("Forward kinematics of the COMAU Racer3 with the 100 mm tool\n");
-  std::printf("%-16s %9s %9s %9s   %9s %9s\n", "configuration", "x m", "y m", "z m", "w(J)", "sigma_min");
-  for (const Named& c : configurations) {
-    const JointVector<double, 6> q(c.q);
-    if (!forward_kinematics_jacobian(model, data, q).ok()) return 1;
-    std::printf("%-16s %9.5f %9.5f %9.5f   %9.5f %9.5f\n", c.name, data.tcp.position.x(), data.tcp.position.y(),
-                data.tcp.position.z(), manipulability(data.jacobian), min_singular_value(data.jacobian));
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s: C4 lowest ||eps_p|| rms (C4 %.4f, C2 %.4f, C3 %.4f mm)", case_name,
+                c4.eps_p_rms_mm, c2.eps_p_rms_mm, c3.eps_p_rms_mm);
+  claim(c4.eps_p_rms_mm < c2.eps_p_rms_mm && c4.eps_p_rms_mm < c3.eps_p_rms_mm, buf);
+  std::snprintf(buf, sizeof buf, "%s: C4 lowest ||eps_p|| max (C4 %.4f, C2 %.4f, C3 %.4f mm)", case_name,
+                c4.eps_p_max_mm, c2.eps_p_max_mm, c3.eps_p_max_mm);
+  claim(c4.eps_p_max_mm < c2.eps_p_max_mm && c4.eps_p_max_mm < c3.eps_p_max_mm, buf);
+  const double c4o[3] = {c4.dphi_rms_mrad, c4.dtheta_rms_mrad, c4.dpsi_rms_mrad};
+  const char* names[3] = {"dphi", "dtheta", "dpsi"};
+  for (int k = 0; k < 3; ++k) {
+    double lowest_other = 1e300;
+    for (int i = 0; i < 3; ++i) {
+      const IterationFigures& f = last(*runs[static_cast<std::size_t>(i)]);
+      const double o[3] = {f.dphi_rms_mrad, f.dtheta_rms_mrad, f.dpsi_rms_mrad};
+      lowest_other = std::min(lowest_other, o[k]);
+    }
+    std::snprintf(buf, sizeof buf, "%s: C4 lowest |%s| rms (C4 %.4f, best of C1-C3 %.4f mrad)", case_name, names[k],
+                  c4o[k], lowest_other);
+    claim(c4o[k] < lowest_other, buf);
+  }
+  const double reduction = c1.eps_p_rms_mm / c4.eps_p_rms_mm;
+  std::snprintf(buf, sizeof buf, "%s: C4 rms reduction against C1 %.2fx (paper %.1fx)", case_name, reduction,
+                paper_reduction);
+  claim(reduction >= paper_reduction, buf);
+  for (const Run* r : runs) {
+    const double growth = last(*r).eps_p_rms_mm / best_rms(*r);
+    std::snprintf(buf, sizeof buf, "%s: %s last pass within 10%% of its best pass (%.4f vs best %.4f mm, %+.1f%%)",
+                  case_name, contour::sim::controller_label(r->controller), last(*r).eps_p_rms_mm, best_rms(*r),
+                  100.0 * (growth - 1.0));
+    claim(growth <= 1.10, buf);
+  }
+  return unmet;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out = "out/demo";
+  int iterations = 30;
+  unsigned long long seed = 1;
+  bool use_float = false;
+  unsigned jobs = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--out" && has_value) {
+      out = argv[++i];
+    } else if (a == "--iterations" && has_value) {
+      iterations = std::atoi(argv[++i]);
+    } else if (a == "--seed" && has_value) {
+      seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (a == "--precision" && has_value) {
+      use_float = std::string(argv[++i]) == "float";
+    } else if (a == "--jobs" && has_value) {
+      jobs = static_cast<unsigned>(std::max(1, std::atoi(argv[++i])));
+    } else {
+      std::fprintf(stderr,
+                   "usage: contour_demo [--out DIR] [--iterations N] [--seed S] [--precision float|double] "
+                   "[--jobs J]\n");
+      return 2;
+    }
+  }
+  if (iterations < 0 || iterations > 1000) {
+    std::fprintf(stderr, "contour_demo: --iterations must be 0..1000\n");
+    return 2;
   }
 
-  // A horizontal 50 mm circle around the work pose's TCP, tool orientation held.
-  JointVector<double, 6> q(configurations[1].q);
-  if (!forward_kinematics(model, data, q).ok()) return 1;
-  const Pose<double> centre = data.tcp;
-  const int samples = 5000;
-  const IkOptions<double> options;
-  double worst_residual = 0.0;
-  int worst_iterations = 0;
-  const auto start = std::chrono::steady_clock::now();
-  for (int k = 0; k <= samples; ++k) {
-    const double u = 2.0 * pi_v<double> * k / samples;
-    Pose<double> target = centre;
-    target.position += Vec3<double>(0.05 * (std::cos(u) - 1.0), 0.05 * std::sin(u), 0.0);
-    IkReport<double> report;
-    const Status st = inverse_kinematics(model, data, target, q, options, q, &report);
-    if (!st.ok()) {
-      std::fprintf(stderr, "IK failed at sample %d: %s\n", k, st.message());
+  std::vector<Run> runs;
+  for (const char* c : {"ellipse", "astroid"}) {
+    for (const Controller k : {Controller::pid, Controller::joint_ilc, Controller::ccilc, Controller::newton_ilc}) {
+      runs.push_back(Run{c, k, {}});
+    }
+  }
+  std::printf("contour demo: %zu experiments (2 cases x 4 controllers), %d learning iterations each, seed %llu, %s, "
+              "%u jobs; one plant and servo parameter set (sim_host/include/contour/sim/racer3_setup.hpp)\n",
+              runs.size(), iterations, seed, use_float ? "float" : "double", jobs);
+  std::fflush(stdout);
+  const auto started = std::chrono::steady_clock::now();
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> workers;
+  for (unsigned j = 0; j < jobs; ++j) {
+    workers.emplace_back([&]() {
+      for (std::size_t i = next++; i < runs.size(); i = next++) {
+        ExperimentOptions o;
+        o.case_name = runs[i].case_name;
+        o.controller = runs[i].controller;
+        o.iterations = iterations;
+        o.seed = seed;
+        o.use_float = use_float;
+        o.out_dir = out + "/" + runs[i].case_name + "/" + contour::sim::controller_name(runs[i].controller);
+        o.progress = false;
+        runs[i].result = contour::sim::run_experiment(o);
+        const ExperimentResult& r = runs[i].result;
+        if (r.exit_code == 0) {
+          std::printf("  %-8s %s %-10s done in %5.1f s: last pass eps_p rms %.4f mm\n", runs[i].case_name.c_str(),
+                      contour::sim::controller_label(runs[i].controller),
+                      contour::sim::controller_name(runs[i].controller), r.seconds, r.passes.back().eps_p_rms_mm);
+        } else {
+          std::printf("  %-8s %s failed: %s\n", runs[i].case_name.c_str(),
+                      contour::sim::controller_label(runs[i].controller), r.error.c_str());
+        }
+        std::fflush(stdout);
+      }
+    });
+  }
+  for (std::thread& w : workers) w.join();
+  for (const Run& r : runs) {
+    if (r.result.exit_code != 0) {
+      std::fprintf(stderr, "contour_demo: %s %s: %s\n", r.case_name.c_str(), contour::sim::controller_name(r.controller),
+                   r.result.error.c_str());
       return 1;
     }
-    if (!forward_kinematics(model, data, q).ok()) return 1;
-    worst_residual = std::max(worst_residual, (data.tcp.position - target.position).norm());
-    worst_iterations = std::max(worst_iterations, report.iterations);
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("\nInverse kinematics along a 50 mm circle, %d samples warm-started from the previous one\n",
-              samples + 1);
-  std::printf("  worst position round-trip error %.3g m, at most %d iterations, %.2f us a sample\n",
-              worst_residual, worst_iterations, 1e6 * seconds / (samples + 1));
+  const std::vector<const Run*> case1 = {&runs[0], &runs[1], &runs[2], &runs[3]};
+  const std::vector<const Run*> case2 = {&runs[4], &runs[5], &runs[6], &runs[7]};
+  print_table("Table I, Case 1: spatial ellipse (eq. 29), 0.15 m/s", case1, contour::sim::paper_table_case1);
+  print_table("Table II, Case 2: spatial astroid (eq. 30), period 2 s", case2, contour::sim::paper_table_case2);
+  std::printf("\nThe paper's claims, in this simulation:\n");
+  const int unmet = check_claims("Case 1", case1, 4.1) + check_claims("Case 2", case2, 14.5);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  std::printf("\n%d of the claims not met (README, section 'What the simulation shows', says why).\n", unmet);
+  std::printf("Wrote %s/{ellipse,astroid}/{pid,joint-ilc,ccilc,newton-ilc}/: summary.json, trace.csv, "
+              "error_over_iterations.png, error_along_path.png, extreme_point.png. %.1f s.\n",
+              out.c_str(), seconds);
   return 0;
 }

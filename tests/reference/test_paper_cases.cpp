@@ -347,15 +347,15 @@ TEST_CASE_TEMPLATE("Orientation: Case 1 constant, Case 2 point-to-point with bou
     CHECK(distance(Case1Ellipse<S>::orientation(static_cast<S>(t)).template cast<double>(), expected(pi / 6, 0)) <=
           8 * eps);
   }
-  // End values of the P2P profile: theta pi <-> 17 pi / 18, psi 0 <-> pi / 4.
-  const double ends[3][2] = {{pi, 0}, {17 * pi / 18, pi / 4}, {pi, 0}};
-  for (int k = 0; k <= 2; ++k) {
+  // End values of the P2P profile at the cusps t = k / 2: theta pi <-> 17 pi / 18, psi 0 <-> pi / 4.
+  const double ends[5][2] = {{pi, 0}, {17 * pi / 18, pi / 4}, {pi, 0}, {17 * pi / 18, pi / 4}, {pi, 0}};
+  for (int k = 0; k <= 4; ++k) {
     CAPTURE(k);
-    const Vec3d angles = Case2Astroid<S>::xyz_angles(S(k)).template cast<double>();
+    const Vec3d angles = Case2Astroid<S>::xyz_angles(S(0.5) * S(k)).template cast<double>();
     CHECK(std::abs(angles.x()) == 0.0);
     CHECK(std::abs(angles.y() - ends[k][0]) <= 8 * eps);
     CHECK(std::abs(angles.z() - ends[k][1]) <= 8 * eps);
-    CHECK(distance(Case2Astroid<S>::orientation(S(k)).template cast<double>(), expected(ends[k][0], ends[k][1])) <=
+    CHECK(distance(Case2Astroid<S>::orientation(S(0.5) * S(k)).template cast<double>(), expected(ends[k][0], ends[k][1])) <=
           8 * eps);
   }
   if constexpr (std::is_same_v<S, double>) {
@@ -377,12 +377,12 @@ TEST_CASE_TEMPLATE("Orientation: Case 1 constant, Case 2 point-to-point with bou
       worst_psi = std::max(worst_psi, std::abs(dd.z()));
     }
     MESSAGE("Case 2 orientation: max |alpha| ", worst_alpha, " rad/s^2 (bound ", bound, "), max |theta''| ",
-            worst_theta, " (bound ", pi * pi * pi / 36, "), max |psi''| ", worst_psi, " (bound ", pi * pi * pi / 8, ")");
-    CHECK(worst_alpha <= bound + 1e-6);
-    CHECK(worst_alpha >= bound * (1 - 1e-6));  // attained at the turns t = 0, 1, 2
-    CHECK(worst_theta <= pi * pi * pi / 36 + 1e-8);
-    CHECK(worst_psi <= pi * pi * pi / 8 + 1e-8);
-    for (double t : {0.0, 1.0, 2.0}) CHECK(omega(t).norm() <= 1e-9);  // at rest at the turns
+            worst_theta, " (bound ", pi * pi * pi / 9, "), max |psi''| ", worst_psi, " (bound ", pi * pi * pi / 2, ")");
+    CHECK(worst_alpha <= bound + 1e-5);
+    CHECK(worst_alpha >= bound * (1 - 1e-6));  // attained at the turns, the cusps t = k / 2
+    CHECK(worst_theta <= pi * pi * pi / 9 + 1e-7);
+    CHECK(worst_psi <= pi * pi * pi / 2 + 1e-7);
+    for (double t : {0.0, 0.5, 1.0, 1.5, 2.0}) CHECK(omega(t).norm() <= 1e-9);  // at rest at the cusps
   }
 }
 

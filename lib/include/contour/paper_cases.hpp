@@ -39,11 +39,17 @@
 //     r_p(u) = [0.05 cos^3 u + 0.5;  0.05 sin^3 u;  0.005 sin^2(2u) + 0.2],  u = pi t,
 // period 2 s, with cusps at u = k pi/2 (t = k/2) where r_p' = 0. Orientation XYZ:
 // phi = 0, theta point-to-point pi <-> 17 pi/18, psi point-to-point 0 <-> pi/4 "with
-// constrained acceleration"; the profile chosen here is the harmonic one
-//     sigma(t) = (1 - cos(pi t)) / 2,   theta = pi - sigma pi/18,   psi = sigma pi/4,
-// 0 at t = 0, 1 at t = 1 (the far end), 0 again at t = 2, with zero angular velocity at
-// both turns and |sigma''| <= pi^2/2: |theta''| <= pi^3/36, |psi''| <= pi^3/8 rad/s^2, and
-// the angular acceleration vector |alpha| <= (pi^2/2) sqrt((pi/4)^2 + (pi/18)^2). The
+// constrained acceleration". The moves chosen here run from cusp to cusp: the path
+// stops at every cusp, and so does the orientation, which goes to its other end point
+// between two consecutive cusps, with the harmonic profile
+//     sigma(t) = (1 - cos(2 pi t)) / 2,   theta = pi - sigma pi/18,   psi = sigma pi/4,
+// 0 at t = 0, 1 at t = 0.5, 0 at t = 1, 1 at t = 1.5, 0 at t = 2: four moves a period,
+// at rest at each cusp, |sigma'| <= pi, |sigma''| <= 2 pi^2: |theta''| <= pi^3/9,
+// |psi''| <= pi^3/2 rad/s^2, and the angular acceleration vector
+// |alpha| <= 2 pi^2 sqrt((pi/4)^2 + (pi/18)^2). Why at the cusps: there the path speed is
+// zero, so the time t* of the closest point is ill-conditioned (the two branches of a
+// cusp touch); a reference orientation that still turned there would turn that
+// ambiguity into orientation error (at pi/8 rad/s, 10 ms of t* would be 4 mrad). The
 // pass starts and ends with zero velocity at the cusp u = 0, so it needs no lead-in and
 // the whole pass t in [0, 2] is scored, as in the paper. (Accelerations are not zero
 // there: |r_p''| = 0.15 pi^2 = 1.5 m/s^2 and |alpha| is at its bound, a step at the start
@@ -260,7 +266,7 @@ class Case1Ellipse {
   std::array<S, panels + 1> arc_length_table_{};
 };
 
-// Case 2 of the paper, eq. (30), with the harmonic point-to-point orientation profile
+// Case 2 of the paper, eq. (30), with the cusp-to-cusp harmonic point-to-point orientation profile
 // described at the top of this file.
 template <typename S>
 class Case2Astroid {
@@ -297,9 +303,9 @@ class Case2Astroid {
     return Status::success();
   }
 
-  // The point-to-point profile sigma(t) = (1 - cos(pi t)) / 2 and the XYZ angles of
+  // The point-to-point profile sigma(t) = (1 - cos(2 pi t)) / 2 and the XYZ angles of
   // eq. (30): phi = 0, theta = pi - sigma pi/18, psi = sigma pi/4.
-  [[nodiscard]] static S p2p_profile(S t) { return S(0.5) * (S(1) - std::cos(pi_v<S> * t)); }
+  [[nodiscard]] static S p2p_profile(S t) { return S(0.5) * (S(1) - std::cos(S(2) * pi_v<S> * t)); }
   [[nodiscard]] static Vec3<S> xyz_angles(S t) {
     const S sigma = p2p_profile(t);
     return Vec3<S>(S(0), pi_v<S> - sigma * pi_v<S> / S(18), sigma * pi_v<S> / S(4));
@@ -307,10 +313,10 @@ class Case2Astroid {
   [[nodiscard]] static Mat3<S> rotation(S t) { return rotation_from_xyz_angles(xyz_angles(t)); }
   [[nodiscard]] static Quat<S> orientation(S t) { return quaternion_from_rotation(rotation(t)); }
 
-  // Bounds of the profile: |sigma''| <= pi^2/2, so |theta''| <= pi^3/36 and
-  // |psi''| <= pi^3/8; the angular acceleration vector (the theta and psi axes are
-  // orthogonal) |alpha| <= (pi^2/2) sqrt((pi/4)^2 + (pi/18)^2) = 3.97 rad/s^2.
-  [[nodiscard]] static constexpr S max_profile_acceleration() { return pi_v<S> * pi_v<S> / S(2); }
+  // Bounds of the profile: |sigma''| <= 2 pi^2, so |theta''| <= pi^3/9 and
+  // |psi''| <= pi^3/2; the angular acceleration vector (the theta and psi axes are
+  // orthogonal) |alpha| <= 2 pi^2 sqrt((pi/4)^2 + (pi/18)^2) = 15.9 rad/s^2.
+  [[nodiscard]] static constexpr S max_profile_acceleration() { return S(2) * pi_v<S> * pi_v<S>; }
   [[nodiscard]] static S max_angular_acceleration() {
     const S a = pi_v<S> / S(4), b = pi_v<S> / S(18);
     return max_profile_acceleration() * std::sqrt(a * a + b * b);

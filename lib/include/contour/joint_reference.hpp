@@ -1,0 +1,201 @@
+// The joint reference q_d of one pass: the joint vectors that inverse kinematics gives
+// for the task-space reference (the input of the paper's Fig. 1 plant), on a uniform
+// grid that may be coarser than the servo tick.
+//
+// Grid. Sample k is the joint vector at tick k * ticks_per_sample of the pass, that is
+// at time t_k = k dt with dt = ticks_per_sample * tick_period (5 ticks at 5 kHz: a
+// 1 kHz grid). A reference of N samples spans (N-1) * ticks_per_sample + 1 ticks,
+// ticks 0 .. (N-1) * ticks_per_sample inclusive: the last sample is reached by the
+// last tick.
+//
+// Interpolation at the tick: cubic Hermite through the samples with Catmull-Rom
+// tangents, so q_d is C1 (q_d and qd_d continuous at the samples; qdd_d jumps there).
+// On segment k (between samples k and k+1), tau = (t - t_k) / dt in [0, 1]:
+//     q_d(tau) = q_k + tau (a + tau (b + tau c)),      Delta = q_{k+1} - q_k,
+//     a = m_k,  b = 3 Delta - 2 m_k - m_{k+1},  c = m_k + m_{k+1} - 2 Delta,
+//     qd_d = (a + 2 b tau + 3 c tau^2) / dt,   qdd_d = (2 b + 6 c tau) / dt^2,
+// with the tangents m_k (in units of one grid interval, i.e. dt * dq/dt):
+//     m_k = (q_{k+1} - q_{k-1}) / 2                    interior (central difference)
+//     m_0 = (-3 q_0 + 4 q_1 - q_2) / 2                 first sample (one-sided, 2nd order)
+//     m_{N-1} = (3 q_{N-1} - 4 q_{N-2} + q_{N-3}) / 2  last sample (mirrored)
+// and with two samples only m_0 = m_1 = q_1 - q_0 (a straight line). So every sample is
+// met exactly, and a motion of degree <= 2 in time (in particular a linear one) is
+// reproduced exactly everywhere, ends included; a cubic's tangents (as velocities)
+// are off by +q'''dt^2/6 inside and by -q'''dt^2/3 at the ends, which leaves an O(dt^3)
+// deviation between samples: q_d - q = dt^3 q''' tau (1-tau)(1-2tau) / 6 on a segment
+// between two interior samples.
+//
+// Storage is the joint vectors only (Dof scalars a sample: 24 bytes in float for six
+// joints); tangents and polynomial coefficients are formed when a segment is entered.
+// The size-erased JointReferenceView is what the servo and the learning step take, so
+// they are compiled once per scalar type whatever the capacity.
+#pragma once
+
+#include "contour/span.hpp"
+#include "contour/status.hpp"
+#include "contour/types.hpp"
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+namespace contour {
+
+// q_d and its first two time derivatives at one tick.
+template <typename S, int Dof>
+struct JointSetpoint {
+  JointVector<S, Dof> q = JointVector<S, Dof>::Zero();    // rad
+  JointVector<S, Dof> qd = JointVector<S, Dof>::Zero();   // rad/s
+  JointVector<S, Dof> qdd = JointVector<S, Dof>::Zero();  // rad/s^2
+};
+
+// The polynomial form of one segment (see the file comment), tau in [0, 1].
+template <typename S, int Dof>
+struct JointSegment {
+  JointVector<S, Dof> start = JointVector<S, Dof>::Zero();  // q_k
+  JointVector<S, Dof> a = JointVector<S, Dof>::Zero();
+  JointVector<S, Dof> b = JointVector<S, Dof>::Zero();
+  JointVector<S, Dof> c = JointVector<S, Dof>::Zero();
+
+  // q_d, qd_d, qdd_d at tau; inv_dt = 1 / dt. At tau = 0, q is q_k bit for bit.
+  void evaluate(S tau, S inv_dt, JointSetpoint<S, Dof>& out) const {
+    out.q = start + tau * (a + tau * (b + tau * c));
+    out.qd = (a + tau * (S(2) * b + S(3) * tau * c)) * inv_dt;
+    out.qdd = (S(2) * b + S(6) * tau * c) * (inv_dt * inv_dt);
+  }
+};
+
+// The size-erased interface of every JointReference.
+template <typename S, int Dof>
+class JointReferenceView {
+ public:
+  using Vector = JointVector<S, Dof>;
+
+  [[nodiscard]] std::int32_t size() const { return size_; }
+  [[nodiscard]] std::int32_t capacity() const { return capacity_; }
+  [[nodiscard]] std::int32_t segments() const { return size_ > 1 ? size_ - 1 : 0; }
+  // Servo ticks per grid interval (>= 1), and the tick period, s.
+  [[nodiscard]] std::int32_t ticks_per_sample() const { return ticks_per_sample_; }
+  [[nodiscard]] S tick_period() const { return tick_period_; }
+  // The grid interval dt, s.
+  [[nodiscard]] S dt() const { return S(ticks_per_sample_) * tick_period_; }
+  // Ticks of a pass through the whole reference: segments() * ticks_per_sample() + 1
+  // (0 when there are fewer than two samples).
+  [[nodiscard]] std::int32_t pass_ticks() const {
+    return size_ > 1 ? segments() * ticks_per_sample_ + 1 : 0;
+  }
+  // A pass can run on it: at least two samples.
+  [[nodiscard]] bool ready() const { return size_ >= 2; }
+
+  [[nodiscard]] const Vector& sample(std::int32_t k) const { return samples_[k]; }
+  [[nodiscard]] Span<const Vector> samples() const { return Span<const Vector>(samples_, size_); }
+
+  // The Catmull-Rom tangent m_k (file comment), in rad per grid interval. Needs ready().
+  [[nodiscard]] Vector tangent(std::int32_t k) const {
+    const std::int32_t n = size_;
+    if (n == 2) return samples_[1] - samples_[0];
+    if (k == 0) return S(0.5) * (S(4) * samples_[1] - S(3) * samples_[0] - samples_[2]);
+    if (k == n - 1) return S(0.5) * (S(3) * samples_[n - 1] - S(4) * samples_[n - 2] + samples_[n - 3]);
+    return S(0.5) * (samples_[k + 1] - samples_[k - 1]);
+  }
+
+  // The polynomial form of segment k, 0 <= k < segments().
+  [[nodiscard]] JointSegment<S, Dof> segment(std::int32_t k) const {
+    JointSegment<S, Dof> s;
+    const Vector m0 = tangent(k);
+    const Vector m1 = tangent(k + 1);
+    const Vector delta = samples_[k + 1] - samples_[k];
+    s.start = samples_[k];
+    s.a = m0;
+    s.b = S(3) * delta - S(2) * m0 - m1;
+    s.c = m0 + m1 - S(2) * delta;
+    return s;
+  }
+
+  // The setpoint at tick n of the pass, 0 <= n < pass_ticks() (the last tick is the
+  // end of the last segment). The servo evaluates the same segments incrementally.
+  [[nodiscard]] JointSetpoint<S, Dof> at_tick(std::int32_t n) const {
+    std::int32_t k = n / ticks_per_sample_;
+    std::int32_t phase = n - k * ticks_per_sample_;
+    if (k >= segments()) {
+      k = segments() - 1;
+      phase = ticks_per_sample_;
+    }
+    JointSetpoint<S, Dof> out;
+    segment(k).evaluate(S(phase) / S(ticks_per_sample_), S(1) / dt(), out);
+    return out;
+  }
+
+ protected:
+  explicit JointReferenceView(std::int32_t capacity) : capacity_(capacity) {}
+  ~JointReferenceView() = default;
+  JointReferenceView(const JointReferenceView&) = delete;
+  JointReferenceView& operator=(const JointReferenceView&) = delete;
+
+  Vector* samples_ = nullptr;  // set by the owning JointReference
+  std::int32_t capacity_;
+  std::int32_t size_ = 0;
+  std::int32_t ticks_per_sample_ = 1;
+  S tick_period_ = S(1);
+};
+
+// A joint reference of at most Capacity samples in a fixed buffer. Build it with
+// reset(), then push_back() each sample; overwrite samples with set() (the learning
+// step regenerates the reference by inverse kinematics, eq. 23). A reference must not
+// be changed while a servo pass runs on it.
+template <typename S, int Dof, std::int32_t Capacity>
+class JointReference : public JointReferenceView<S, Dof> {
+  static_assert(Capacity >= 2, "a joint reference needs at least two samples");
+  static_assert(Dof >= 1, "a joint reference needs at least one joint");
+  using Base = JointReferenceView<S, Dof>;
+
+ public:
+  using Vector = typename Base::Vector;
+  static constexpr std::int32_t max_samples = Capacity;
+
+  JointReference() : Base(Capacity) { this->samples_ = storage_.data(); }
+  JointReference(const JointReference&) = delete;
+  JointReference& operator=(const JointReference&) = delete;
+
+  // Empty the reference and set its grid: ticks_per_sample >= 1 ticks of tick_period
+  // seconds (finite, > 0) per grid interval. invalid_argument otherwise, and the
+  // reference is left as it was.
+  [[nodiscard]] Status reset(std::int32_t ticks_per_sample, S tick_period) {
+    if (ticks_per_sample < 1 || !std::isfinite(tick_period) || !(tick_period > S(0))) {
+      return Status(StatusCode::invalid_argument);
+    }
+    this->size_ = 0;
+    this->ticks_per_sample_ = ticks_per_sample;
+    this->tick_period_ = tick_period;
+    return Status::success();
+  }
+
+  // Append sample size(). capacity_exceeded (index = Capacity) when full;
+  // non_finite_input (index = this sample) when q has a NaN or infinity. Nothing is
+  // appended on error.
+  [[nodiscard]] Status push_back(const Vector& q) {
+    const std::int32_t k = this->size_;
+    if (k >= Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
+    if (!all_finite(q)) return Status(StatusCode::non_finite_input, k);
+    storage_[static_cast<std::size_t>(k)] = q;
+    this->size_ = k + 1;
+    return Status::success();
+  }
+
+  // Overwrite sample k. out_of_range (index = k) unless 0 <= k < size();
+  // non_finite_input (index = k); nothing written on error.
+  [[nodiscard]] Status set(std::int32_t k, const Vector& q) {
+    // (k >= Capacity is implied by size_ <= Capacity; spelled out for the compiler's
+    // bounds analysis.)
+    if (k < 0 || k >= this->size_ || k >= Capacity) return Status(StatusCode::out_of_range, k);
+    if (!all_finite(q)) return Status(StatusCode::non_finite_input, k);
+    storage_[static_cast<std::size_t>(k)] = q;
+    return Status::success();
+  }
+
+ private:
+  std::array<Vector, Capacity> storage_{};
+};
+
+}  // namespace contour

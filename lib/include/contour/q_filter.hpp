@@ -1,0 +1,225 @@
+// The learning filter Q of the paper (Section IV-B, controllers C2-C4):
+//
+//     Q(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2),   wn = 2 pi fs,  fs = 15 Hz, zeta = 0.7,
+//
+// discretized at the learning grid's sample rate and applied zero-phase (forward, then
+// backward) in place on a fixed buffer, as eq. (23)'s Q L eps needs it after a pass.
+//
+// Discretization: the bilinear transform with prewarping at wn,
+//     s = K (z - 1) / (z + 1),   K = wn / tan(wn T / 2),
+// chosen over the matched-z and impulse-invariant maps because
+//  * it maps the whole j-omega axis onto the unit circle once, so nothing aliases: the
+//    discrete response is exactly the continuous one at a warped frequency,
+//        Q_d(e^{j w T}) = Q(j w'),   w' = wn tan(w T / 2) / tan(wn T / 2),
+//    which equals w at DC and at wn (the prewarp point) and differs from it by the
+//    relative amount (T^2 / 12)(w^2 - wn^2) + O(T^4) elsewhere (3e-3 below wn and 2.4%
+//    at 3 wn at 500 Hz; 100 times less at 5 kHz). The zero-phase |Q_d|^2 then departs
+//    from |Q(j w)|^2 by at most 2.0e-3 at 500 Hz, 5.0e-4 at 1 kHz, 2.0e-5 at 5 kHz
+//    (measured up to w T / 2 = 0.4 by tests/learning/test_q_filter.cpp, within the
+//    first-order bound |d|Q|^2/dw| w (T^2/12)|w^2 - wn^2|);
+//  * its DC gain is exactly 1 (z = 1 <-> s = 0), so a learned constant offset is passed
+//    unchanged; impulse invariance has a DC gain of 1 + O(T) and would need rescaling;
+//  * its double zero at z = -1 rejects the noise near Nyquist that the continuous filter
+//    only attenuates by (wn / w)^2.
+// The result is the biquad
+//     Q_d(z) = b0 (1 + z^-1)^2 / (1 + a1 z^-1 + a2 z^-2),   W = tan(wn T / 2),
+//     b0 = W^2 / n,  a1 = 2 (W^2 - 1) / n,  a2 = (1 - 2 zeta W + W^2) / n,  n = 1 + 2 zeta W + W^2.
+//
+// Implementation form. At 5 kHz the poles sit 0.013 from z = 1 and 1 + a1 + a2 = 4 b0
+// is 3.5e-4: in the direct forms the DC gain would hang on the cancellation of a1 and a2
+// (a relative error of 1e-3 in float). Here the recursion is written around the DC
+// gain, with d = 1 + a1 + a2 = 4 b0 computed directly from W:
+//     y[n] = y[n-1] + a2 (y[n-1] - y[n-2]) + d (xm[n] - y[n-1]),
+//     xm[n] = (x[n] + 2 x[n-1] + x[n-2]) / 4,
+// which is the biquad above exactly (a1 = d - 1 - a2) and has a DC gain of exactly 1
+// whatever the rounding of d and a2: a constant in steady state passes bit-exactly.
+//
+// Edges. The signal is extended by P samples at each end by odd reflection about its end
+// samples (x[-i] = 2 x[0] - x[i]), which continues a ramp as the same ramp, and each pass
+// starts at the far end of its pad in the steady state of a ramp through that point
+// (slope = the chord over the pad): for x[n] = a + b n the biquad's steady output is
+// a + b (n - tau), tau = (1 - a2) / d samples, its DC group delay (2 zeta / wn seconds).
+// So a constant and a ramp are passed unchanged at both ends up to roundoff, for any
+// P >= 1 (a constant bit-exactly); other signals start with a transient that has decayed
+// by r^P at the data, r the pole radius (e^-1 per `time_constant_samples()`). What no pad
+// removes is the reflection's own error: 2 x[0] - x[i] differs from the unknown x[-i] by
+// at most (i T)^2 max|x''|, so every output sample is within
+//     max|x''| sum_{m >= 1} |h2[m]| (m T)^2      (h2 the zero-phase impulse response)
+// of the infinitely long signal's response: 2.1e-4 s^2 x max|x''| for the paper's Q
+// (about 1.8 / wn^2 at any rate), 8e-3 of the amplitude of a 1 Hz sinusoid (measured:
+// 6e-4). A longer pad does not reduce this part. And the recursion runs on the
+// residual from the chord line through the end samples, which is added back afterwards:
+// the same result in exact arithmetic, but a ramp then costs no roundoff (in float at
+// 5 kHz the poles amplify rounding errors about 500 times). Scratch: P samples of C channels, the
+// raw right-hand pad, which the forward pass then overwrites with its output; nothing else
+// is stored (the left pad is formed on the fly).
+//
+// Errors (data untouched, all checked before any write): empty_input (index = the
+// number of samples needed, P + 1), invalid_argument (P < 1), non_finite_input and
+// out_of_range (index = the sample; out_of_range for a magnitude above max/16, where the
+// reflection could overflow).
+#pragma once
+
+#include "contour/span.hpp"
+#include "contour/status.hpp"
+#include "contour/types.hpp"
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace contour {
+
+// The paper's Q: fs = 15 Hz, zeta = 0.7 (Section IV-B).
+template <typename S> constexpr S paper_q_cutoff_hz = S(15);
+template <typename S> constexpr S paper_q_zeta = S(0.7);
+
+// A unity-DC-gain second-order low-pass with a double zero at z = -1:
+//     Q_d(z) = (d / 4) (1 + z^-1)^2 / (1 + a1 z^-1 + a2 z^-2),  a1 = d - 1 - a2.
+// Build it with make_q_filter().
+template <typename S>
+struct Biquad {
+  S d = S(1);   // 1 + a1 + a2 = 4 b0
+  S a2 = S(0);
+  S cutoff_hz = S(0);       // the continuous prototype, for the record
+  S zeta = S(0);
+  S sample_rate_hz = S(0);
+
+  [[nodiscard]] S b0() const { return S(0.25) * d; }
+  [[nodiscard]] S a1() const { return d - S(1) - a2; }
+  // DC group delay of one pass, samples: (1 - a2) / d = zeta / tan(wn T / 2).
+  [[nodiscard]] S dc_delay_samples() const { return (S(1) - a2) / d; }
+  // Radius of the (complex or real) pole pair, sqrt(a2), and the samples in which the
+  // free response decays by e: -1 / ln r (~ 1 / (zeta wn T)).
+  [[nodiscard]] S pole_radius() const { return std::sqrt(a2); }
+  [[nodiscard]] S time_constant_samples() const { return S(-2) / std::log(a2); }
+};
+
+// The bilinear-with-prewarp discretization of Q(s) (see the top of the file).
+// invalid_argument, index = the argument at fault (0 cutoff, 1 zeta, 2 sample rate):
+// not finite, not positive, or cutoff_hz >= sample_rate_hz / 2 (Nyquist).
+template <typename S>
+[[nodiscard]] inline Result<Biquad<S>> make_q_filter(S cutoff_hz, S zeta, S sample_rate_hz) {
+  if (!std::isfinite(sample_rate_hz) || !(sample_rate_hz > S(0))) return Status(StatusCode::invalid_argument, 2);
+  if (!std::isfinite(zeta) || !(zeta > S(0))) return Status(StatusCode::invalid_argument, 1);
+  if (!std::isfinite(cutoff_hz) || !(cutoff_hz > S(0)) || !(cutoff_hz < S(0.5) * sample_rate_hz)) {
+    return Status(StatusCode::invalid_argument, 0);
+  }
+  const S w = std::tan(pi_v<S> * cutoff_hz / sample_rate_hz);  // tan(wn T / 2)
+  const S n = S(1) + S(2) * zeta * w + w * w;
+  Biquad<S> q;
+  q.d = S(4) * w * w / n;
+  q.a2 = (S(1) - S(2) * zeta * w + w * w) / n;
+  q.cutoff_hz = cutoff_hz;
+  q.zeta = zeta;
+  q.sample_rate_hz = sample_rate_hz;
+  if (!std::isfinite(q.d) || !(q.d > S(0)) || !std::isfinite(q.a2)) return Status(StatusCode::invalid_argument, 0);
+  return q;
+}
+
+// The paper's Q at a grid rate.
+template <typename S>
+[[nodiscard]] inline Result<Biquad<S>> make_paper_q_filter(S sample_rate_hz) {
+  return make_q_filter<S>(paper_q_cutoff_hz<S>, paper_q_zeta<S>, sample_rate_hz);
+}
+
+// A pad length for the zero-phase filter: `time_constants` decay times of the poles,
+// rounded up, at least 1 and at most `capacity`.
+template <typename S>
+[[nodiscard]] inline std::int32_t suggested_pad(const Biquad<S>& q, S time_constants, std::int32_t capacity) {
+  const S want = std::ceil(time_constants * q.time_constant_samples());
+  std::int32_t pad = std::isfinite(want) && want < S(capacity) ? static_cast<std::int32_t>(want) : capacity;
+  if (pad < 1) pad = 1;
+  return pad;
+}
+
+namespace detail {
+
+// One direction of the biquad on C channels, in the DC-gain form above.
+template <typename S, int C>
+struct BiquadState {
+  using Sample = Eigen::Matrix<S, C, 1>;
+  Sample x1, x2, y1, y2;
+
+  // The steady state of the ramp x[n] = x0 + slope n that reaches x0 now.
+  void start_on_ramp(const Biquad<S>& q, const Sample& x0, const Sample& slope) {
+    const S tau = q.dc_delay_samples();
+    x1 = x0 - slope;
+    x2 = x0 - S(2) * slope;
+    y1 = x1 - tau * slope;
+    y2 = x2 - tau * slope;
+  }
+
+  Sample step(const Biquad<S>& q, const Sample& x0) {
+    // ((x0 + x2) + 2 x1) / 4 is exact for a constant (each operation doubles it).
+    const Sample mean = S(0.25) * ((x0 + x2) + S(2) * x1);
+    const Sample y0 = y1 + (q.a2 * (y1 - y2) + q.d * (mean - y1));
+    x2 = x1;
+    x1 = x0;
+    y2 = y1;
+    y1 = y0;
+    return y0;
+  }
+};
+
+}  // namespace detail
+
+// Zero-phase Q (forward, then backward) in place on `data`, C channels a sample, with a
+// pad of P = scratch.size() samples at each end (see the top of the file). The result
+// has the frequency response |Q_d(e^{j w T})|^2 and no phase.
+template <typename S, int C>
+[[nodiscard]] inline Status zero_phase_filter(const Biquad<S>& q, Span<Eigen::Matrix<S, C, 1>> data,
+                                              Span<Eigen::Matrix<S, C, 1>> scratch) {
+  using Sample = Eigen::Matrix<S, C, 1>;
+  const std::int32_t n = data.size();
+  const std::int32_t pad = scratch.size();
+  if (pad < 1) return Status(StatusCode::invalid_argument);
+  if (n < pad + 1) return Status(StatusCode::empty_input, pad + 1);
+  const S limit = std::numeric_limits<S>::max() / S(16);
+  for (std::int32_t k = 0; k < n; ++k) {
+    if (!all_finite(data[k])) return Status(StatusCode::non_finite_input, k);
+    if (!(data[k].cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
+  }
+  // Filter the residual from the chord line through the end samples and add the line
+  // back: the same result in exact arithmetic (lines pass unchanged), but the recursion
+  // then works on the signal's deviation from a line instead of its full magnitude.
+  const Sample line_start = data[0];
+  const Sample line_step = (data[n - 1] - line_start) / S(n - 1);
+  for (std::int32_t k = 0; k < n; ++k) data[k] -= line_start + S(k) * line_step;
+
+  // The raw right-hand pad, before the forward pass overwrites the data.
+  const Sample last = data[n - 1];
+  for (std::int32_t i = 0; i < pad; ++i) scratch[i] = S(2) * last - data[n - 2 - i];
+
+  // Forward over [left pad, data, right pad]; the left pad is 2 x[0] - x[pad - i].
+  detail::BiquadState<S, C> st;
+  const Sample first = data[0];
+  st.start_on_ramp(q, Sample(S(2) * first - data[pad]), Sample((data[pad] - first) / S(pad)));
+  for (std::int32_t i = 0; i < pad; ++i) st.step(q, Sample(S(2) * first - data[pad - i]));
+  for (std::int32_t k = 0; k < n; ++k) data[k] = st.step(q, data[k]);
+  for (std::int32_t i = 0; i < pad; ++i) scratch[i] = st.step(q, scratch[i]);
+
+  // Backward from the far end of the right pad.
+  const Sample far = scratch[pad - 1];
+  st.start_on_ramp(q, far, Sample((data[n - 1] - far) / S(pad)));
+  for (std::int32_t i = pad - 1; i >= 0; --i) st.step(q, scratch[i]);
+  for (std::int32_t k = n - 1; k >= 0; --k) data[k] = st.step(q, data[k]);
+  for (std::int32_t k = 0; k < n; ++k) data[k] += line_start + S(k) * line_step;
+  return Status::success();
+}
+
+// A pad buffer of capacity P for C channels, for zero_phase_filter(q, data, ws.span(pad)).
+template <typename S, int C, std::int32_t P>
+struct ZeroPhaseScratch {
+  static_assert(P >= 1, "the zero-phase filter needs a pad of at least one sample");
+  using Sample = Eigen::Matrix<S, C, 1>;
+  std::array<Sample, P> pad{};
+
+  // The first `count` samples (clamped to [0, P]); a span of 0 is refused by the filter.
+  [[nodiscard]] Span<Sample> span(std::int32_t count) {
+    return Span<Sample>(pad.data(), count < 0 ? 0 : (count > P ? P : count));
+  }
+};
+
+}  // namespace contour

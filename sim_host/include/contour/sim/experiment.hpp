@@ -1,0 +1,421 @@
+// One simulated experiment of the paper (Section IV): an arm repeats a contour N + 1
+// times under one controller, C1 (pid), C2 (joint-ilc), C3 (ccilc) or C4 (newton-ilc),
+// and every pass is scored the same way, with the Newton contouring error and the
+// synchronized orientation error against the original reference (learning.hpp).
+//
+// The loop of one pass, at the 5 kHz tick:
+//     servo.tick(plant.encoders(), drives)   latch, PID + G(q), command (servo.hpp)
+//     plant.advance()                         4 RK4 substeps of the lumped model (plant.hpp)
+// Every pass starts from rest at the first sample of the original joint reference
+// (the paper's Assumption 1, eq. 12). The servo logs the measured joints at the grid
+// samples; the learning update (C2-C4) reads them and writes the next joint reference.
+//
+// The measured pose is F(q) of the measured joints (the motor-side encoders over the
+// gears), as on the real arm: what the controller can see is what is scored and learned.
+// The link side of the transmissions (their deflection, tens of microradians) is not
+// seen by either.
+//
+// Precision: the library (servo, contour error, learning, kinematics) runs in S (float
+// or double); the plant is always double, the simulated physics, and the drive adapter
+// below converts the servo's torque command.
+#pragma once
+
+#include "contour/contour_error.hpp"
+#include "contour/dynamics.hpp"
+#include "contour/joint_reference.hpp"
+#include "contour/kinematics.hpp"
+#include "contour/learning.hpp"
+#include "contour/paper_cases.hpp"
+#include "contour/racer3.hpp"
+#include "contour/racer3_dynamics.hpp"
+#include "contour/servo.hpp"
+#include "contour/sim/csv_reference.hpp"
+#include "contour/sim/plant.hpp"
+#include "contour/sim/racer3_plant.hpp"
+#include "contour/sim/racer3_setup.hpp"
+#include "contour/sim/report.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace contour::sim {
+
+enum class Controller { pid, joint_ilc, ccilc, newton_ilc };
+
+inline const char* controller_name(Controller c) {
+  switch (c) {
+    case Controller::pid: return "pid";
+    case Controller::joint_ilc: return "joint-ilc";
+    case Controller::ccilc: return "ccilc";
+    case Controller::newton_ilc: return "newton-ilc";
+  }
+  return "?";
+}
+
+// The paper's label of each controller.
+inline const char* controller_label(Controller c) {
+  switch (c) {
+    case Controller::pid: return "C1";
+    case Controller::joint_ilc: return "C2";
+    case Controller::ccilc: return "C3";
+    case Controller::newton_ilc: return "C4";
+  }
+  return "?";
+}
+
+inline bool parse_controller(const std::string& s, Controller& out) {
+  for (const Controller c : {Controller::pid, Controller::joint_ilc, Controller::ccilc, Controller::newton_ilc}) {
+    if (s == controller_name(c) || s == controller_label(c)) {
+      out = c;
+      return true;
+    }
+  }
+  return false;
+}
+
+struct ExperimentOptions {
+  std::string case_name = "ellipse";  // ellipse | astroid | a CSV file
+  Controller controller = Controller::newton_ilc;
+  int iterations = 10;  // learning iterations: passes 0 .. iterations
+  std::uint64_t seed = 1;
+  bool use_float = false;
+  double grid_rate_hz = 1000;  // learning grid; the 5 kHz tick must be a multiple of it
+  std::string out_dir;         // empty: write nothing
+  bool progress = true;        // a line per pass on stderr
+  bool plots = true;
+  // The PID bandwidth, Hz; 0 = racer3::pid_bandwidth_hz(), the one parameter set. Other
+  // values are for calibration studies only.
+  double pid_bandwidth_hz = 0;
+  // Multipliers of the plant's seeded torque disturbance and encoder noise (1 = the
+  // parameter set); 0 switches them off, to see what limits the learned error.
+  double disturbance_scale = 1;
+  double noise_scale = 1;
+};
+
+struct ExperimentResult {
+  int exit_code = 0;  // 0 ok; 1 the experiment could not run (message in error)
+  std::string error;
+  std::vector<IterationFigures> passes;
+  double seconds = 0;  // wall time
+  std::int32_t samples = 0;
+  std::int32_t scored_samples = 0;
+};
+
+inline constexpr double tick_rate_hz = 5000;
+// Grid samples a contour may have on the host: 60 s at 1 kHz, 12 s at 5 kHz.
+inline constexpr std::int32_t host_grid_capacity = 60001;
+
+// The plant's drives seen with the servo's scalar type.
+template <typename S>
+class DriveAdapter {
+ public:
+  using Vector = JointVector<S, racer3::dof>;
+  explicit DriveAdapter(PlantDrives<double, racer3::dof>& drives) : drives_(&drives) {}
+  [[nodiscard]] Status enable() { return drives_->enable(); }
+  void disable() { drives_->disable(); }
+  [[nodiscard]] bool enabled() const { return drives_->enabled(); }
+  void command(const Vector& tau) { drives_->command(tau.template cast<double>()); }
+  [[nodiscard]] hal::AxisStatus status(int axis) const { return drives_->status(axis); }
+  // The plant sets its limits at reset(): read them each time.
+  [[nodiscard]] const Vector& torque_limit() const {
+    limit_ = drives_->torque_limit().template cast<S>();
+    return limit_;
+  }
+
+ private:
+  PlantDrives<double, racer3::dof>* drives_;
+  mutable Vector limit_ = Vector::Zero();
+};
+
+namespace detail {
+
+inline std::string status_text(const Status& s) {
+  std::string out = s.message();
+  if (s.index() != Status::no_index) out += " (index " + std::to_string(s.index()) + ")";
+  return out;
+}
+
+// The task reference of a case at the grid rate; an error message on failure.
+template <typename S, std::int32_t N>
+std::string load_case(const std::string& name, double rate, SampledReference<S, N>& ref) {
+  Status s;
+  if (name == "ellipse") {
+    s = paper::sample_reference(paper::Case1Ellipse<double>{}, S(rate), ref);
+  } else if (name == "astroid") {
+    s = paper::sample_reference(paper::Case2Astroid<double>{}, S(rate), ref);
+  } else {
+    const CsvReferenceReport r = load_csv_reference(name, ref);
+    if (!r.ok()) return name + ": " + r.message;
+    const double ticks = double(ref.dt()) * tick_rate_hz;
+    if (std::abs(ticks - std::round(ticks)) > 1e-3 || std::round(ticks) < 1) {
+      return name + ": sample spacing " + std::to_string(double(ref.dt())) +
+             " s is not a whole number of 0.2 ms servo ticks";
+    }
+    return "";
+  }
+  if (!s.ok()) return "case " + name + ": " + status_text(s);
+  return "";
+}
+
+}  // namespace detail
+
+// Runs the experiment in scalar type S. Writes DIR/summary.json, DIR/trace.csv (the
+// last pass), DIR/trace_iteration0.csv and the plots when opt.out_dir is set.
+template <typename S>
+ExperimentResult run_experiment(const ExperimentOptions& opt) {
+  using Sample = LearningSample<S>;
+  constexpr int dof = racer3::dof;
+  constexpr std::int32_t capacity = host_grid_capacity;
+  using Vector = JointVector<S, dof>;
+  ExperimentResult result;
+  const auto started = std::chrono::steady_clock::now();
+  const auto fail = [&](const std::string& message) {
+    result.exit_code = 1;
+    result.error = message;
+    return result;
+  };
+
+  // 1. The original task reference, on the learning grid (or the CSV's own grid).
+  auto ref = std::make_unique<SampledReference<S, capacity>>();
+  if (const std::string e = detail::load_case(opt.case_name, opt.grid_rate_hz, *ref); !e.empty()) return fail(e);
+  const double ticks_real = double(ref->dt()) * tick_rate_hz;
+  const std::int32_t ticks_per_sample = static_cast<std::int32_t>(std::lround(ticks_real));
+  if (ticks_per_sample < 1 || std::abs(ticks_real - ticks_per_sample) > 1e-3) {
+    return fail("grid rate " + std::to_string(opt.grid_rate_hz) + " Hz does not divide the 5 kHz tick");
+  }
+  const std::int32_t n = ref->size();
+  result.samples = n;
+  result.scored_samples = ref->metric_end() - ref->metric_begin();
+
+  // 2. The original joint reference q_d by inverse kinematics, warm-started along the path.
+  const SerialChain<S, dof> model = contour::racer3::model<S>();
+  ChainData<S, dof> data;
+  std::vector<Sample> q_d(static_cast<std::size_t>(n));
+  {
+    Vector seed;
+    seed << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
+    IkOptions<S> ik;
+    for (std::int32_t k = 0; k < n; ++k) {
+      Pose<S> target;
+      target.position = ref->sample_position(k);
+      target.rotation = ref->sample_orientation(k).toRotationMatrix();
+      Vector q = seed;
+      IkReport<S> report;
+      const Status s = inverse_kinematics(model, data, target, seed, ik, q, &report);
+      if (!s.ok()) {
+        return fail("unreachable contour: sample " + std::to_string(k) + " (t = " + std::to_string(double(ref->time(k))) +
+                    " s, x y z = " + std::to_string(double(target.position.x())) + " " +
+                    std::to_string(double(target.position.y())) + " " + std::to_string(double(target.position.z())) +
+                    "): " + detail::status_text(s));
+      }
+      q_d[static_cast<std::size_t>(k)] = q;
+      seed = q;
+    }
+  }
+
+  // 3. The plant, the servo and the learning state. One parameter set for everything.
+  PlantParameters<double, dof> plant_parameters = racer3::plant_parameters<double>(racer3::payload_kg<double>());
+  plant_parameters.disturbance_rms *= opt.disturbance_scale;
+  plant_parameters.encoder_noise_counts *= opt.noise_scale;
+  LumpedPlant<double, dof> plant(plant_parameters, opt.seed);
+  DriveAdapter<S> drives(plant.drives());
+  RigidBodyGravity<S, dof> gravity(contour::racer3::rigid_body_model<S>(racer3::payload_kg<S>()));
+  using ServoType = Servo<S, dof, capacity, RigidBodyGravity<S, dof>>;
+  auto servo = std::make_unique<ServoType>(gravity);
+  if (const Status s = servo->configure(racer3::servo_config<S>(
+          opt.pid_bandwidth_hz > 0 ? S(opt.pid_bandwidth_hz) : racer3::pid_bandwidth_hz<S>(), ticks_per_sample));
+      !s.ok()) {
+    return fail("servo configuration: " + detail::status_text(s));
+  }
+  auto joint_reference = std::make_unique<JointReference<S, dof, capacity>>();
+  if (const Status s = joint_reference->reset(ticks_per_sample, S(1) / S(tick_rate_hz)); !s.ok()) {
+    return fail("joint reference: " + detail::status_text(s));
+  }
+  for (std::int32_t k = 0; k < n; ++k) {
+    if (const Status s = joint_reference->push_back(q_d[static_cast<std::size_t>(k)]); !s.ok()) {
+      return fail("joint reference: " + detail::status_text(s));
+    }
+  }
+  auto joint_ilc = std::make_unique<JointIlc<S, capacity>>();
+  auto task_ilc = std::make_unique<TaskIlc<S, capacity>>(
+      opt.controller == Controller::ccilc ? TaskErrorEstimate::line : TaskErrorEstimate::newton);
+  const Span<const Sample> q_d_span(q_d.data(), n);
+  if (const Status s = joint_ilc->reset(q_d_span); !s.ok()) return fail("learning: " + detail::status_text(s));
+  if (const Status s = task_ilc->reset(q_d_span); !s.ok()) return fail("learning: " + detail::status_text(s));
+  const LearningOptions<S> learning{};
+
+  std::vector<Sample> work(static_cast<std::size_t>(n));
+  std::vector<TraceRow> trace, first_trace;
+  // The start of every pass: at rest, the motors (what the encoders see) at q_d[0] and
+  // the links sagging under gravity by the transmission deflection G/K, as the servo
+  // would hold them.
+  typename LumpedPlant<double, dof>::State start;
+  {
+    start.theta_m = q_d[0].template cast<double>();
+    start.q = start.theta_m;
+    DynamicsData<double, dof> dyn;
+    for (int it = 0; it < 3; ++it) {
+      JointVector<double, dof> g;
+      if (const Status s = gravity_torque(plant_parameters.arm, dyn, start.q, g); !s.ok()) {
+        return fail("gravity at the start: " + detail::status_text(s));
+      }
+      start.q = start.theta_m - g.cwiseQuotient(plant_parameters.drive.stiffness);
+    }
+  }
+
+  for (int pass = 0; pass <= opt.iterations; ++pass) {
+    // 4. One pass from rest.
+    if (const Status s = plant.reset(start); !s.ok()) return fail("plant reset: " + detail::status_text(s));
+    if (const Status s = servo->start_pass(*joint_reference, drives); !s.ok()) {
+      return fail("pass " + std::to_string(pass) + ": start: " + detail::status_text(s));
+    }
+    const std::int32_t ticks = joint_reference->pass_ticks();
+    Status fault;
+    for (std::int32_t t = 0; t < ticks; ++t) {
+      fault = servo->tick(plant.encoders(), drives);
+      if (!fault.ok()) break;
+      if (const Status s = plant.advance(); !s.ok()) return fail("plant: " + detail::status_text(s));
+    }
+    servo->stop(drives);
+    if (!fault.ok() || servo->log_size() != n) {
+      const auto& rep = servo->report();
+      std::string err;
+      for (int i = 0; i < dof; ++i) err += " " + std::to_string(double(rep.max_following_error[i]));
+      return fail("pass " + std::to_string(pass) + ": servo fault at tick " + std::to_string(rep.ticks_run) + " of " +
+                  std::to_string(ticks) + ": " + detail::status_text(fault) + "; largest following errors (rad):" +
+                  err);
+    }
+    const Span<const Vector> log = servo->log();
+    for (std::int32_t k = 0; k < n; ++k) work[static_cast<std::size_t>(k)] = log[k];
+
+    // 5. Score (every controller the same way) and learn.
+    const bool last = pass == opt.iterations;
+    const bool keep_trace = last || pass == 0;
+    std::vector<TraceRow>* rows = pass == 0 && !last ? &first_trace : &trace;
+    if (keep_trace) rows->clear();
+    const auto visit = [&](std::int32_t k, const Pose<S>& tcp, const ContourError<S>& e) {
+      if (!keep_trace || k < ref->metric_begin() || k >= ref->metric_end()) return;
+      TraceRow r;
+      r.t = double(ref->time(k));
+      const Vec3<S> rp = ref->sample_position(k);
+      const Quat<S> rq = ref->sample_orientation(k);
+      const Quat<S> aq = quaternion_from_rotation(tcp.rotation);
+      const double ref_values[7] = {double(rp.x()), double(rp.y()), double(rp.z()), double(rq.w()),
+                                    double(rq.x()), double(rq.y()), double(rq.z())};
+      const double actual_values[7] = {double(tcp.position.x()), double(tcp.position.y()), double(tcp.position.z()),
+                                       double(aq.w()), double(aq.x()), double(aq.y()), double(aq.z())};
+      for (int i = 0; i < 7; ++i) {
+        r.ref[i] = ref_values[i];
+        r.actual[i] = actual_values[i];
+      }
+      for (int i = 0; i < dof; ++i) r.q[i] = double(log[k][i]);
+      for (int i = 0; i < 3; ++i) {
+        r.eps[i] = double(e.position[i]);
+        r.eps[3 + i] = double(e.angles[i]);
+      }
+      rows->push_back(r);
+    };
+    IterationFigures figures;
+    figures.iteration = pass;
+    PerformanceIndexes<S> indexes;
+    const Span<Sample> work_span(work.data(), n);
+    if (last || opt.controller == Controller::pid) {
+      const Result<PerformanceIndexes<S>> scored =
+          score_pass(model, data, *ref, Span<const Sample>(work.data(), n), learning.cee, visit);
+      if (!scored.ok()) return fail("pass " + std::to_string(pass) + ": score: " + detail::status_text(scored.status()));
+      indexes = scored.value();
+    } else {
+      const LearningReport<S> r = opt.controller == Controller::joint_ilc
+                                      ? joint_ilc->update(model, *ref, q_d_span, work_span, learning, visit)
+                                      : task_ilc->update(model, *ref, work_span, learning, visit);
+      indexes = r.indexes;
+      figures.accepted = r.committed;
+      if (!r.committed) figures.note = std::string("update refused: ") + detail::status_text(r.status);
+      if (r.committed) {
+        const Span<const Sample> next =
+            opt.controller == Controller::joint_ilc ? joint_ilc->joint_reference() : task_ilc->joint_reference();
+        for (std::int32_t k = 0; k < n; ++k) {
+          if (const Status s = joint_reference->set(k, next[k]); !s.ok()) {
+            return fail("joint reference update: " + detail::status_text(s));
+          }
+        }
+      }
+    }
+    figures.eps_p_rms_mm = 1e3 * double(indexes.eps_p_rms);
+    figures.eps_p_max_mm = 1e3 * double(indexes.eps_p_max);
+    figures.dphi_rms_mrad = 1e3 * double(indexes.dphi_rms);
+    figures.dtheta_rms_mrad = 1e3 * double(indexes.dtheta_rms);
+    figures.dpsi_rms_mrad = 1e3 * double(indexes.dpsi_rms);
+    const typename ServoType::Report& report = servo->report();
+    int saturated = 0;
+    for (int i = 0; i < dof; ++i) saturated += report.saturated_ticks[static_cast<std::size_t>(i)];
+    if (saturated > 0) {
+      figures.note += (figures.note.empty() ? "" : "; ") + std::to_string(saturated) + " saturated axis-ticks";
+    }
+    result.passes.push_back(figures);
+    if (opt.progress) {
+      std::fprintf(stderr,
+                   "%s %s %s pass %2d/%d: eps_p rms %.4f mm max %.4f mm | dphi %.4f dtheta %.4f dpsi %.4f mrad%s%s\n",
+                   opt.case_name.c_str(), controller_label(opt.controller), opt.use_float ? "float" : "double", pass,
+                   opt.iterations, figures.eps_p_rms_mm, figures.eps_p_max_mm, figures.dphi_rms_mrad,
+                   figures.dtheta_rms_mrad, figures.dpsi_rms_mrad, figures.note.empty() ? "" : " | ",
+                   figures.note.c_str());
+    }
+  }
+
+  // 6. The files.
+  if (!opt.out_dir.empty()) {
+    std::error_code made;
+    std::filesystem::create_directories(opt.out_dir, made);
+    SummaryHeader h;
+    h.case_name = opt.case_name;
+    h.controller = controller_name(opt.controller);
+    h.precision = opt.use_float ? "float" : "double";
+    h.seed = opt.seed;
+    h.grid_rate_hz = 1.0 / double(ref->dt());
+    h.tick_rate_hz = tick_rate_hz;
+    if (!write_summary_json(opt.out_dir + "/summary.json", h, result.passes) ||
+        !write_trace_csv(opt.out_dir + "/trace.csv", trace)) {
+      return fail("cannot write into " + opt.out_dir);
+    }
+    std::string first;
+    if (!first_trace.empty()) {
+      first = opt.out_dir + "/trace_iteration0.csv";
+      if (!write_trace_csv(first, first_trace)) return fail("cannot write " + first);
+    }
+    if (opt.plots && !trace.empty()) {
+      // The extreme point: the ellipse's end at u = pi (least y), the astroid's cusp at
+      // u = pi/2 (largest y), else the sample of the largest error.
+      std::size_t at = 0;
+      for (std::size_t i = 1; i < trace.size(); ++i) {
+        const TraceRow& a = trace[i];
+        const TraceRow& b = trace[at];
+        const bool better = opt.case_name == "ellipse"   ? a.ref[1] < b.ref[1]
+                            : opt.case_name == "astroid" ? a.ref[1] > b.ref[1]
+                                                         : std::hypot(a.eps[0], a.eps[1], a.eps[2]) >
+                                                               std::hypot(b.eps[0], b.eps[1], b.eps[2]);
+        if (better) at = i;
+      }
+      const std::string title = opt.case_name + ", " + controller_label(opt.controller) + " (" +
+                                controller_name(opt.controller) + "), " + h.precision;
+      if (!write_plots(opt.out_dir, title, result.passes, trace[at].t, first)) {
+        std::fprintf(stderr, "contour_sim: gnuplot failed; see %s/plots.log (data files are written)\n",
+                     opt.out_dir.c_str());
+      }
+    }
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return result;
+}
+
+inline ExperimentResult run_experiment(const ExperimentOptions& opt) {
+  return opt.use_float ? run_experiment<float>(opt) : run_experiment<double>(opt);
+}
+
+}  // namespace contour::sim

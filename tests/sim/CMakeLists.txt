@@ -1,0 +1,5 @@
+# The experiment runner (sim_host/include/contour/sim/experiment.hpp): its errors, the
+# calibration of the PID-only plant against the paper's C1 figures, and the independence
+# of the figures from the learning grid. Names contain "sim": `ctest -R sim`.
+contour_add_test(test_sim_runner test_sim_runner.cpp)
+target_link_libraries(test_sim_runner PRIVATE contour_sim_host)

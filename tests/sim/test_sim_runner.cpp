@@ -1,0 +1,197 @@
+// The experiment runner end to end: the plant, the servo, the learning step and the
+// scoring together (sim_host/include/contour/sim/experiment.hpp).
+//
+// - Errors: a malformed CSV, an unreachable contour and a contour longer than the
+//   capacity each end the experiment with exit code 1 and a message naming the place.
+// - Calibration (issue 4): with the PID alone (C1, pass 0), the position contouring error
+//   of each paper case is of the paper's order, 0.5x to 2x of 0.383 mm (Case 1) and
+//   0.553 mm (Case 2), with the one parameter set.
+// - The learning grid: C1's figures at 500 Hz, 1 kHz and 2.5 kHz grids agree (the grid
+//   only changes where the joint reference is sampled and the pass is scored).
+// - Learning does something: one C4 update lowers the error of the next pass.
+// - Reproducible: the same seed gives the same figures bit for bit; another seed
+//   differs (the noise and disturbance are seeded).
+#include <contour/sim/experiment.hpp>
+
+#include <doctest/doctest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+namespace {
+
+using contour::sim::Controller;
+using contour::sim::ExperimentOptions;
+using contour::sim::ExperimentResult;
+
+ExperimentOptions quiet(const std::string& case_name, Controller c, int iterations) {
+  ExperimentOptions o;
+  o.case_name = case_name;
+  o.controller = c;
+  o.iterations = iterations;
+  o.progress = false;
+  o.plots = false;
+  return o;
+}
+
+std::string temp_path(const std::string& name) { return std::string("/tmp/contour_test_sim_") + name; }
+
+// A CSV contour: a 20 mm straight line along y through a reachable point with the
+// Case 2 start orientation, a minimum-jerk move from rest to rest over the samples at
+// 1 kHz; from `far_index` on the samples are moved to x = 2 m (out of reach), and row
+// `bad_row` gets a malformed y.
+std::string write_line_csv(const std::string& name, int samples, int far_index = -1, int bad_row = -1) {
+  const std::string path = temp_path(name);
+  std::ofstream f(path);
+  f << "t,x,y,z,qw,qx,qy,qz\n";
+  const Eigen::Quaterniond q(contour::paper::Case2Astroid<double>::orientation(0.0));
+  for (int k = 0; k < samples; ++k) {
+    const double t = k * 1e-3;
+    const double u = samples > 1 ? double(k) / double(samples - 1) : 0.0;
+    double x = 0.5, y = -0.01 + 0.02 * (u * u * u * (10 - 15 * u + 6 * u * u)), z = 0.2;
+    if (k >= far_index && far_index >= 0) x = 2.0;
+    if (k == bad_row) {
+      f << t << "," << x << ",abc," << z << "," << q.w() << "," << q.x() << "," << q.y() << "," << q.z() << "\n";
+      continue;
+    }
+    char line[200];
+    std::snprintf(line, sizeof line, "%.6f,%.9f,%.9f,%.9f,%.12f,%.12f,%.12f,%.12f\n", t, x, y, z, q.w(), q.x(), q.y(),
+                  q.z());
+    f << line;
+  }
+  return path;
+}
+
+}  // namespace
+
+TEST_CASE("Runner errors name the place and exit 1") {
+  {
+    const ExperimentResult r = contour::sim::run_experiment(quiet(write_line_csv("bad.csv", 50, -1, 7), Controller::pid, 0));
+    MESSAGE("malformed: ", r.error);
+    CHECK(r.exit_code == 1);
+    CHECK(r.error.find("line 9") != std::string::npos);  // header is line 1, sample 7 is line 9
+    CHECK(r.error.find("column y") != std::string::npos);
+  }
+  {
+    const ExperimentResult r =
+        contour::sim::run_experiment(quiet(write_line_csv("far.csv", 50, 23), Controller::newton_ilc, 1));
+    MESSAGE("unreachable: ", r.error);
+    CHECK(r.exit_code == 1);
+    CHECK(r.error.find("unreachable contour: sample 23 ") != std::string::npos);
+  }
+  {
+    const ExperimentResult r = contour::sim::run_experiment(
+        quiet(write_line_csv("long.csv", contour::sim::host_grid_capacity + 1), Controller::pid, 0));
+    MESSAGE("too long: ", r.error);
+    CHECK(r.exit_code == 1);
+    CHECK(r.error.find("capacity") != std::string::npos);
+  }
+  {
+    ExperimentOptions o = quiet("no-such-file.csv", Controller::pid, 0);
+    const ExperimentResult r = contour::sim::run_experiment(o);
+    CHECK(r.exit_code == 1);
+    CHECK(r.error.find("cannot open") != std::string::npos);
+  }
+  {
+    ExperimentOptions o = quiet("ellipse", Controller::pid, 0);
+    o.grid_rate_hz = 3000;  // 5 kHz / 3 kHz is not a whole number of ticks
+    const ExperimentResult r = contour::sim::run_experiment(o);
+    CHECK(r.exit_code == 1);
+    CHECK(r.error.find("does not divide") != std::string::npos);
+  }
+}
+
+TEST_CASE("A CSV contour runs like a paper case and writes summary.json and trace.csv") {
+  ExperimentOptions o = quiet(write_line_csv("line.csv", 400), Controller::newton_ilc, 1);
+  o.out_dir = temp_path("line_out");
+  const ExperimentResult r = contour::sim::run_experiment(o);
+  REQUIRE(r.exit_code == 0);
+  REQUIRE(r.passes.size() == 2);
+  CHECK(r.samples == 400);
+  CHECK(r.scored_samples == 400);  // a CSV contour has no lead-in: every sample is scored
+  MESSAGE("line: pass 0 eps_p rms ", r.passes[0].eps_p_rms_mm, " mm, pass 1 ", r.passes[1].eps_p_rms_mm, " mm");
+  CHECK(std::isfinite(r.passes[1].eps_p_rms_mm));
+  // trace.csv: the header of the issue, one row a scored sample, 27 columns, time on the grid.
+  std::ifstream trace(o.out_dir + "/trace.csv");
+  std::string line;
+  REQUIRE(std::getline(trace, line));
+  CHECK(line == contour::sim::trace_header);
+  int rows = 0;
+  while (std::getline(trace, line)) {
+    int commas = 0;
+    for (const char c : line) commas += c == ',';
+    CHECK(commas == 26);
+    const double t = std::stod(line.substr(0, line.find(',')));
+    CHECK(std::abs(t - rows * 1e-3) <= 1e-6);
+    ++rows;
+  }
+  CHECK(rows == 400);
+  // summary.json: every field of the issue, one entry per pass 0..N.
+  std::ifstream summary(o.out_dir + "/summary.json");
+  std::string json;
+  while (std::getline(summary, line)) json += line + "\n";
+  for (const char* key : {"\"case\"", "\"controller\": \"newton-ilc\"", "\"precision\": \"double\"", "\"seed\": 1",
+                          "\"iteration\": 0", "\"iteration\": 1", "\"eps_p_rms_mm\"", "\"eps_p_max_mm\"",
+                          "\"dphi_rms_mrad\"", "\"dtheta_rms_mrad\"", "\"dpsi_rms_mrad\""}) {
+    CAPTURE(key);
+    CHECK(json.find(key) != std::string::npos);
+  }
+  CHECK(json.find("\"iteration\": 2") == std::string::npos);
+}
+
+TEST_CASE("Calibration: PID alone leaves the paper's order of contouring error on both cases") {
+  struct Case {
+    const char* name;
+    double paper_mm;
+  };
+  for (const Case c : {Case{"ellipse", 0.383}, Case{"astroid", 0.553}}) {
+    CAPTURE(c.name);
+    const ExperimentResult r = contour::sim::run_experiment(quiet(c.name, Controller::pid, 0));
+    REQUIRE(r.exit_code == 0);
+    const double rms = r.passes[0].eps_p_rms_mm;
+    MESSAGE(c.name, ": C1 eps_p rms ", rms, " mm, max ", r.passes[0].eps_p_max_mm, " mm (paper ", c.paper_mm,
+            " mm rms): ratio ", rms / c.paper_mm);
+    CHECK(rms >= 0.5 * c.paper_mm);
+    CHECK(rms <= 2.0 * c.paper_mm);
+  }
+}
+
+TEST_CASE("C1's figures do not depend on the learning grid") {
+  for (const char* name : {"ellipse", "astroid"}) {
+    CAPTURE(name);
+    double rms[3], max[3], dpsi[3];
+    const double rates[3] = {500, 1000, 2500};
+    for (int i = 0; i < 3; ++i) {
+      ExperimentOptions o = quiet(name, Controller::pid, 0);
+      o.grid_rate_hz = rates[i];
+      const ExperimentResult r = contour::sim::run_experiment(o);
+      REQUIRE(r.exit_code == 0);
+      rms[i] = r.passes[0].eps_p_rms_mm;
+      max[i] = r.passes[0].eps_p_max_mm;
+      dpsi[i] = r.passes[0].dpsi_rms_mrad;
+    }
+    MESSAGE(name, ": eps_p rms ", rms[0], " / ", rms[1], " / ", rms[2], " mm, max ", max[0], " / ", max[1], " / ",
+            max[2], " mm, dpsi rms ", dpsi[0], " / ", dpsi[1], " / ", dpsi[2], " mrad at 500 Hz / 1 kHz / 2.5 kHz");
+    // The same plant, noise and disturbance (same seed, same ticks); what changes is the
+    // joint reference's interpolation (Catmull-Rom, O(dt^3)) and the scored samples.
+    for (int i = 0; i < 3; i += 2) {
+      CHECK(std::abs(rms[i] / rms[1] - 1) <= 0.01);
+      CHECK(std::abs(max[i] / max[1] - 1) <= 0.03);
+    }
+  }
+}
+
+TEST_CASE("One Newton-ILC update lowers the next pass's error; seeds reproduce") {
+  const ExperimentResult a = contour::sim::run_experiment(quiet("astroid", Controller::newton_ilc, 1));
+  REQUIRE(a.exit_code == 0);
+  MESSAGE("astroid C4: pass 0 ", a.passes[0].eps_p_rms_mm, " mm, pass 1 ", a.passes[1].eps_p_rms_mm, " mm");
+  CHECK(a.passes[1].eps_p_rms_mm < 0.6 * a.passes[0].eps_p_rms_mm);
+  const ExperimentResult b = contour::sim::run_experiment(quiet("astroid", Controller::newton_ilc, 1));
+  CHECK(b.passes[1].eps_p_rms_mm == a.passes[1].eps_p_rms_mm);
+  ExperimentOptions o = quiet("astroid", Controller::newton_ilc, 1);
+  o.seed = 2;
+  const ExperimentResult c = contour::sim::run_experiment(o);
+  CHECK(c.passes[1].eps_p_rms_mm != a.passes[1].eps_p_rms_mm);
+}
