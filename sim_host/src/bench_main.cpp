@@ -6,6 +6,7 @@
 #include <contour/paper_cases.hpp>
 #include <contour/racer3.hpp>
 #include <contour/sim/bench.hpp>
+#include <contour/sim/experiment.hpp>
 
 #include <cstdio>
 #include <filesystem>
@@ -117,6 +118,121 @@ void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchF
   }
 }
 
+// One servo tick (latch, PID + G(q) by RNEA, command) and one plant tick (4 RK4
+// substeps of the lumped model, double) through the HAL, as contour_sim runs them,
+// along the Case 2 joint reference at a 1 kHz grid. Each batch is 100 ticks; the
+// time of each part is taken with a clock read around it, less the clock's own cost.
+template <typename S>
+void bench_servo_plant(const char* suffix, int batches, std::vector<sim::BenchFigure>& out) {
+  constexpr int dof = 6;
+  constexpr std::int32_t n = 2001;
+  static SampledReference<S, n> ref;
+  if (!paper::sample_reference(paper::Case2Astroid<double>{}, S(1000), ref).ok()) return;
+  const SerialChain<S, dof> model = racer3::model<S>();
+  ChainData<S, dof> data;
+  static JointReference<S, dof, n> joints;
+  if (!joints.reset(5, S(1) / S(5000)).ok()) return;
+  JointVector<S, dof> q;
+  q << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
+  for (std::int32_t k = 0; k < ref.size(); ++k) {
+    Pose<S> target;
+    target.position = ref.sample_position(k);
+    target.rotation = ref.sample_orientation(k).toRotationMatrix();
+    if (!inverse_kinematics(model, data, target, JointVector<S, dof>(q), IkOptions<S>{}, q).ok()) return;
+    if (!joints.push_back(q).ok()) return;
+  }
+  const sim::PlantParameters<double, dof> parameters = sim::racer3::plant_parameters<double>(sim::racer3::payload_kg<double>());
+  sim::LumpedPlant<double, dof> plant(parameters, 1);
+  sim::DriveAdapter<S> drives(plant.drives());
+  RigidBodyGravity<S, dof> gravity(racer3::rigid_body_model<S>(sim::racer3::payload_kg<S>()));
+  static Servo<S, dof, n, RigidBodyGravity<S, dof>> servo(gravity);
+  if (!servo.configure(sim::racer3::servo_config<S>()).ok()) return;
+  const auto start_pass = [&]() {
+    servo.stop(drives);
+    return plant.reset_at_rest(joints.sample(0).template cast<double>()).ok() && servo.start_pass(joints, drives).ok();
+  };
+  if (!start_pass()) return;
+  using clock = std::chrono::steady_clock;
+  double clock_cost = 0;
+  {
+    const auto a = clock::now();
+    for (int i = 0; i < 10000; ++i) (void)clock::now();
+    clock_cost = std::chrono::duration<double, std::nano>(clock::now() - a).count() / 10000.0;
+  }
+  std::vector<double> tick_ns, plant_ns;
+  std::int32_t ticks_in_pass = 0;
+  for (int b = 0; b < batches; ++b) {
+    double tick_sum = 0, plant_sum = 0;
+    for (int i = 0; i < 100; ++i) {
+      if (ticks_in_pass == joints.pass_ticks()) {
+        if (!start_pass()) return;
+        ticks_in_pass = 0;
+      }
+      const auto t0 = clock::now();
+      const Status s = servo.tick(plant.encoders(), drives);
+      const auto t1 = clock::now();
+      const Status a = plant.advance();
+      const auto t2 = clock::now();
+      if (!s.ok() || !a.ok()) return;
+      ++ticks_in_pass;
+      tick_sum += std::chrono::duration<double, std::nano>(t1 - t0).count() - clock_cost;
+      plant_sum += std::chrono::duration<double, std::nano>(t2 - t1).count() - clock_cost;
+    }
+    tick_ns.push_back(tick_sum / 100);
+    plant_ns.push_back(plant_sum / 100);
+  }
+  const auto figure = [](const std::string& name, std::vector<double>& v, const char* unit) {
+    std::sort(v.begin(), v.end());
+    sim::BenchFigure f;
+    f.name = name;
+    f.median_ns = v[v.size() / 2];
+    f.max_ns = v.back();
+    f.unit = unit;
+    return f;
+  };
+  out.push_back(figure(std::string("servo_tick_") + suffix, tick_ns, "tick (6 axes, PID + G(q) by RNEA)"));
+  if (std::string(suffix) == "double") {
+    out.push_back(figure("plant_tick_double", plant_ns, "tick (4 RK4 substeps of the lumped model)"));
+  }
+}
+
+// One whole learning update of the Newton-ILC (C4): forward kinematics, Newton CEE
+// against the original reference, the zero-phase Q on 6 channels, the compensation and
+// the inverse kinematics of every sample, for a 10,001-sample pass (Case 2 at 5 kHz).
+// The measured joints are the joint reference displaced by smooth offsets of 0.1 mrad.
+template <typename S>
+void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure>& out) {
+  constexpr std::int32_t n = 10001;
+  static SampledReference<S, n> ref;
+  if (!paper::sample_reference(paper::Case2Astroid<double>{}, S(5000), ref).ok()) return;
+  const SerialChain<S, 6> model = racer3::model<S>();
+  ChainData<S, 6> data;
+  std::vector<Vec6<S>> q_d(static_cast<std::size_t>(n)), log(static_cast<std::size_t>(n));
+  JointVector<S, 6> q;
+  q << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
+  for (std::int32_t k = 0; k < n; ++k) {
+    Pose<S> target;
+    target.position = ref.sample_position(k);
+    target.rotation = ref.sample_orientation(k).toRotationMatrix();
+    if (!inverse_kinematics(model, data, target, JointVector<S, 6>(q), IkOptions<S>{}, q).ok()) return;
+    q_d[std::size_t(k)] = q;
+  }
+  static TaskIlc<S, n> ilc(TaskErrorEstimate::newton);
+  volatile S sink = S(0);
+  sim::BenchFigure f = sim::time_per_call(std::string("learning_update_10k_") + suffix, passes, 1, [&](long) {
+    if (!ilc.reset(Span<const Vec6<S>>(q_d.data(), n)).ok()) return;
+    for (std::int32_t k = 0; k < n; ++k) {
+      Vec6<S> offset;
+      for (int i = 0; i < 6; ++i) offset[i] = S(1e-4) * S(std::sin(0.003 * k + i));
+      log[std::size_t(k)] = q_d[std::size_t(k)] + offset;
+    }
+    const LearningReport<S> r = ilc.update(model, ref, Span<Vec6<S>>(log.data(), n));
+    if (r.committed) sink = sink + r.indexes.eps_p_rms;
+  });
+  f.unit = "update (10,001 samples, C4)";
+  out.push_back(f);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -138,6 +254,10 @@ int main(int argc, char** argv) {
   const int passes = batches >= 1000 ? 21 : 5;
   bench_contour_error<double>("double", passes, figures);
   bench_contour_error<float>("float", passes, figures);
+  bench_servo_plant<double>("double", batches >= 1000 ? 500 : 50, figures);
+  bench_servo_plant<float>("float", batches >= 1000 ? 500 : 50, figures);
+  bench_learning<double>("double", passes, figures);
+  bench_learning<float>("float", passes, figures);
   sim::print_figures(figures);
   std::error_code made;
   std::filesystem::create_directories(out_dir, made);

@@ -42,13 +42,14 @@ std::string temp_path(const std::string& name) { return std::string("/tmp/contou
 // Case 2 start orientation, a minimum-jerk move from rest to rest over the samples at
 // 1 kHz; from `far_index` on the samples are moved to x = 2 m (out of reach), and row
 // `bad_row` gets a malformed y.
-std::string write_line_csv(const std::string& name, int samples, int far_index = -1, int bad_row = -1) {
+std::string write_line_csv(const std::string& name, int samples, int far_index = -1, int bad_row = -1,
+                           double rate = 1000) {
   const std::string path = temp_path(name);
   std::ofstream f(path);
   f << "t,x,y,z,qw,qx,qy,qz\n";
   const Eigen::Quaterniond q(contour::paper::Case2Astroid<double>::orientation(0.0));
   for (int k = 0; k < samples; ++k) {
-    const double t = k * 1e-3;
+    const double t = k / rate;
     const double u = samples > 1 ? double(k) / double(samples - 1) : 0.0;
     double x = 0.5, y = -0.01 + 0.02 * (u * u * u * (10 - 15 * u + 6 * u * u)), z = 0.2;
     if (k >= far_index && far_index >= 0) x = 2.0;
@@ -139,6 +140,19 @@ TEST_CASE("A CSV contour runs like a paper case and writes summary.json and trac
     CHECK(json.find(key) != std::string::npos);
   }
   CHECK(json.find("\"iteration\": 2") == std::string::npos);
+}
+
+TEST_CASE("A contour of 10 s at 5 kHz (50,001 samples) runs on the host") {
+  ExperimentOptions o = quiet(write_line_csv("long5k.csv", 50001, -1, -1, 5000), Controller::newton_ilc, 1);
+  const ExperimentResult r = contour::sim::run_experiment(o);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.samples == 50001);
+  CHECK(r.scored_samples == 50001);
+  REQUIRE(r.passes.size() == 2);
+  MESSAGE("10 s line at 5 kHz: pass 0 eps_p rms ", r.passes[0].eps_p_rms_mm, " mm, pass 1 ", r.passes[1].eps_p_rms_mm,
+          " mm, ", r.seconds, " s");
+  CHECK(std::isfinite(r.passes[1].eps_p_rms_mm));
+  CHECK(r.passes[1].accepted);
 }
 
 TEST_CASE("Calibration: PID alone leaves the paper's order of contouring error on both cases") {
