@@ -17,9 +17,13 @@ set(CONTOUR_CPU_FLAGS "-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d1
 # -fno-threadsafe-statics: single core, no RTOS, so no __cxa_guard_* locking.
 # -fno-use-cxa-atexit: static destructors go through atexit(), which the port
 #   defines as a no-op (an image ends through semihosting, never by returning).
-# -fstack-usage: a .su file beside each object gives the stack use of each function.
+# -fstack-usage: a .su file beside each object gives the stack use of each function;
+# -fcallgraph-info=su: a .ci file (VCG graph) of its calls, with the same frame sizes.
+#   port/audit/audit.py walks them for the worst-case stack of a path (./run audit).
+#   contour_firmware.cmake adds both to the firmware targets of a build folder whose
+#   cache predates them.
 set(CMAKE_CXX_FLAGS_INIT
-  "${CONTOUR_CPU_FLAGS} -fno-exceptions -fno-rtti -fno-threadsafe-statics -fno-use-cxa-atexit -ffunction-sections -fdata-sections -fstack-usage")
+  "${CONTOUR_CPU_FLAGS} -fno-exceptions -fno-rtti -fno-threadsafe-statics -fno-use-cxa-atexit -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su")
 set(CMAKE_C_FLAGS_INIT "${CONTOUR_CPU_FLAGS} -ffunction-sections -fdata-sections")
 set(CMAKE_ASM_FLAGS_INIT "${CONTOUR_CPU_FLAGS}")
 # -O2 rather than CMake's -O3 for Release: -O3's unrolling grows flash without a

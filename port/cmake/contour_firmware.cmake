@@ -28,6 +28,20 @@ set(CONTOUR_FIRMWARE_FORBIDDEN_SYMBOLS
   _Unwind_RaiseException _Unwind_Resume _Unwind_Resume_or_Rethrow _Unwind_ForcedUnwind
   _Unwind_DeleteException _Unwind_Backtrace)
 
+# The stack analysis of port/audit/audit.py reads, beside each object, the .su file of
+# -fstack-usage and the .ci call graph of -fcallgraph-info=su. The toolchain file puts
+# both in CMAKE_CXX_FLAGS_INIT; a build folder configured before that keeps its cached
+# CMAKE_CXX_FLAGS, so the missing ones are added to the firmware targets here.
+set(CONTOUR_FIRMWARE_ANALYSIS_FLAGS)
+foreach(flag -fstack-usage -fcallgraph-info=su)
+  if(NOT " ${CMAKE_CXX_FLAGS} " MATCHES " ${flag} ")
+    list(APPEND CONTOUR_FIRMWARE_ANALYSIS_FLAGS ${flag})
+  endif()
+endforeach()
+if(CONTOUR_FIRMWARE_ANALYSIS_FLAGS AND TARGET contour_port_cortex_m4f)
+  target_compile_options(contour_port_cortex_m4f PRIVATE ${CONTOUR_FIRMWARE_ANALYSIS_FLAGS})
+endif()
+
 # contour_add_firmware(<name> SOURCES <file>... [STACK_SIZE <bytes>] [LIBRARIES <target>...])
 #
 # Builds <name>.elf and <name>.map in ${CMAKE_BINARY_DIR}/firmware, with the STM32F405
@@ -51,6 +65,7 @@ function(contour_add_firmware name)
     ADDITIONAL_CLEAN_FILES ${out_dir}/${name}.map)
   target_link_libraries(${name} PRIVATE
     contour_port_cortex_m4f contour::contour contour_build_flags ${arg_LIBRARIES})
+  target_compile_options(${name} PRIVATE ${CONTOUR_FIRMWARE_ANALYSIS_FLAGS})
   target_link_options(${name} PRIVATE
     -Wl,-Map=${out_dir}/${name}.map
     -Wl,--defsym=__stack_size=${arg_STACK_SIZE})

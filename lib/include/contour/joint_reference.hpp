@@ -133,7 +133,7 @@ class JointReferenceView {
   JointReferenceView(const JointReferenceView&) = delete;
   JointReferenceView& operator=(const JointReferenceView&) = delete;
 
-  Vector* samples_ = nullptr;  // set by the owning JointReference
+  const Vector* samples_ = nullptr;  // set by the owner (JointReference, or a view of a buffer); read only
   std::int32_t capacity_;
   std::int32_t size_ = 0;
   std::int32_t ticks_per_sample_ = 1;

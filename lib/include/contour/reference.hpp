@@ -219,10 +219,12 @@ class ReferenceView {
   ReferenceView(const ReferenceView&) = delete;
   ReferenceView& operator=(const ReferenceView&) = delete;
 
-  ReferenceSample<S>* samples_ = nullptr;  // set by the owning SampledReference
-  Vec3<S>* anchors_ = nullptr;             // one a block, relative to origin_
-  BlockBound<S>* bounds_ = nullptr;
-  BlockBound<S>* super_bounds_ = nullptr;
+  // Set by the owning class (SampledReference, or a view of constant tables): the view
+  // only reads through them.
+  const ReferenceSample<S>* samples_ = nullptr;
+  const Vec3<S>* anchors_ = nullptr;  // one a block, relative to origin_
+  const BlockBound<S>* bounds_ = nullptr;
+  const BlockBound<S>* super_bounds_ = nullptr;
   std::int32_t capacity_;
   std::int32_t size_ = 0;
   Vec3<S> origin_ = Vec3<S>::Zero();

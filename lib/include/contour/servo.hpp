@@ -342,6 +342,9 @@ class Servo {
   // k * ticks_per_sample, as many as the pass reached.
   [[nodiscard]] Span<const Vector> log() const { return Span<const Vector>(log_.data(), log_size_); }
   [[nodiscard]] std::int32_t log_size() const { return log_size_; }
+  // The same samples, writable: the learning update may consume the log in place as its
+  // work buffer (learning.hpp) instead of a copy. Valid until the next start_pass().
+  [[nodiscard]] Span<Vector> log_buffer() { return Span<Vector>(log_.data(), log_size_); }
   [[nodiscard]] const Config& config() const { return config_; }
   // What the last tick computed.
   [[nodiscard]] const TickData& last_tick() const { return data_; }

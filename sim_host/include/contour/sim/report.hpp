@@ -152,7 +152,7 @@ inline bool write_plots(const std::string& dir, const std::string& title, const 
   // (y-z and x-y views of the samples within 40 ms of it).
   const double w = 0.04;
   std::fprintf(g,
-               "set output '%s/extreme_point.png'\nset multiplot layout 1,2 title '%s: near the extreme point "
+               "set output '%s/extreme_point.png'\nset multiplot layout 2,1 title '%s: near the extreme point "
                "(t = %.4f s)'\nset size ratio -1\nset xlabel 'y (mm)'\nset ylabel 'z (mm)'\n"
                "inwin(t) = abs(t - %.9g) <= %.9g\n",
                dir.c_str(), title.c_str(), extreme_t, extreme_t, w);
