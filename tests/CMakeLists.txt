@@ -72,6 +72,11 @@ add_executable(test_headers ${header_check_sources})
 target_link_libraries(test_headers PRIVATE contour::contour contour_build_flags)
 add_test(NAME test_headers COMMAND test_headers)
 
+# --- libFuzzer harnesses (preset host-fuzz, clang) ----------------------------------
+if(CONTOUR_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # --- Firmware checks (their own owner; run from the host build) ----------------------
 if(CONTOUR_FIRMWARE_DIR)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)

@@ -1,5 +1,5 @@
 // contour_bench: host timing of the library's hot paths in double and float.
-//   contour_bench [--out DIR] [--quick]
+//   contour_bench [--out DIR] [--quick] [--target-counts FILE]
 // Prints median and worst-case nanoseconds per call and writes DIR/bench.json.
 // Build it from the host-release preset (-O3, NDEBUG) for meaningful figures.
 #include <contour/contour_error.hpp>
@@ -238,13 +238,16 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
 int main(int argc, char** argv) {
   std::string out_dir = "out";
   int batches = 2000;
+  std::string target_file;  // lines "target_<name>_counts N" from port/pil/run_pil.sh --bench
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
       out_dir = argv[++i];
+    } else if (std::strcmp(argv[i], "--target-counts") == 0 && i + 1 < argc) {
+      target_file = argv[++i];
     } else if (std::strcmp(argv[i], "--quick") == 0) {
       batches = 100;
     } else {
-      std::fprintf(stderr, "usage: contour_bench [--out DIR] [--quick]\n");
+      std::fprintf(stderr, "usage: contour_bench [--out DIR] [--quick] [--target-counts FILE]\n");
       return 2;
     }
   }
@@ -259,10 +262,29 @@ int main(int argc, char** argv) {
   bench_learning<double>("double", passes, figures);
   bench_learning<float>("float", passes, figures);
   sim::print_figures(figures);
+  std::vector<sim::TargetCount> targets;
+  if (!target_file.empty()) {
+    if (std::FILE* f = std::fopen(target_file.c_str(), "r")) {
+      char name[128];
+      long long n = 0;
+      while (std::fscanf(f, "%127s %lld", name, &n) == 2) {
+        std::string key = name;
+        const std::string suffix = "_counts";
+        if (key.size() > suffix.size() && key.compare(key.size() - suffix.size(), suffix.size(), suffix) == 0) {
+          key.erase(key.size() - suffix.size());
+        }
+        targets.push_back(sim::TargetCount{key, n});
+      }
+      std::fclose(f);
+    }
+    std::printf("\n%-34s %14s\n", "target (STM32F405 in QEMU, icount)", "SysTick counts");
+    for (const sim::TargetCount& t : targets) std::printf("%-34s %14lld\n", t.name.c_str(), t.counts);
+    if (targets.empty()) std::printf("(no target counts in %s)\n", target_file.c_str());
+  }
   std::error_code made;
   std::filesystem::create_directories(out_dir, made);
   const std::string path = out_dir + "/bench.json";
-  if (!sim::write_json(path, figures)) {
+  if (!sim::write_json(path, figures, targets)) {
     std::fprintf(stderr, "contour_bench: cannot write %s\n", path.c_str());
     return 1;
   }

@@ -1,7 +1,10 @@
 // contour_sim: one simulated experiment (sim_host/include/contour/sim/experiment.hpp).
 //   contour_sim --case ellipse|astroid|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc
 //               --iterations N --out DIR [--seed S] [--precision float|double]
-//               [--grid-rate HZ] [--no-plots] [--quiet]
+//               [--grid-rate HZ] [--plant-precision float|double] [--no-plots] [--quiet]
+//   --plant-precision float runs the plant in float too, as the PIL image does on the
+//   Cortex-M4F (port/firmware/pil); the default is a double plant.
+//   --evaluate-ticks: also score every pass at each 5 kHz tick in double (tick_* in summary.json)
 //   studies (not the parameter set): [--pid-bandwidth HZ] [--disturbance-scale F] [--noise-scale F]
 // Exit status: 0 done, 1 the experiment could not run (message on stderr), 2 usage.
 #include <contour/sim/experiment.hpp>
@@ -16,7 +19,7 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "contour_sim: %s\nusage: contour_sim --case ellipse|astroid|FILE.csv --controller "
                "pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--precision float|double] "
-               "[--grid-rate HZ] [--no-plots] [--quiet]\n",
+               "[--grid-rate HZ] [--plant-precision float|double] [--no-plots] [--quiet]\n",
                why);
   return 2;
 }
@@ -63,6 +66,9 @@ int main(int argc, char** argv) {
     } else if (a == "--precision") {
       if (!value(v) || (v != "float" && v != "double")) return usage("--precision is float or double");
       opt.use_float = v == "float";
+    } else if (a == "--plant-precision") {
+      if (!value(v) || (v != "float" && v != "double")) return usage("--plant-precision is float or double");
+      opt.plant_float = v == "float";
     } else if (a == "--grid-rate") {
       long long r = 0;
       if (!value(v) || !parse_int(v, 1, 5000, r) || 5000 % r != 0) {
@@ -79,6 +85,8 @@ int main(int argc, char** argv) {
       const double x = std::strtod(v.c_str(), &end);
       if (end == nullptr || *end != '\0' || !(x >= 0) || x > 100) return usage("a scale is a number 0..100");
       (a == "--noise-scale" ? opt.noise_scale : opt.disturbance_scale) = x;
+    } else if (a == "--evaluate-ticks") {
+      opt.evaluate_ticks = true;
     } else if (a == "--no-plots") {
       opt.plots = false;
     } else if (a == "--quiet") {

@@ -43,6 +43,15 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
     COMMAND fk_matches_host ${images}/fk_check.elf ${qemu_command})
   set_tests_properties(firmware_fk_matches_host PROPERTIES TIMEOUT 120 LABELS firmware)
 
+  # Processor-in-the-loop: three passes of Newton-ILC on the astroid in QEMU against
+  # the host contour_sim in float with the float plant, every index within 1 %.
+  add_executable(pil_matches_host pil_matches_host.cpp)
+  target_link_libraries(pil_matches_host PRIVATE contour_build_flags)
+  add_test(NAME firmware_pil_matches_host
+    COMMAND pil_matches_host ${contour_SOURCE_DIR}/port/pil/run_pil.sh ${images}/pil.elf
+            $<TARGET_FILE:contour_sim> ${CMAKE_CURRENT_BINARY_DIR}/pil_compare)
+  set_tests_properties(firmware_pil_matches_host PROPERTIES TIMEOUT 600 LABELS firmware)
+
   # The port: start-up, FPU, Eigen, and the console's exact formatting.
   contour_expect_test(NAME firmware_port_smoke EXIT 0
     OUTPUT "port_smoke: 7 passed, 0 failed"
@@ -121,3 +130,6 @@ if(CONTOUR_QEMU_ARM)
   contour_probe_test(NAME firmware_fault_at_out_of_range TARGET fault_probe_at_out_of_range RUN
     EXIT 134 OUTPUT "ABORT")
 endif()
+
+# --- 3. The static-memory audit (port/audit/audit.py, issue 6): tests in audit/ --------
+add_subdirectory(audit)

@@ -209,3 +209,28 @@ TEST_CASE("One Newton-ILC update lowers the next pass's error; seeds reproduce")
   const ExperimentResult c = contour::sim::run_experiment(o);
   CHECK(c.passes[1].eps_p_rms_mm != a.passes[1].eps_p_rms_mm);
 }
+
+TEST_CASE("The 500 Hz learning grid in float scores like every 5 kHz tick in double") {
+  // Issue 6: the firmware learns on a 500 Hz grid in float; the same passes scored at
+  // every tick in double must agree within 1 % (rms) and 3 % (max).
+  for (const char* name : {"astroid", "ellipse"}) {
+    CAPTURE(name);
+    ExperimentOptions o = quiet(name, Controller::newton_ilc, 2);
+    o.grid_rate_hz = 500;
+    o.use_float = true;
+    o.evaluate_ticks = true;
+    const ExperimentResult r = contour::sim::run_experiment(o);
+    REQUIRE(r.exit_code == 0);
+    for (const contour::sim::IterationFigures& p : r.passes) {
+      CAPTURE(p.iteration);
+      REQUIRE(p.has_tick_figures);
+      MESSAGE(name, " pass ", p.iteration, ": grid/tick eps_p rms ", p.eps_p_rms_mm, "/", p.tick_eps_p_rms_mm,
+              " max ", p.eps_p_max_mm, "/", p.tick_eps_p_max_mm, " dpsi ", p.dpsi_rms_mrad, "/", p.tick_dpsi_rms_mrad);
+      CHECK(std::abs(p.eps_p_rms_mm / p.tick_eps_p_rms_mm - 1) <= 0.01);
+      CHECK(std::abs(p.eps_p_max_mm / p.tick_eps_p_max_mm - 1) <= 0.03);
+      CHECK(std::abs(p.dphi_rms_mrad / p.tick_dphi_rms_mrad - 1) <= 0.01);
+      CHECK(std::abs(p.dtheta_rms_mrad / p.tick_dtheta_rms_mrad - 1) <= 0.01);
+      CHECK(std::abs(p.dpsi_rms_mrad / p.tick_dpsi_rms_mrad - 1) <= 0.01);
+    }
+  }
+}

@@ -144,8 +144,12 @@ template <typename S>
                                               const GridPoint<S>& start, const NewtonCeeOptions<S>& options,
                                               GridPoint<S>& best, S& best_distance2, std::uint8_t& iterations) {
   const std::int32_t last_segment = ref.segments() - 1;
+  // The window in segments, at most the whole reference (window / dt may overflow an int).
+  const S window_segments = std::ceil(options.window / ref.dt());
   const std::int32_t half_window =
-      std::max<std::int32_t>(1, static_cast<std::int32_t>(std::ceil(options.window / ref.dt())));
+      window_segments < S(last_segment + 1)
+          ? std::max<std::int32_t>(1, static_cast<std::int32_t>(window_segments))
+          : std::max<std::int32_t>(1, last_segment + 1);
   const std::int32_t k_lo = std::max<std::int32_t>(0, start.segment - half_window);
   const std::int32_t k_hi = std::min<std::int32_t>(last_segment, start.segment + half_window);
 
@@ -323,6 +327,20 @@ template <typename S>
   if (!ref.finalized()) return Status(StatusCode::invalid_argument);
   if (sample < 0 || sample >= ref.size()) return Status(StatusCode::out_of_range, sample);
   if (!all_finite(p) || !all_finite(actual_rotation)) return Status(StatusCode::non_finite_input, sample);
+  // A point so far from the contour that its squared distance overflows (|p| ~ 1e154 m
+  // in double, 1e19 m in float) has no meaningful contouring error.
+  if (!std::isfinite((p - ref.origin()).squaredNorm())) return Status(StatusCode::out_of_range, sample);
+  return Status::success();
+}
+
+// The last check of every estimator: a result that is not finite (an overflow the
+// input checks could not foresee) is an error, and `out` is not written.
+template <typename S>
+[[nodiscard]] inline Status commit_result(const ContourError<S>& result, std::int32_t sample, ContourError<S>& out) {
+  if (!all_finite(result.position) || !all_finite(result.rotation) || !all_finite(result.angles)) {
+    return Status(StatusCode::out_of_range, sample);
+  }
+  out = result;
   return Status::success();
 }
 
@@ -353,12 +371,13 @@ template <typename S>
   // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
   const Vec3<S> p_relative = p - ref.origin();
   const CeeOutcome outcome = closest_point(ref, p_relative, ref.at_sample(sample), options, best, d2, iterations);
-  out.position = ref.segment(best.segment).offset_from(p_relative, best.tau);
-  out.t_star = best;
-  out.outcome = outcome;
-  out.iterations = iterations;
-  fill_orientation(ref, best, actual_rotation, out);
-  return Status::success();
+  ContourError<S> result;
+  result.position = ref.segment(best.segment).offset_from(p_relative, best.tau);
+  result.t_star = best;
+  result.outcome = outcome;
+  result.iterations = iterations;
+  fill_orientation(ref, best, actual_rotation, result);
+  return commit_result(result, sample, out);
 }
 
 // The line-approximation contouring error of the paper's C3: the part of the tracking
@@ -376,12 +395,18 @@ template <typename S>
   const S tiny = std::sqrt(std::numeric_limits<S>::min());
   if (tangent.norm() <= tiny * ref.dt()) tangent = r.acceleration;
   const S n = tangent.norm();
-  out.position = n > tiny ? Vec3<S>(e - (e.dot(tangent) / (n * n)) * tangent) : e;
-  out.t_star = at;
-  out.outcome = CeeOutcome::line;
-  out.iterations = 0;
-  fill_orientation(ref, at, actual_rotation, out);
-  return Status::success();
+  ContourError<S> result;
+  if (n > tiny) {
+    const Vec3<S> unit = tangent / n;  // normalized first: no 1/n^2 to overflow
+    result.position = e - e.dot(unit) * unit;
+  } else {
+    result.position = e;
+  }
+  result.t_star = at;
+  result.outcome = CeeOutcome::line;
+  result.iterations = 0;
+  fill_orientation(ref, at, actual_rotation, result);
+  return commit_result(result, sample, out);
 }
 
 // The tracking error at the sample's own time: r_p(t) - p(t) and R_o(t) Theta(t)^T.
@@ -390,12 +415,13 @@ template <typename S>
                                            const Mat3<S>& actual_rotation, ContourError<S>& out) {
   CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
   const GridPoint<S> at = ref.at_sample(sample);
-  out.position = ref.segment(at.segment).offset_from(p - ref.origin(), at.tau);
-  out.t_star = at;
-  out.outcome = CeeOutcome::tracking;
-  out.iterations = 0;
-  fill_orientation(ref, at, actual_rotation, out);
-  return Status::success();
+  ContourError<S> result;
+  result.position = ref.segment(at.segment).offset_from(p - ref.origin(), at.tau);
+  result.t_star = at;
+  result.outcome = CeeOutcome::tracking;
+  result.iterations = 0;
+  fill_orientation(ref, at, actual_rotation, result);
+  return commit_result(result, sample, out);
 }
 
 // The performance indexes of Section IV-A over a set of samples:

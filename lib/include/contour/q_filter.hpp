@@ -98,7 +98,8 @@ struct Biquad {
 
 // The bilinear-with-prewarp discretization of Q(s) (see the top of the file).
 // invalid_argument, index = the argument at fault (0 cutoff, 1 zeta, 2 sample rate):
-// not finite, not positive, or cutoff_hz >= sample_rate_hz / 2 (Nyquist).
+// not finite, not positive, cutoff_hz >= sample_rate_hz / 2 (Nyquist), or (index 0) a
+// cut-off so far below the rate that the poles are not inside the unit circle in S.
 template <typename S>
 [[nodiscard]] inline Result<Biquad<S>> make_q_filter(S cutoff_hz, S zeta, S sample_rate_hz) {
   if (!std::isfinite(sample_rate_hz) || !(sample_rate_hz > S(0))) return Status(StatusCode::invalid_argument, 2);
@@ -114,7 +115,13 @@ template <typename S>
   q.cutoff_hz = cutoff_hz;
   q.zeta = zeta;
   q.sample_rate_hz = sample_rate_hz;
-  if (!std::isfinite(q.d) || !(q.d > S(0)) || !std::isfinite(q.a2)) return Status(StatusCode::invalid_argument, 0);
+  // A cut-off so low against the rate that a pole rounds onto (or past) the unit circle
+  // in S would give a filter that never forgets: refused like the others.
+  // Jury's conditions for z^2 + a1 z + a2: |a2| < 1, 1 + a1 + a2 = d > 0, 1 - a1 + a2 > 0.
+  if (!std::isfinite(q.d) || !(q.d > S(0)) || !std::isfinite(q.a2) || !(q.a2 < S(1)) || !(q.a2 > S(-1)) ||
+      !(S(2) + S(2) * q.a2 - q.d > S(0))) {
+    return Status(StatusCode::invalid_argument, 0);
+  }
   return q;
 }
 

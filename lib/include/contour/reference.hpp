@@ -361,7 +361,8 @@ class SampledReference : public ReferenceView<S> {
     return Status::success();
   }
 
-  // Validate and build the search bounds. empty_input with fewer than two samples.
+  // Validate and build the search bounds. empty_input with fewer than two samples;
+  // non_finite_input (index = sample) when a segment's polynomial or bounds overflow.
   // A reference whose metric range was never set scores every sample.
   [[nodiscard]] Status finalize() {
     this->finalized_ = false;
@@ -391,6 +392,12 @@ class SampledReference : public ReferenceView<S> {
         const S accel = std::max((S(2) * h.b).norm(), (S(2) * h.b + S(6) * h.c).norm());
         const S v0 = h.a.norm();
         const S v1 = (h.a + S(2) * h.b + S(3) * h.c).norm();
+        // Finite samples whose segment overflows (a velocity of 1e300 m/s) would make
+        // every estimate on it non-finite: refused here, naming the segment's first sample.
+        if (!all_finite(h.a) || !all_finite(h.b) || !all_finite(h.c) || !std::isfinite(accel) ||
+            !std::isfinite(v0) || !std::isfinite(v1) || !all_finite(c1) || !all_finite(c2)) {
+          return Status(StatusCode::non_finite_input, k);
+        }
         accel_max = std::max(accel_max, accel);
         speed_min = std::min(speed_min, std::max(S(0), S(0.5) * (v0 + v1 - accel)));
       }

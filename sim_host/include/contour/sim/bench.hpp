@@ -48,13 +48,24 @@ inline void print_figures(const std::vector<BenchFigure>& figures) {
   }
 }
 
-inline bool write_json(const std::string& path, const std::vector<BenchFigure>& figures) {
+// A count measured on the target (SysTick under QEMU -icount shift=0), as {"counts": n}.
+struct TargetCount {
+  std::string name;
+  long long counts = 0;
+};
+
+inline bool write_json(const std::string& path, const std::vector<BenchFigure>& figures,
+                       const std::vector<TargetCount>& targets = {}) {
   std::FILE* out = std::fopen(path.c_str(), "w");
   if (out == nullptr) return false;
   std::fprintf(out, "{\n");
   for (std::size_t i = 0; i < figures.size(); ++i) {
     std::fprintf(out, "  \"%s\": {\"median_ns\": %.3f, \"max_ns\": %.3f}%s\n", figures[i].name.c_str(),
-                 figures[i].median_ns, figures[i].max_ns, i + 1 < figures.size() ? "," : "");
+                 figures[i].median_ns, figures[i].max_ns, i + 1 < figures.size() || !targets.empty() ? "," : "");
+  }
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    std::fprintf(out, "  \"%s\": {\"counts\": %lld}%s\n", targets[i].name.c_str(), targets[i].counts,
+                 i + 1 < targets.size() ? "," : "");
   }
   std::fprintf(out, "}\n");
   return std::fclose(out) == 0;

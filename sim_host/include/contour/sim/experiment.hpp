@@ -16,8 +16,12 @@
 // seen by either.
 //
 // Precision: the library (servo, contour error, learning, kinematics) runs in S (float
-// or double); the plant is always double, the simulated physics, and the drive adapter
-// below converts the servo's torque command.
+// or double); the plant, the simulated physics, runs in double, and the drive adapter
+// below converts the servo's torque command. Option plant_float runs the plant in float
+// too, as the processor-in-the-loop image runs it on the Cortex-M4F (port/firmware/pil):
+// the float plant draws its noise with other words of the random stream (24-bit
+// uniforms, plant.hpp) and resolves the motor angle to ~2e-7 rad, so its figures differ
+// from the double plant's by about 1-2 %, not by rounding.
 #pragma once
 
 #include "contour/contour_error.hpp"
@@ -85,6 +89,7 @@ struct ExperimentOptions {
   int iterations = 10;  // learning iterations: passes 0 .. iterations
   std::uint64_t seed = 1;
   bool use_float = false;
+  bool plant_float = false;  // the plant in float too (as on the PIL target)
   double grid_rate_hz = 1000;  // learning grid; the 5 kHz tick must be a multiple of it
   std::string out_dir;         // empty: write nothing
   bool progress = true;        // a line per pass on stderr
@@ -95,6 +100,10 @@ struct ExperimentOptions {
   // Multipliers of the plant's seeded torque disturbance and encoder noise (1 = the
   // parameter set); 0 switches them off, to see what limits the learned error.
   double disturbance_scale = 1;
+  // Also score every pass at each 5 kHz tick in double, against the case sampled at
+  // 5 kHz (paper cases only): the evidence that the learning grid does not distort the
+  // figures (IterationFigures::tick_*).
+  bool evaluate_ticks = false;
   double noise_scale = 1;
 };
 
@@ -111,16 +120,16 @@ inline constexpr double tick_rate_hz = 5000;
 // Grid samples a contour may have on the host: 60 s at 1 kHz, 12 s at 5 kHz.
 inline constexpr std::int32_t host_grid_capacity = 60001;
 
-// The plant's drives seen with the servo's scalar type.
-template <typename S>
+// The plant's drives (scalar P) seen with the servo's scalar type S.
+template <typename S, typename P = double>
 class DriveAdapter {
  public:
   using Vector = JointVector<S, racer3::dof>;
-  explicit DriveAdapter(PlantDrives<double, racer3::dof>& drives) : drives_(&drives) {}
+  explicit DriveAdapter(PlantDrives<P, racer3::dof>& drives) : drives_(&drives) {}
   [[nodiscard]] Status enable() { return drives_->enable(); }
   void disable() { drives_->disable(); }
   [[nodiscard]] bool enabled() const { return drives_->enabled(); }
-  void command(const Vector& tau) { drives_->command(tau.template cast<double>()); }
+  void command(const Vector& tau) { drives_->command(tau.template cast<P>()); }
   [[nodiscard]] hal::AxisStatus status(int axis) const { return drives_->status(axis); }
   // The plant sets its limits at reset(): read them each time.
   [[nodiscard]] const Vector& torque_limit() const {
@@ -129,7 +138,7 @@ class DriveAdapter {
   }
 
  private:
-  PlantDrives<double, racer3::dof>* drives_;
+  PlantDrives<P, racer3::dof>* drives_;
   mutable Vector limit_ = Vector::Zero();
 };
 
@@ -165,9 +174,10 @@ std::string load_case(const std::string& name, double rate, SampledReference<S, 
 
 }  // namespace detail
 
-// Runs the experiment in scalar type S. Writes DIR/summary.json, DIR/trace.csv (the
-// last pass), DIR/trace_iteration0.csv and the plots when opt.out_dir is set.
-template <typename S>
+// Runs the experiment in scalar type S, the plant in P. Writes DIR/summary.json,
+// DIR/trace.csv (the last pass), DIR/trace_iteration0.csv and the plots when
+// opt.out_dir is set.
+template <typename S, typename P = double>
 ExperimentResult run_experiment(const ExperimentOptions& opt) {
   using Sample = LearningSample<S>;
   constexpr int dof = racer3::dof;
@@ -220,11 +230,11 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
   }
 
   // 3. The plant, the servo and the learning state. One parameter set for everything.
-  PlantParameters<double, dof> plant_parameters = racer3::plant_parameters<double>(racer3::payload_kg<double>());
-  plant_parameters.disturbance_rms *= opt.disturbance_scale;
-  plant_parameters.encoder_noise_counts *= opt.noise_scale;
-  LumpedPlant<double, dof> plant(plant_parameters, opt.seed);
-  DriveAdapter<S> drives(plant.drives());
+  PlantParameters<P, dof> plant_parameters = racer3::plant_parameters<P>(racer3::payload_kg<P>());
+  plant_parameters.disturbance_rms *= static_cast<P>(opt.disturbance_scale);
+  plant_parameters.encoder_noise_counts *= static_cast<P>(opt.noise_scale);
+  LumpedPlant<P, dof> plant(plant_parameters, opt.seed);
+  DriveAdapter<S, P> drives(plant.drives());
   RigidBodyGravity<S, dof> gravity(contour::racer3::rigid_body_model<S>(racer3::payload_kg<S>()));
   using ServoType = Servo<S, dof, capacity, RigidBodyGravity<S, dof>>;
   auto servo = std::make_unique<ServoType>(gravity);
@@ -255,18 +265,32 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
   // The start of every pass: at rest, the motors (what the encoders see) at q_d[0] and
   // the links sagging under gravity by the transmission deflection G/K, as the servo
   // would hold them.
-  typename LumpedPlant<double, dof>::State start;
+  typename LumpedPlant<P, dof>::State start;
   {
-    start.theta_m = q_d[0].template cast<double>();
+    start.theta_m = q_d[0].template cast<P>();
     start.q = start.theta_m;
-    DynamicsData<double, dof> dyn;
+    DynamicsData<P, dof> dyn;
     for (int it = 0; it < 3; ++it) {
-      JointVector<double, dof> g;
+      JointVector<P, dof> g;
       if (const Status s = gravity_torque(plant_parameters.arm, dyn, start.q, g); !s.ok()) {
         return fail("gravity at the start: " + detail::status_text(s));
       }
       start.q = start.theta_m - g.cwiseQuotient(plant_parameters.drive.stiffness);
     }
+  }
+
+  // The 5 kHz evaluation: the case at every tick, in double.
+  std::unique_ptr<SampledReference<double, capacity>> tick_ref;
+  std::vector<LearningSample<double>> tick_q;
+  const SerialChain<double, dof> model_double = contour::racer3::model<double>();
+  ChainData<double, dof> data_double;
+  if (opt.evaluate_ticks) {
+    tick_ref = std::make_unique<SampledReference<double, capacity>>();
+    if (opt.case_name != "ellipse" && opt.case_name != "astroid") {
+      return fail("evaluation at every tick needs a paper case (ellipse or astroid)");
+    }
+    if (const std::string e = detail::load_case(opt.case_name, tick_rate_hz, *tick_ref); !e.empty()) return fail(e);
+    tick_q.reserve(static_cast<std::size_t>(tick_ref->size()));
   }
 
   for (int pass = 0; pass <= opt.iterations; ++pass) {
@@ -277,8 +301,12 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
     }
     const std::int32_t ticks = joint_reference->pass_ticks();
     Status fault;
+    tick_q.clear();
+    const auto record = [&](const typename ServoType::TickData& d) {
+      if (opt.evaluate_ticks && d.in_pass) tick_q.push_back(d.q.template cast<double>());
+    };
     for (std::int32_t t = 0; t < ticks; ++t) {
-      fault = servo->tick(plant.encoders(), drives);
+      fault = servo->tick(plant.encoders(), drives, record);
       if (!fault.ok()) break;
       if (const Status s = plant.advance(); !s.ok()) return fail("plant: " + detail::status_text(s));
     }
@@ -347,6 +375,25 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
         }
       }
     }
+    if (opt.evaluate_ticks) {
+      // The grid's last sample may lie up to one grid interval past the 5 kHz sampling's
+      // (both cover the case's duration): those ticks are at rest after the end, unscored.
+      if (static_cast<std::int32_t>(tick_q.size()) < tick_ref->size() ||
+          static_cast<std::int32_t>(tick_q.size()) > tick_ref->size() + ticks_per_sample) {
+        return fail("pass " + std::to_string(pass) + ": " + std::to_string(tick_q.size()) + " ticks recorded, " +
+                    std::to_string(tick_ref->size()) + " expected");
+      }
+      const Result<PerformanceIndexes<double>> at_ticks = score_pass(
+          model_double, data_double, *tick_ref,
+          Span<const LearningSample<double>>(tick_q.data(), tick_ref->size()));
+      if (!at_ticks.ok()) return fail("pass " + std::to_string(pass) + ": tick score: " + detail::status_text(at_ticks.status()));
+      figures.has_tick_figures = true;
+      figures.tick_eps_p_rms_mm = 1e3 * at_ticks.value().eps_p_rms;
+      figures.tick_eps_p_max_mm = 1e3 * at_ticks.value().eps_p_max;
+      figures.tick_dphi_rms_mrad = 1e3 * at_ticks.value().dphi_rms;
+      figures.tick_dtheta_rms_mrad = 1e3 * at_ticks.value().dtheta_rms;
+      figures.tick_dpsi_rms_mrad = 1e3 * at_ticks.value().dpsi_rms;
+    }
     figures.eps_p_rms_mm = 1e3 * double(indexes.eps_p_rms);
     figures.eps_p_max_mm = 1e3 * double(indexes.eps_p_max);
     figures.dphi_rms_mrad = 1e3 * double(indexes.dphi_rms);
@@ -361,8 +408,9 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
     result.passes.push_back(figures);
     if (opt.progress) {
       std::fprintf(stderr,
-                   "%s %s %s pass %2d/%d: eps_p rms %.4f mm max %.4f mm | dphi %.4f dtheta %.4f dpsi %.4f mrad%s%s\n",
-                   opt.case_name.c_str(), controller_label(opt.controller), opt.use_float ? "float" : "double", pass,
+                   "%s %s %s%s pass %2d/%d: eps_p rms %.4f mm max %.4f mm | dphi %.4f dtheta %.4f dpsi %.4f mrad%s%s\n",
+                   opt.case_name.c_str(), controller_label(opt.controller), opt.use_float ? "float" : "double",
+                   opt.plant_float ? " (float plant)" : "", pass,
                    opt.iterations, figures.eps_p_rms_mm, figures.eps_p_max_mm, figures.dphi_rms_mrad,
                    figures.dtheta_rms_mrad, figures.dpsi_rms_mrad, figures.note.empty() ? "" : " | ",
                    figures.note.c_str());
@@ -415,6 +463,7 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
 }
 
 inline ExperimentResult run_experiment(const ExperimentOptions& opt) {
+  if (opt.plant_float) return opt.use_float ? run_experiment<float, float>(opt) : run_experiment<double, float>(opt);
   return opt.use_float ? run_experiment<float>(opt) : run_experiment<double>(opt);
 }
 

@@ -21,6 +21,13 @@ struct IterationFigures {
   // Not in summary.json's required fields, reported beside them.
   bool accepted = true;          // the learning update after this pass was applied
   std::string note;              // why an update was refused, or a fault
+  // The same pass scored at every 5 kHz tick in double (ExperimentOptions::evaluate_ticks).
+  bool has_tick_figures = false;
+  double tick_eps_p_rms_mm = 0;
+  double tick_eps_p_max_mm = 0;
+  double tick_dphi_rms_mrad = 0;
+  double tick_dtheta_rms_mrad = 0;
+  double tick_dpsi_rms_mrad = 0;
 };
 
 struct SummaryHeader {
@@ -57,6 +64,16 @@ inline std::string json_number(double v) {
   return buf;
 }
 
+// The 5 kHz figures of a pass as extra JSON members, or nothing.
+inline std::string tick_figures(const IterationFigures& p) {
+  if (!p.has_tick_figures) return "";
+  return ", \"tick_eps_p_rms_mm\": " + json_number(p.tick_eps_p_rms_mm) +
+         ", \"tick_eps_p_max_mm\": " + json_number(p.tick_eps_p_max_mm) +
+         ", \"tick_dphi_rms_mrad\": " + json_number(p.tick_dphi_rms_mrad) +
+         ", \"tick_dtheta_rms_mrad\": " + json_number(p.tick_dtheta_rms_mrad) +
+         ", \"tick_dpsi_rms_mrad\": " + json_number(p.tick_dpsi_rms_mrad);
+}
+
 inline bool write_summary_json(const std::string& path, const SummaryHeader& h,
                                const std::vector<IterationFigures>& passes) {
   std::FILE* f = std::fopen(path.c_str(), "w");
@@ -70,11 +87,11 @@ inline bool write_summary_json(const std::string& path, const SummaryHeader& h,
     const IterationFigures& p = passes[i];
     std::fprintf(f,
                  "    {\"iteration\": %d, \"eps_p_rms_mm\": %s, \"eps_p_max_mm\": %s, \"dphi_rms_mrad\": %s, "
-                 "\"dtheta_rms_mrad\": %s, \"dpsi_rms_mrad\": %s, \"update_accepted\": %s, \"note\": \"%s\"}%s\n",
+                 "\"dtheta_rms_mrad\": %s, \"dpsi_rms_mrad\": %s, \"update_accepted\": %s, \"note\": \"%s\"%s}%s\n",
                  p.iteration, json_number(p.eps_p_rms_mm).c_str(), json_number(p.eps_p_max_mm).c_str(),
                  json_number(p.dphi_rms_mrad).c_str(), json_number(p.dtheta_rms_mrad).c_str(),
                  json_number(p.dpsi_rms_mrad).c_str(), p.accepted ? "true" : "false", json_escape(p.note).c_str(),
-                 i + 1 < passes.size() ? "," : "");
+                 tick_figures(p).c_str(), i + 1 < passes.size() ? "," : "");
   }
   std::fprintf(f, "  ]\n}\n");
   return std::fclose(f) == 0;

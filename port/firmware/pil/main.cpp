@@ -1,0 +1,476 @@
+// pil: processor-in-the-loop run of one simulated experiment on the Cortex-M4F, in
+// float, exactly as the host runs it (sim_host/include/contour/sim/experiment.hpp):
+// per pass, from rest, servo ticks at 5 kHz against the lumped-model plant compiled for
+// the target (LumpedPlant<float, 6>, the racer3 parameter set and payload, the seed),
+// the pass log, then the score (Newton CEE) and the learning update (pid: none,
+// joint-ilc: JointIlc, ccilc / newton-ilc: TaskIlc). It prints summary.json's content
+// and exits 0 (1 when the experiment could not run, 2 for a bad command line).
+//
+// Command line (semihosting SYS_GET_CMDLINE; qemu -append "..."):
+//   --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc --iterations N
+//   [--seed S] [--bench]
+// --bench adds the target costs (SysTick counts; deterministic under -icount shift=0):
+//   target_servo_tick_counts N                  median over the first pass of servo.tick()
+//   target_learning_update_per_sample_counts N  the first learning update / samples
+//
+// Memory (what lives where), per learning sample of the contour:
+//   flash  the task reference (48 B: ReferenceSample<float>) and q_d (24 B), generated
+//          at build time by make_tables.cpp;
+//   RAM    the learning controller's joint reference S^j (24 B), which the servo tracks
+//          directly through a view (no per-pass copy), and the servo's pass log (24 B),
+//          which the learning update consumes in place as its work buffer: 48 B.
+// Output between the lines "pil summary begin" and "pil summary end" is summary.json.
+#include "pil_tables.hpp"
+#include "pil_tables_size.hpp"
+#include "pil_views.hpp"
+
+#include <contour/dynamics.hpp>
+#include <contour/joint_reference.hpp>
+#include <contour/kinematics.hpp>
+#include <contour/learning.hpp>
+#include <contour/port/cmdline.hpp>
+#include <contour/port/console.hpp>
+#include <contour/port/number_text.hpp>
+#include <contour/port/systick.hpp>
+#include <contour/racer3.hpp>
+#include <contour/racer3_dynamics.hpp>
+#include <contour/servo.hpp>
+#include <contour/sim/plant.hpp>
+#include <contour/sim/racer3_plant.hpp>
+#include <contour/sim/racer3_setup.hpp>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <new>
+
+#ifndef CONTOUR_PIL_CAPACITY
+#error "CONTOUR_PIL_CAPACITY (grid samples of the largest contour the image holds) must be defined"
+#endif
+
+namespace {
+
+namespace console = contour::port;
+namespace sim = contour::sim;
+namespace pil = contour::pil;
+using contour::Span;
+using contour::Status;
+
+constexpr int dof = 6;
+constexpr std::int32_t capacity = CONTOUR_PIL_CAPACITY;
+// Q's pad at a 500 Hz grid is 23 samples (three time constants), 12 at 1 kHz... the
+// host's 256 would only cost RAM: any capacity above the suggestion gives the same pad.
+constexpr std::int32_t pad_capacity = 64;
+constexpr float tick_rate_hz = 5000.0f;
+constexpr int max_passes = 64;
+static_assert(capacity >= pil::astroid_samples, "the image must hold at least Case 2 (the astroid)");
+
+using Sample = contour::LearningSample<float>;
+using Vector = contour::JointVector<float, dof>;
+using Plant = sim::LumpedPlant<float, dof>;
+using Gravity = contour::RigidBodyGravity<float, dof>;
+using ServoType = contour::Servo<float, dof, capacity, Gravity>;
+using JointIlcType = contour::JointIlc<float, capacity, pad_capacity>;
+using TaskIlcType = contour::TaskIlc<float, capacity, pad_capacity>;
+
+enum class Controller { pid, joint_ilc, ccilc, newton_ilc };
+const char* controller_name(Controller c) {
+  switch (c) {
+    case Controller::pid: return "pid";
+    case Controller::joint_ilc: return "joint-ilc";
+    case Controller::ccilc: return "ccilc";
+    case Controller::newton_ilc: return "newton-ilc";
+  }
+  return "?";
+}
+
+struct Options {
+  const pil::CaseTable* table = nullptr;
+  Controller controller = Controller::newton_ilc;
+  bool have_controller = false;
+  int iterations = -1;
+  std::uint64_t seed = 1;
+  bool bench = false;
+};
+
+struct Figures {
+  float eps_p_rms = 0, eps_p_max = 0, dphi_rms = 0, dtheta_rms = 0, dpsi_rms = 0;  // m, rad
+  bool refused = false;  // the update after this pass was refused (zero default: .bss)
+  Status refusal{};
+  std::int32_t saturated = 0;
+};
+
+// --- static state: everything is counted by the size report -----------------------------
+
+const contour::SerialChain<float, dof> model = contour::racer3::model<float>();
+contour::ChainData<float, dof> chain_data;
+Gravity gravity(contour::racer3::rigid_body_model<float>(sim::racer3::payload_kg<float>()));
+ServoType servo(gravity);
+pil::JointReferenceOver<float, dof> joint_reference;
+// The plant (constructed with the run's seed) and the one learning controller the run
+// uses share no storage; each is built in place at run time.
+alignas(Plant) unsigned char plant_storage[sizeof(Plant)];
+constexpr std::size_t ilc_bytes = std::max(sizeof(JointIlcType), sizeof(TaskIlcType));
+constexpr std::size_t ilc_align = std::max(alignof(JointIlcType), alignof(TaskIlcType));
+alignas(ilc_align) unsigned char ilc_storage[ilc_bytes];
+Figures figures[max_passes];
+char cmdline[256];
+
+// --- command line --------------------------------------------------------------------------
+
+bool parse_uint(const char* s, std::uint64_t limit, std::uint64_t& out) {
+  if (s == nullptr || *s == '\0') return false;
+  std::uint64_t v = 0;
+  for (; *s != '\0'; ++s) {
+    if (*s < '0' || *s > '9') return false;
+    v = v * 10u + static_cast<std::uint64_t>(*s - '0');
+    if (v > limit) return false;
+  }
+  out = v;
+  return true;
+}
+
+int usage(const char* why) {
+  console::write("pil: ");
+  console::write_line(why);
+  console::write_line(
+      "usage: pil --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc --iterations N [--seed S] "
+      "[--bench]");
+  return 2;
+}
+
+// Splits cmdline in place; the first word is the image path.
+int parse(Options& o) {
+  if (!console::semihosting_cmdline(cmdline, sizeof cmdline)) return usage("no semihosting command line");
+  const char* words[32];
+  int count = 0;
+  for (char* p = cmdline; *p != '\0' && count < 32;) {
+    while (*p == ' ') *p++ = '\0';
+    if (*p == '\0') break;
+    words[count++] = p;
+    while (*p != '\0' && *p != ' ') ++p;
+  }
+  for (int i = 1; i < count; ++i) {
+    const char* a = words[i];
+    const char* v = i + 1 < count ? words[i + 1] : nullptr;
+    if (std::strcmp(a, "--case") == 0 && v != nullptr) {
+      if (std::strcmp(v, "astroid") == 0) {
+        o.table = &pil::astroid_table;
+      } else if (std::strcmp(v, "ellipse") == 0) {
+        o.table = &pil::ellipse_table;
+      } else {
+        return usage("--case is astroid or ellipse");
+      }
+      ++i;
+    } else if (std::strcmp(a, "--controller") == 0 && v != nullptr) {
+      bool found = false;
+      for (Controller c : {Controller::pid, Controller::joint_ilc, Controller::ccilc, Controller::newton_ilc}) {
+        if (std::strcmp(v, controller_name(c)) == 0) {
+          o.controller = c;
+          found = true;
+        }
+      }
+      if (!found) return usage("unknown --controller");
+      o.have_controller = true;
+      ++i;
+    } else if (std::strcmp(a, "--iterations") == 0 && v != nullptr) {
+      std::uint64_t n = 0;
+      if (!parse_uint(v, max_passes - 1, n)) return usage("--iterations is 0 .. 63 on the target");
+      o.iterations = static_cast<int>(n);
+      ++i;
+    } else if (std::strcmp(a, "--seed") == 0 && v != nullptr) {
+      if (!parse_uint(v, (1ULL << 62), o.seed)) return usage("--seed needs a whole number >= 0");
+      ++i;
+    } else if (std::strcmp(a, "--bench") == 0) {
+      o.bench = true;
+    } else {
+      return usage("unknown or incomplete argument");
+    }
+  }
+  if (o.table == nullptr || !o.have_controller || o.iterations < 0) {
+    return usage("--case, --controller and --iterations are required");
+  }
+  return 0;
+}
+
+// --- reporting -----------------------------------------------------------------------------
+
+int fail(const char* what, const Status& s, int pass = -1) {
+  console::write("pil: error: ");
+  console::write(what);
+  if (pass >= 0) {
+    console::write(" (pass ");
+    console::write_int(pass);
+    console::write(")");
+  }
+  console::write(": ");
+  console::write(s.message());
+  if (s.index() != Status::no_index) {
+    console::write(" (index ");
+    console::write_int(s.index());
+    console::write(")");
+  }
+  console::write("\n");
+  return 1;
+}
+
+// A JSON number as summary.json writes it: the float index, in double, times 1e3.
+void write_number(const char* key, float si_value) {
+  console::write("\"");
+  console::write(key);
+  console::write("\": ");
+  console::write_scientific9(1e3 * static_cast<double>(si_value));
+}
+
+void write_summary(const Options& o, int passes) {
+  console::write_line("pil summary begin");
+  console::write("{\n  \"case\": \"");
+  console::write(o.table->name);
+  console::write("\",\n  \"controller\": \"");
+  console::write(controller_name(o.controller));
+  console::write("\",\n  \"precision\": \"float\",\n  \"plant_precision\": \"float\",\n  \"seed\": ");
+  console::write_unsigned(o.seed);
+  console::write(",\n  \"grid_rate_hz\": ");
+  console::write_scientific9(1.0 / static_cast<double>(o.table->dt));
+  console::write(",\n  \"tick_rate_hz\": 5000,\n  \"target\": \"cortex-m4f (qemu netduinoplus2)\",\n  \"iterations\": [\n");
+  for (int p = 0; p < passes; ++p) {
+    const Figures& f = figures[p];
+    console::write("    {\"iteration\": ");
+    console::write_int(p);
+    console::write(", ");
+    write_number("eps_p_rms_mm", f.eps_p_rms);
+    console::write(", ");
+    write_number("eps_p_max_mm", f.eps_p_max);
+    console::write(", ");
+    write_number("dphi_rms_mrad", f.dphi_rms);
+    console::write(", ");
+    write_number("dtheta_rms_mrad", f.dtheta_rms);
+    console::write(", ");
+    write_number("dpsi_rms_mrad", f.dpsi_rms);
+    console::write(", \"update_accepted\": ");
+    console::write(f.refused ? "false" : "true");
+    console::write(", \"note\": \"");
+    if (f.refused) {
+      console::write("update refused: ");
+      console::write(f.refusal.message());
+      if (f.refusal.index() != Status::no_index) {
+        console::write(" (index ");
+        console::write_int(f.refusal.index());
+        console::write(")");
+      }
+    }
+    if (f.saturated > 0) {
+      if (f.refused) console::write("; ");
+      console::write_int(f.saturated);
+      console::write(" saturated axis-ticks");
+    }
+    console::write(p + 1 < passes ? "\"},\n" : "\"}\n");
+  }
+  console::write("  ]\n}\n");
+  console::write_line("pil summary end");
+}
+
+// --- the experiment ------------------------------------------------------------------------
+
+// The learning step of one pass behind one out-of-line function, so that the audit
+// (port/audit) finds the learning update's stack path by this name.
+template <typename Joint, typename Task, typename Model, typename Ref, typename Qd, typename Work, typename Options>
+[[gnu::noinline]] contour::LearningReport<float> pil_learning_update(Joint* joint, Task* task, const Model& chain,
+                                                                     const Ref& reference, const Qd& joints_d,
+                                                                     const Work& buffer, const Options& options) {
+  return joint != nullptr ? joint->update(chain, reference, joints_d, buffer, options)
+                          : task->update(chain, reference, buffer, options);
+}
+
+int run(const Options& o) {
+  const pil::CaseTable& table = *o.table;
+  const std::int32_t n = table.size;
+  if (n > capacity) {
+    console::write("pil: error: case ");
+    console::write(table.name);
+    console::write(" has ");
+    console::write_int(n);
+    console::write(" grid samples; this image holds ");
+    console::write_int(capacity);
+    console::write(" (CONTOUR_PIL_CAPACITY)\n");
+    return 1;
+  }
+  // 1. The original task reference and q_d: flash.
+  const pil::TableReference ref(table);
+  const Span<const Sample> q_d = pil::table_q_d(table);
+  const float ticks_real = table.dt * tick_rate_hz;
+  const std::int32_t ticks_per_sample = static_cast<std::int32_t>(ticks_real + 0.5f);
+
+  // 3. The plant, the servo and the learning state: one parameter set for everything.
+  const sim::PlantParameters<float, dof> plant_parameters =
+      sim::racer3::plant_parameters<float>(sim::racer3::payload_kg<float>());
+  Plant& plant = *new (plant_storage) Plant(plant_parameters, o.seed);
+  if (const Status s = servo.configure(sim::racer3::servo_config<float>(sim::racer3::pid_bandwidth_hz<float>(),
+                                                                         ticks_per_sample));
+      !s.ok()) {
+    return fail("servo configuration", s);
+  }
+  JointIlcType* joint_ilc = nullptr;
+  TaskIlcType* task_ilc = nullptr;
+  Span<const Sample> tracked = q_d;  // pid tracks q_d itself
+  if (o.controller == Controller::joint_ilc) {
+    joint_ilc = new (ilc_storage) JointIlcType();
+    if (const Status s = joint_ilc->reset(q_d); !s.ok()) return fail("learning", s);
+    tracked = joint_ilc->joint_reference();
+  } else if (o.controller != Controller::pid) {
+    task_ilc = new (ilc_storage) TaskIlcType(o.controller == Controller::ccilc ? contour::TaskErrorEstimate::line
+                                                                               : contour::TaskErrorEstimate::newton);
+    if (const Status s = task_ilc->reset(q_d); !s.ok()) return fail("learning", s);
+    tracked = task_ilc->joint_reference();
+  }
+  // The servo reads S^j where the learning controller keeps it.
+  if (const Status s = joint_reference.attach(tracked, ticks_per_sample, 1.0f / tick_rate_hz); !s.ok()) {
+    return fail("joint reference", s);
+  }
+  const contour::LearningOptions<float> learning{};
+
+  // The start of every pass: at rest, the motors at q_d[0], the links sagging by G/K.
+  Plant::State start;
+  {
+    start.theta_m = q_d[0];
+    start.q = start.theta_m;
+    contour::DynamicsData<float, dof> dyn;
+    for (int it = 0; it < 3; ++it) {
+      Vector g;
+      if (const Status s = contour::gravity_torque(plant_parameters.arm, dyn, start.q, g); !s.ok()) {
+        return fail("gravity at the start", s);
+      }
+      start.q = start.theta_m - g.cwiseQuotient(plant_parameters.drive.stiffness);
+    }
+  }
+
+  std::uint32_t tick_hist_base = 0;
+  std::uint64_t update_counts = 0;
+  bool update_measured = false;
+  // Median of the first pass's tick counts: a histogram of 1-count bins over a window
+  // centred on an early tick (the counts of a pass spread over a few hundred; ticks
+  // outside the window are counted and reported).
+  constexpr std::uint32_t hist_bins = 1024;
+  static std::uint16_t hist[hist_bins];
+  std::uint32_t hist_below = 0, hist_above = 0, hist_total = 0;
+
+  for (int pass = 0; pass <= o.iterations; ++pass) {
+    // 4. One pass from rest.
+    if (const Status s = plant.reset(start); !s.ok()) return fail("plant reset", s, pass);
+    if (const Status s = servo.start_pass(joint_reference, plant.drives()); !s.ok()) return fail("start", s, pass);
+    const std::int32_t ticks = joint_reference.pass_ticks();
+    Status fault;
+    for (std::int32_t t = 0; t < ticks; ++t) {
+      if (o.bench && pass == 0) {
+        const std::uint64_t before = console::systick_now();
+        fault = servo.tick(plant.encoders(), plant.drives());
+        const std::uint32_t spent = static_cast<std::uint32_t>(console::systick_now() - before);
+        if (t == 8) tick_hist_base = spent > hist_bins / 2 ? spent - hist_bins / 2 : 0;
+        if (t >= 8) {
+          if (spent < tick_hist_base) {
+            ++hist_below;
+          } else if (spent - tick_hist_base >= hist_bins) {
+            ++hist_above;
+          } else {
+            ++hist[spent - tick_hist_base];
+          }
+          ++hist_total;
+        }
+      } else {
+        fault = servo.tick(plant.encoders(), plant.drives());
+      }
+      if (!fault.ok()) break;
+      if (const Status s = plant.advance(); !s.ok()) return fail("plant", s, pass);
+    }
+    servo.stop(plant.drives());
+    if (!fault.ok() || servo.log_size() != n) return fail("servo fault", fault, pass);
+
+    // 5. Score (every controller the same way) and learn; the log is the work buffer.
+    const bool last = pass == o.iterations;
+    const Span<Sample> work = servo.log_buffer();
+    Figures& f = figures[pass];
+    contour::PerformanceIndexes<float> indexes;
+    if (last || o.controller == Controller::pid) {
+      const contour::Result<contour::PerformanceIndexes<float>> scored =
+          contour::score_pass(model, chain_data, ref, Span<const Sample>(work.data(), n), learning.cee);
+      if (!scored.ok()) return fail("score", scored.status(), pass);
+      indexes = scored.value();
+    } else {
+      const std::uint64_t before = o.bench ? console::systick_now() : 0u;
+      const contour::LearningReport<float> r = pil_learning_update(joint_ilc, task_ilc, model, ref, q_d, work, learning);
+      if (o.bench && !update_measured) {
+        update_counts = console::systick_now() - before;
+        update_measured = true;
+      }
+      indexes = r.indexes;
+      f.refused = !r.committed;
+      if (!r.committed) f.refusal = r.status;
+      // A committed update changed S^j in place: the view already shows S^{j+1}.
+    }
+    f.eps_p_rms = indexes.eps_p_rms;
+    f.eps_p_max = indexes.eps_p_max;
+    f.dphi_rms = indexes.dphi_rms;
+    f.dtheta_rms = indexes.dtheta_rms;
+    f.dpsi_rms = indexes.dpsi_rms;
+    for (int i = 0; i < dof; ++i) f.saturated += servo.report().saturated_ticks[static_cast<std::size_t>(i)];
+    console::write("pil pass ");
+    console::write_int(pass);
+    console::write(" eps_p_rms_mm ");
+    console::write_scientific9(1e3 * static_cast<double>(f.eps_p_rms));
+    console::write(f.refused ? " (update refused)\n" : "\n");
+  }
+  write_summary(o, o.iterations + 1);
+
+  if (o.bench) {
+    // What a count is: a loop of 2 x 100000 instructions (subs + bne), timed the same way.
+    std::uint32_t loops = 100000u;
+    const std::uint64_t loop_start = console::systick_now();
+    asm volatile(
+        "1:\n\t"
+        "subs %[n], %[n], #1\n\t"
+        "bne 1b"
+        : [n] "+r"(loops)
+        :
+        : "cc");
+    const std::uint64_t loop_counts = console::systick_now() - loop_start;
+    console::write("pil bench: 200000 instructions took ");
+    console::write_unsigned(loop_counts);
+    console::write(" counts\n");
+    std::uint32_t seen = hist_below, median = 0;
+    const std::uint32_t half = (hist_total + 1u) / 2u;
+    for (std::uint32_t b = 0; b < hist_bins && seen < half; ++b) {
+      seen += hist[b];
+      median = tick_hist_base + b;
+    }
+    console::write("target_servo_tick_counts ");
+    console::write_unsigned(median);
+    console::write("\n");
+    if (hist_below + hist_above > 0u) {
+      console::write("pil bench: ticks outside the histogram window: ");
+      console::write_unsigned(hist_below + hist_above);
+      console::write("\n");
+    }
+    if (update_measured) {
+      console::write("target_learning_update_per_sample_counts ");
+      console::write_unsigned((update_counts + static_cast<std::uint64_t>(n) / 2u) / static_cast<std::uint64_t>(n));
+      console::write("\n");
+      console::write("pil bench: learning update total counts ");
+      console::write_unsigned(update_counts);
+      console::write(" over ");
+      console::write_int(n);
+      console::write(" samples\n");
+    } else {
+      console::write_line("pil bench: no learning update ran (pid, or --iterations 0)");
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main() {
+  Options o;
+  if (const int rc = parse(o); rc != 0) return rc;
+  if (o.bench) console::systick_start();
+  return run(o);
+}

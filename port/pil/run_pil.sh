@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# Processor-in-the-loop: runs the `pil` firmware image (port/firmware/pil) in QEMU
+# (STM32F405 class, netduinoplus2) and writes DIR/summary.json in the format of
+# `contour_sim` (sim_host/include/contour/sim/report.hpp), precision "float".
+#
+#   port/pil/run_pil.sh --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc
+#                       --iterations N --out DIR [--seed S] [--bench] [--elf FILE]
+#
+# --bench runs QEMU with -icount shift=0 (deterministic SysTick) and also prints the
+# target costs, `target_servo_tick_counts N` and `target_learning_update_per_sample_counts N`
+# (also written to DIR/target_counts.txt). Needs a learning controller and N >= 1 for the
+# second line.
+#
+# Expects the cortex-m4f build (override with --elf or CONTOUR_PIL_ELF):
+#   cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil
+# The host equivalent of a run is
+#   contour_sim ... --precision float --plant-precision float --grid-rate 500
+# Exit status: 0 done, 1 the run failed (message on stderr), 2 usage.
+set -uo pipefail
+
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+root=$(cd "$here/../.." && pwd)
+elf=${CONTOUR_PIL_ELF:-$root/build/cortex-m4f/firmware/pil.elf}
+case_name="" controller="" iterations="" out="" seed=1 bench=0
+timeout_s=${CONTOUR_PIL_TIMEOUT:-1800}
+
+usage() {
+  echo "run_pil.sh: $1" >&2
+  echo "usage: run_pil.sh --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--bench] [--elf FILE]" >&2
+  exit 2
+}
+die() {
+  echo "run_pil.sh: $1" >&2
+  exit 1
+}
+
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --case) [ $# -ge 2 ] || usage "--case needs a value"; case_name=$2; shift 2 ;;
+    --controller) [ $# -ge 2 ] || usage "--controller needs a value"; controller=$2; shift 2 ;;
+    --iterations) [ $# -ge 2 ] || usage "--iterations needs a value"; iterations=$2; shift 2 ;;
+    --out) [ $# -ge 2 ] || usage "--out needs a directory"; out=$2; shift 2 ;;
+    --seed) [ $# -ge 2 ] || usage "--seed needs a value"; seed=$2; shift 2 ;;
+    --elf) [ $# -ge 2 ] || usage "--elf needs a file"; elf=$2; shift 2 ;;
+    --bench) bench=1; shift ;;
+    -h|--help) usage "help" ;;
+    *) usage "unknown argument '$1'" ;;
+  esac
+done
+case "$case_name" in astroid|ellipse) ;; *) usage "--case is astroid or ellipse" ;; esac
+case "$controller" in pid|joint-ilc|ccilc|newton-ilc) ;; *) usage "--controller is pid, joint-ilc, ccilc or newton-ilc" ;; esac
+[[ "$iterations" =~ ^[0-9]+$ ]] && [ "$iterations" -le 63 ] || usage "--iterations is a whole number 0..63 (the image keeps 64 passes)"
+[[ "$seed" =~ ^[0-9]+$ ]] || usage "--seed is a whole number >= 0"
+[ -n "$out" ] || usage "--out is required"
+
+command -v qemu-system-arm >/dev/null || die "qemu-system-arm not found (apt-get install qemu-system-arm)"
+[ -f "$elf" ] || die "no firmware image at $elf; build it with:
+  cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil"
+mkdir -p "$out" || die "cannot create $out"
+
+args="--case $case_name --controller $controller --iterations $iterations --seed $seed"
+qemu=(qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none
+      -semihosting-config enable=on,target=native)
+if [ "$bench" = 1 ]; then
+  qemu+=(-icount shift=0)
+  args="$args --bench"
+fi
+log="$out/pil_console.log"
+# The semihosting console arrives on QEMU's stderr; main's return value is QEMU's status.
+timeout "$timeout_s" "${qemu[@]}" -kernel "$elf" -append "$args" >"$out/pil_qemu_stdout.log" 2>"$log"
+rc=$?
+if [ $rc -eq 124 ]; then
+  die "QEMU did not finish within ${timeout_s} s (CONTOUR_PIL_TIMEOUT); console in $log"
+fi
+if [ $rc -ne 0 ]; then
+  grep -E "^pil: |^FAULT|^ABORT|^ASSERT" "$log" >&2
+  die "the pil image exited with status $rc; console in $log"
+fi
+if ! grep -q "^pil summary end$" "$log"; then
+  die "the pil image printed no complete summary; console in $log"
+fi
+sed -n '/^pil summary begin$/,/^pil summary end$/p' "$log" | sed '1d;$d' >"$out/summary.json.tmp" &&
+  mv "$out/summary.json.tmp" "$out/summary.json" || die "cannot write $out/summary.json"
+if [ "$bench" = 1 ]; then
+  grep -E "^target_(servo_tick|learning_update_per_sample)_counts [0-9]+$" "$log" | tee "$out/target_counts.txt"
+fi
+passes=$(grep -c '"iteration":' "$out/summary.json")
+echo "$case_name $controller (pil, cortex-m4f): $passes passes; wrote $out/summary.json"

@@ -1,0 +1,147 @@
+// Processor-in-the-loop against the host: three passes of Newton-ILC on the astroid
+// (Case 2) run by the `pil` image in QEMU (port/pil/run_pil.sh) and by the host
+// contour_sim in float with the plant in float too (--precision float
+// --plant-precision float, at the image's grid rate). Every index of every pass must
+// agree within 1 % (relative).
+//
+//   pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>
+//
+// Why the float plant on the host: the image runs LumpedPlant<float, 6>, whose noise
+// and disturbance come from other words of the same random stream than the double
+// plant's (plant.hpp: 24-bit uniforms in float, 53-bit from two draws in double) and
+// whose motor angle is resolved to ~2e-7 rad. Against the host's double plant the
+// figures then differ by 1-2 % in pass 0 and up to ~20 % (eps_p max) by pass 2: another
+// noise realisation, not rounding. Against the float plant the same computation runs on
+// two FPUs and two libms (newlib's sinf/expf/tanhf against glibc's, fused multiply-add
+// on the Cortex-M4F); measured: 1e-4 relative or less on every index. 1 % leaves room
+// for that to grow over passes without hiding a real difference.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+constexpr const char* keys[] = {"eps_p_rms_mm", "eps_p_max_mm", "dphi_rms_mrad", "dtheta_rms_mrad", "dpsi_rms_mrad"};
+constexpr int key_count = 5;
+constexpr double tolerance = 0.01;
+constexpr int iterations = 2;  // passes 0, 1, 2
+
+struct Pass {
+  int iteration = -1;
+  double value[key_count] = {};
+};
+
+std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+bool read_summary(const std::string& path, std::vector<Pass>& passes, double& grid_rate) {
+  std::ifstream in(path);
+  if (!in) {
+    std::cerr << "cannot read " << path << "\n";
+    return false;
+  }
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  const std::regex rate_re("\"grid_rate_hz\": ([-+.eE0-9]+)");
+  std::smatch m;
+  if (!std::regex_search(text, m, rate_re)) {
+    std::cerr << path << ": no grid_rate_hz\n";
+    return false;
+  }
+  grid_rate = std::stod(m[1]);
+  std::istringstream lines(text);
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::smatch it;
+    if (!std::regex_search(line, it, std::regex("\"iteration\": ([0-9]+)"))) continue;
+    Pass p;
+    p.iteration = std::stoi(it[1]);
+    for (int k = 0; k < key_count; ++k) {
+      std::smatch v;
+      if (!std::regex_search(line, v, std::regex(std::string("\"") + keys[k] + "\": ([-+.eE0-9]+)"))) {
+        std::cerr << path << ": iteration " << p.iteration << " has no " << keys[k] << "\n";
+        return false;
+      }
+      p.value[k] = std::stod(v[1]);
+    }
+    passes.push_back(p);
+  }
+  return true;
+}
+
+int run(const std::string& command) {
+  std::cout << "$ " << command << "\n" << std::flush;
+  const int rc = std::system(command.c_str());
+  return rc;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 5) {
+    std::cerr << "usage: pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>\n";
+    return 2;
+  }
+  const std::string script = argv[1], elf = argv[2], sim = argv[3], work = argv[4];
+  {
+    std::ifstream probe(elf);
+    if (!probe) {
+      std::cerr << "no firmware image " << elf
+                << "; build it with: cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil\n";
+      return 1;
+    }
+  }
+  const std::string it = std::to_string(iterations);
+  if (run("bash " + quoted(script) + " --case astroid --controller newton-ilc --iterations " + it + " --seed 1 --elf " +
+          quoted(elf) + " --out " + quoted(work + "/pil")) != 0) {
+    std::cerr << "FAIL: the PIL run failed\n";
+    return 1;
+  }
+  std::vector<Pass> target, host;
+  double target_rate = 0, host_rate = 0;
+  if (!read_summary(work + "/pil/summary.json", target, target_rate)) return 1;
+  const long rate = std::lround(target_rate);
+  if (run(quoted(sim) + " --case astroid --controller newton-ilc --iterations " + it +
+          " --seed 1 --precision float --plant-precision float --grid-rate " + std::to_string(rate) +
+          " --no-plots --quiet --out " + quoted(work + "/host")) != 0) {
+    std::cerr << "FAIL: the host run failed\n";
+    return 1;
+  }
+  if (!read_summary(work + "/host/summary.json", host, host_rate)) return 1;
+  if (target.size() != static_cast<std::size_t>(iterations + 1) || host.size() != target.size()) {
+    std::cerr << "FAIL: passes: target " << target.size() << ", host " << host.size() << ", expected "
+              << iterations + 1 << "\n";
+    return 1;
+  }
+  if (std::abs(target_rate - host_rate) > 1e-6 * host_rate) {
+    std::cerr << "FAIL: grid rates differ: target " << target_rate << " Hz, host " << host_rate << " Hz\n";
+    return 1;
+  }
+  int failures = 0;
+  double worst = 0;
+  std::printf("grid %.6g Hz; pass index: target host relative difference (tolerance %.0f %%)\n", host_rate,
+              100 * tolerance);
+  for (std::size_t p = 0; p < host.size(); ++p) {
+    if (target[p].iteration != host[p].iteration) {
+      std::cerr << "FAIL: iteration numbers differ at row " << p << "\n";
+      return 1;
+    }
+    for (int k = 0; k < key_count; ++k) {
+      const double t = target[p].value[k], h = host[p].value[k];
+      const double rel = std::abs(t - h) / std::abs(h);
+      const bool ok = std::isfinite(t) && std::isfinite(h) && h != 0 && rel <= tolerance;
+      worst = std::max(worst, rel);
+      std::printf("%s pass %d %-16s %.9g %.9g %.3e\n", ok ? "ok  " : "FAIL", host[p].iteration, keys[k], t, h, rel);
+      if (!ok) ++failures;
+    }
+  }
+  std::printf("largest relative difference %.3e; %d of %d indexes outside %.0f %%\n", worst, failures,
+              key_count * static_cast<int>(host.size()), 100 * tolerance);
+  return failures == 0 ? 0 : 1;
+}

@@ -1,0 +1,90 @@
+// One learning update (lib/include/contour/learning.hpp), C2, C3 or C4, on an arbitrary
+// pass log (NaN, infinities, huge or tiny deviations from the joint reference) and gain:
+// a committed update leaves a finite joint reference within the joint limits; a refused
+// one leaves it bit for bit as it was.
+#include <contour/learning.hpp>
+#include <contour/paper_cases.hpp>
+#include <contour/racer3.hpp>
+
+#include "fuzz_input.hpp"
+
+#include <array>
+#include <cstring>
+
+namespace {
+
+constexpr std::int32_t n = 128;
+using Sample = contour::LearningSample<double>;
+
+struct Setup {
+  contour::SampledReference<double, n> ref;
+  std::array<Sample, n> q_d{};
+  contour::SerialChain<double, 6> model = contour::racer3::model<double>();
+  bool ok = false;
+
+  Setup() {
+    // The first 127 ms of Case 2 at 1 kHz: a cusp at t = 0, then the path.
+    if (!ref.reset(0.0, 1e-3).ok()) return;
+    const contour::paper::Case2Astroid<double> c;
+    contour::ChainData<double, 6> data;
+    contour::JointVector<double, 6> q;
+    q << 0, 0.5, -1.6, 0, -1.6, -3.1;
+    for (std::int32_t k = 0; k < n; ++k) {
+      contour::PathPoint<double> p;
+      if (!c.evaluate(k * 1e-3, p).ok()) return;
+      if (!ref.push_back(p.position, p.velocity, c.orientation(k * 1e-3)).ok()) return;
+      contour::Pose<double> target;
+      target.position = p.position;
+      target.rotation = c.rotation(k * 1e-3);
+      if (!contour::inverse_kinematics(model, data, target, contour::JointVector<double, 6>(q), {}, q).ok()) return;
+      q_d[std::size_t(k)] = q;
+    }
+    ok = ref.finalize().ok();
+  }
+};
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static Setup setup;
+  if (!setup.ok) contour::fuzz::fail("learning", "setup failed");
+  contour::fuzz::Input in(data, size);
+  static contour::JointIlc<double, n, 64> joint;
+  static contour::TaskIlc<double, n, 64> task;
+  const int controller = in.byte() % 3;
+  task.set_estimate(controller == 1 ? contour::TaskErrorEstimate::line : contour::TaskErrorEstimate::newton);
+  const contour::Span<const Sample> q_d(setup.q_d.data(), n);
+  if (!joint.reset(q_d).ok() || !task.reset(q_d).ok()) contour::fuzz::fail("learning", "reset failed");
+  contour::LearningOptions<double> options;
+  if (in.byte() % 2) options.gain = in.real(4);
+  options.apply_q = in.byte() % 4 != 0;
+  static std::array<Sample, n> log;
+  const double scale = std::pow(10.0, -(in.byte() % 8));
+  for (std::int32_t k = 0; k < n; ++k) {
+    Sample d = Sample::Zero();
+    if (!in.empty()) {
+      for (int i = 0; i < 6; ++i) d[i] = in.real(scale);
+    }
+    log[std::size_t(k)] = setup.q_d[std::size_t(k)] + d;
+  }
+  const contour::Span<Sample> log_span(log.data(), n);
+  contour::LearningReport<double> r;
+  if (controller == 2) {
+    r = joint.update(setup.model, setup.ref, q_d, log_span, options);
+  } else {
+    r = task.update(setup.model, setup.ref, log_span, options);
+  }
+  const contour::Span<const Sample> s = controller == 2 ? joint.joint_reference() : task.joint_reference();
+  for (std::int32_t k = 0; k < n; ++k) {
+    if (r.committed) {
+      if (!contour::fuzz::finite(s[k])) contour::fuzz::fail("learning", "committed a non-finite joint reference");
+      if (!contour::check_joint_limits(setup.model, contour::JointVector<double, 6>(s[k])).ok()) {
+        contour::fuzz::fail("learning", "committed a joint reference beyond the limits");
+      }
+    } else if (std::memcmp(s[k].data(), setup.q_d[std::size_t(k)].data(), sizeof(Sample)) != 0) {
+      contour::fuzz::fail("learning", "refused but the joint reference changed");
+    }
+  }
+  if (r.committed != r.status.ok()) contour::fuzz::fail("learning", "committed does not match the status");
+  return 0;
+}
