@@ -15,6 +15,7 @@ option(CONTOUR_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" ON)
 option(CONTOUR_ASSERTIONS "Keep assertions (no NDEBUG) in every build type" ON)
 option(CONTOUR_SANITIZE "Build host code with AddressSanitizer and UBSan" OFF)
 option(CONTOUR_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
+option(CONTOUR_COVERAGE "Instrument host code for gcov (preset host-coverage)" OFF)
 set(CONTOUR_FIRMWARE_DIR "" CACHE PATH
     "Build folder of the cortex-m4f preset; when set, host tests run its images in QEMU")
 

@@ -13,3 +13,8 @@ if(CONTOUR_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
     -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(contour_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
+if(CONTOUR_COVERAGE AND NOT CMAKE_CROSSCOMPILING)
+  # Line and branch coverage by gcov; no inlining, so that header code counts where it is.
+  target_compile_options(contour_build_flags INTERFACE --coverage -fno-inline -O1)
+  target_link_options(contour_build_flags INTERFACE --coverage)
+endif()

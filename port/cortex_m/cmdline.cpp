@@ -6,6 +6,8 @@ bool semihosting_cmdline(char* buffer, std::uint32_t size) {
   if (buffer == nullptr || size < 2u) return false;
   buffer[0] = '\0';
   // {buffer, length in/out}; r0 = 0 on success (Semihosting v3.0, SYS_GET_CMDLINE).
+  // The block holds the buffer address as a 32-bit word (the target is ILP32).
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast)
   volatile std::uint32_t block[2] = {reinterpret_cast<std::uint32_t>(buffer), size};
   std::uint32_t result = 0;
   asm volatile(

@@ -44,6 +44,9 @@ char* append_decimal(char* out, float value, std::uint32_t bits) {
   // Above 4e9 the integer part would not fit in 32 bits; no check value comes close.
   if (value >= 4.0e9f) return append(out, "large");
   std::uint32_t whole = static_cast<std::uint32_t>(value);
+  // value >= 0 here (the sign was written above), so + 0.5 then truncation rounds to
+  // nearest; the decimal is approximate by design and lround would pull libm in.
+  // NOLINTNEXTLINE(bugprone-incorrect-roundings)
   std::uint32_t micro = static_cast<std::uint32_t>((value - static_cast<float>(whole)) * 1.0e6f + 0.5f);
   if (micro >= 1000000u) {
     ++whole;

@@ -10,11 +10,12 @@
 
 extern "C" {
 // RAM bounds from the linker script: a stacked frame outside them cannot be read.
-extern std::uint32_t __ram_start[];
-extern std::uint32_t __ram_end[];
+extern const std::uint32_t __ram_start[];
+extern const std::uint32_t __ram_end[];
 
 // The fault report runs on its own stack: after a stack overflow the main stack
 // pointer is below RAM and every push would fault again (lockup).
+// NOLINTNEXTLINE(cppcoreguidelines-avoid-non-const-global-variables): written by the fault path
 alignas(8) std::uint8_t contour_fault_stack[512];
 
 void contour_fault_entry();
@@ -40,9 +41,12 @@ const char* exception_name(std::uint32_t number) {
 
 bool frame_readable(const std::uint32_t* frame) {
   constexpr int basic_frame_words = 8;  // r0-r3, r12, lr, pc, xpsr
+  // Addresses compared as integers: the frame pointer may point anywhere after a fault.
+  // NOLINTBEGIN(cppcoreguidelines-pro-type-reinterpret-cast)
   const auto address = reinterpret_cast<std::uintptr_t>(frame);
   return address % 4u == 0u && address >= reinterpret_cast<std::uintptr_t>(__ram_start) &&
          address + basic_frame_words * 4u <= reinterpret_cast<std::uintptr_t>(__ram_end);
+  // NOLINTEND(cppcoreguidelines-pro-type-reinterpret-cast)
 }
 
 void write_field(const char* label, std::uint32_t value) {
@@ -83,7 +87,7 @@ extern "C" [[noreturn, gnu::used]] void contour_fault_report(const std::uint32_t
     write_field(" pc=", frame[6]);
     write_field(" lr=", frame[5]);
   } else {
-    write_field(" sp=", reinterpret_cast<std::uintptr_t>(frame));
+    write_field(" sp=", reinterpret_cast<std::uintptr_t>(frame));  // NOLINT(cppcoreguidelines-pro-type-reinterpret-cast): the address is the report
     contour::port::write(" (stack frame outside RAM: stack overflow?)");
   }
   contour::port::write("\n");

@@ -34,6 +34,8 @@ void semihosting_exit(int status) {
   // A host without SYS_EXIT_EXTENDED returns here: plain SYS_EXIT can at least tell
   // success from failure.
   const std::uint32_t reason = status == 0 ? application_exit : run_time_error_unknown;
+  // SYS_EXIT takes the reason itself in r1, not a pointer to it.
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast,performance-no-int-to-ptr)
   static_cast<void>(semihosting_call(SemihostingOp::exit, reinterpret_cast<const void*>(reason)));
   for (;;) {
     asm volatile("wfi");

@@ -7,6 +7,8 @@
 namespace contour::port::scb {
 
 inline volatile std::uint32_t& reg(std::uintptr_t address) {
+  // A memory-mapped register at a fixed address: the one way to name it.
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast,performance-no-int-to-ptr)
   return *reinterpret_cast<volatile std::uint32_t*>(address);
 }
 

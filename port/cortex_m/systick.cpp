@@ -4,7 +4,7 @@
 #include <cstdint>
 
 extern "C" {
-extern std::uint32_t __stack_top[];
+extern const std::uint32_t __stack_top[];
 void contour_reset_handler();
 void contour_fault_entry();
 void contour_systick_handler();
@@ -13,7 +13,11 @@ void contour_systick_handler();
 namespace contour::port {
 namespace {
 
-volatile std::uint32_t& reg(std::uintptr_t address) { return *reinterpret_cast<volatile std::uint32_t*>(address); }
+volatile std::uint32_t& reg(std::uintptr_t address) {
+  // A memory-mapped register at a fixed address: the one way to name it.
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast,performance-no-int-to-ptr)
+  return *reinterpret_cast<volatile std::uint32_t*>(address);
+}
 
 constexpr std::uintptr_t syst_csr = 0xE000E010;
 constexpr std::uintptr_t syst_rvr = 0xE000E014;
@@ -21,7 +25,8 @@ constexpr std::uintptr_t syst_cvr = 0xE000E018;
 constexpr std::uintptr_t vtor = 0xE000ED08;
 constexpr std::uint32_t reload = 0x00FFFFFFu;
 
-volatile std::uint32_t wraps = 0;
+// Written by the SysTick handler, read by systick_now(): shared with an interrupt.
+volatile std::uint32_t wraps = 0;  // NOLINT(cppcoreguidelines-avoid-non-const-global-variables)
 
 using Vector = void (*)();
 constexpr int vector_count = 15 + 82;  // as stm32f405/startup.cpp
@@ -48,7 +53,7 @@ alignas(512) constexpr VectorTable table{__stack_top, make_vectors()};
 void systick_start() {
   reg(syst_csr) = 0u;
   wraps = 0u;
-  reg(vtor) = reinterpret_cast<std::uintptr_t>(&table);
+  reg(vtor) = reinterpret_cast<std::uintptr_t>(&table);  // NOLINT(cppcoreguidelines-pro-type-reinterpret-cast): VTOR takes an address
   asm volatile("dsb\n\tisb" ::: "memory");
   reg(syst_rvr) = reload;
   reg(syst_cvr) = 0u;

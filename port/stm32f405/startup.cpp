@@ -9,12 +9,15 @@
 
 extern "C" {
 // Symbols of stm32f405.ld.
-extern std::uint32_t __stack_top[];
+extern const std::uint32_t __stack_top[];
+// .data and .bss: the start-up code below writes them.
+// NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables)
 extern std::uint32_t __data_start[];
 extern std::uint32_t __data_end[];
-extern const std::uint32_t __data_load[];
 extern std::uint32_t __bss_start[];
 extern std::uint32_t __bss_end[];
+// NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
+extern const std::uint32_t __data_load[];
 using InitFunction = void (*)();
 extern const InitFunction __preinit_array_start[];
 extern const InitFunction __preinit_array_end[];
@@ -79,7 +82,7 @@ extern "C" void contour_startup() {
   for (std::uint32_t* word = __data_start; word != __data_end; ++word) *word = *source++;
   for (std::uint32_t* word = __bss_start; word != __bss_end; ++word) *word = 0u;
   // QEMU and the chip boot with flash aliased at 0; a bootloader may not.
-  scb::reg(scb::vtor) = reinterpret_cast<std::uintptr_t>(&vector_table);
+  scb::reg(scb::vtor) = reinterpret_cast<std::uintptr_t>(&vector_table);  // NOLINT(cppcoreguidelines-pro-type-reinterpret-cast): VTOR takes an address
   // Report MemManage, BusFault and UsageFault by name instead of as HardFault.
   scb::reg(scb::shcsr) = scb::reg(scb::shcsr) | scb::shcsr_fault_enables;
   asm volatile("dsb\n\tisb" ::: "memory");

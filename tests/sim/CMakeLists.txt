@@ -3,3 +3,8 @@
 # of the figures from the learning grid. Names contain "sim": `ctest -R sim`.
 contour_add_test(test_sim_runner test_sim_runner.cpp)
 target_link_libraries(test_sim_runner PRIVATE contour_sim_host)
+
+# The fault campaign of issue 7: each fault injected mid-pass into the servo running the
+# plant, with its expected safe outcome; prints the campaign table.
+contour_add_test(test_fault_campaign test_fault_campaign.cpp)
+target_link_libraries(test_fault_campaign PRIVATE contour_sim_host)

@@ -105,7 +105,7 @@ inline DistanceDerivatives<S> distance_derivatives(const HermiteSegment<S>& h, c
   const Vec3<S> d = p_offset + tau * (h.a + tau * (h.b + tau * h.c));
   const Vec3<S> r1 = h.a + tau * (S(2) * h.b + S(3) * tau * h.c);
   const Vec3<S> r2 = S(2) * h.b + S(6) * tau * h.c;
-  DistanceDerivatives<S> out;
+  DistanceDerivatives<S> out{};
   out.speed2 = r1.squaredNorm();
   out.j0 = S(0.5) * d.squaredNorm();
   out.j1 = d.dot(r1);

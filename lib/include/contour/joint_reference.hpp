@@ -157,6 +157,7 @@ class JointReference : public JointReferenceView<S, Dof> {
   JointReference() : Base(Capacity) { this->samples_ = storage_.data(); }
   JointReference(const JointReference&) = delete;
   JointReference& operator=(const JointReference&) = delete;
+  ~JointReference() = default;
 
   // Empty the reference and set its grid: ticks_per_sample >= 1 ticks of tick_period
   // seconds (finite, > 0) per grid interval. invalid_argument otherwise, and the

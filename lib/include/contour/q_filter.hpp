@@ -161,7 +161,7 @@ struct BiquadState {
   Sample step(const Biquad<S>& q, const Sample& x0) {
     // ((x0 + x2) + 2 x1) / 4 is exact for a constant (each operation doubles it).
     const Sample mean = S(0.25) * ((x0 + x2) + S(2) * x1);
-    const Sample y0 = y1 + (q.a2 * (y1 - y2) + q.d * (mean - y1));
+    Sample y0 = y1 + (q.a2 * (y1 - y2) + q.d * (mean - y1));
     x2 = x1;
     x1 = x0;
     y2 = y1;

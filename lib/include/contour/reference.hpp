@@ -255,6 +255,7 @@ class SampledReference : public ReferenceView<S> {
   }
   SampledReference(const SampledReference&) = delete;
   SampledReference& operator=(const SampledReference&) = delete;
+  ~SampledReference() = default;
 
   // Empty the reference and set its time grid. invalid_argument unless dt > 0 and
   // both are finite; the reference is then left as it was.
@@ -331,7 +332,7 @@ class SampledReference : public ReferenceView<S> {
     // converges to 2 - sqrt(3) within working precision after a few dozen rows, so the
     // backward sweep recomputes it from a short table instead of storing n values.
     constexpr std::int32_t table = 48;
-    S cprime[table];
+    S cprime[table] = {};  // rows 1..min(n-2, table) are written before they are read
     S c = S(0);
     for (std::int32_t k = 1; k <= n - 2; ++k) {
       Vec3<S> rhs = S(3) * this->displacement(k - 1, k + 1) / h;

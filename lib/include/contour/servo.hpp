@@ -24,7 +24,9 @@
 //     G(q) at the measured q when gravity_compensation is on). A non-ok Status from
 //     the gravity model is returned as is; a non-finite tau -> non_finite_input, axis.
 //  8. tau_cmd = clamp(tau, -lim, +lim) with lim = drives.torque_limit(); each axis
-//     clamped counts one saturated tick; drives.command(tau_cmd).
+//     clamped counts one saturated tick; the stuck-encoder watchdog (counts unchanged
+//     for stuck_encoder_ticks ticks while |tau_cmd - G| >= stuck_encoder_torque ->
+//     encoder_stale, axis); drives.command(tau_cmd).
 //  9. at the grid instants of a pass (every ticks_per_sample ticks, tick 0 and the
 //     last tick included) the measured q is appended to the log (what the learning
 //     step reads); the per-tick hook, if any, sees the tick's data.
@@ -68,6 +70,14 @@ struct ServoConfig {
   std::int32_t ticks_per_sample = 1;  // ticks per joint reference grid interval
   S velocity_filter_hz = S(0);  // cut-off of the velocity low-pass, Hz; 0: unfiltered
   bool gravity_compensation = true;  // add G(q) of the gravity model
+  // Stuck-encoder watchdog: an axis whose counts have not changed for
+  // stuck_encoder_ticks consecutive ticks while its command less G(q) is at least
+  // stuck_encoder_torque (N m: the axis's breakaway friction; more torque must move it)
+  // is a frozen encoder
+  // (encoder_stale, index = axis). A frozen reading is otherwise invisible: the error
+  // stays constant, the integral winds up and the real joint runs away. 0 ticks: off.
+  std::int32_t stuck_encoder_ticks = 0;
+  JointVector<S, Dof> stuck_encoder_torque = JointVector<S, Dof>::Zero();
 };
 
 // invalid_argument unless the config makes sense, index = the axis for per-axis
@@ -77,7 +87,7 @@ struct ServoConfig {
 template <typename S, int Dof>
 [[nodiscard]] Status check_config(const ServoConfig<S, Dof>& c) {
   if (!std::isfinite(c.tick_period) || !(c.tick_period > S(0))) return Status(StatusCode::invalid_argument);
-  if (c.ticks_per_sample < 1) return Status(StatusCode::invalid_argument);
+  if (c.ticks_per_sample < 1 || c.stuck_encoder_ticks < 0) return Status(StatusCode::invalid_argument);
   if (!std::isfinite(c.velocity_filter_hz) || !(c.velocity_filter_hz >= S(0))) {
     return Status(StatusCode::invalid_argument);
   }
@@ -85,6 +95,7 @@ template <typename S, int Dof>
     const bool gains_ok = std::isfinite(c.kp[i]) && std::isfinite(c.ki[i]) && std::isfinite(c.kd[i]) &&
                           c.kp[i] >= S(0) && c.ki[i] >= S(0) && c.kd[i] >= S(0);
     const bool limits_ok = std::isfinite(c.integrator_limit[i]) && c.integrator_limit[i] >= S(0) &&
+                           std::isfinite(c.stuck_encoder_torque[i]) && c.stuck_encoder_torque[i] >= S(0) &&
                            !std::isnan(c.following_error_limit[i]) && c.following_error_limit[i] > S(0);
     if (!gains_ok || !limits_ok || !c.encoder[static_cast<std::size_t>(i)].valid()) {
       return Status(StatusCode::invalid_argument, i);
@@ -182,6 +193,7 @@ class Servo {
   explicit Servo(Gravity& gravity) : gravity_(&gravity) {}
   Servo(const Servo&) = delete;
   Servo& operator=(const Servo&) = delete;
+  ~Servo() = default;
 
   // Take a config (check_config()); not while a pass runs or holds (invalid_argument).
   // On error the servo keeps its previous config and state. A faulted servo stays
@@ -257,6 +269,7 @@ class Servo {
     hold_.qd.setZero();
     hold_.qdd.setZero();
     has_previous_ = false;
+    frozen_ticks_.fill(0);
     integral_.setZero();
     velocity_.setZero();
     log_size_ = 0;
@@ -427,6 +440,18 @@ class Servo {
       t.tau_command[i] = cmd;
       if (in_pass) ++report_.saturated_ticks[static_cast<std::size_t>(i)];
     }
+    // The stuck-encoder watchdog (ServoConfig::stuck_encoder_ticks).
+    std::array<std::int32_t, Dof> frozen = frozen_ticks_;
+    for (int i = 0; i < Dof; ++i) {
+      const std::size_t a = static_cast<std::size_t>(i);
+      // The feedback part of the command (what is left after gravity) accelerates the axis.
+      const bool pushing =
+          config_.stuck_encoder_ticks > 0 && std::abs(t.tau_command[i] - t.gravity[i]) >= config_.stuck_encoder_torque[i];
+      frozen[a] = has_previous_ && pushing && t.counts[a] == previous_counts_[a] ? frozen[a] + 1 : 0;
+      if (config_.stuck_encoder_ticks > 0 && frozen[a] >= config_.stuck_encoder_ticks) {
+        return Status(StatusCode::encoder_stale, i);
+      }
+    }
     using CommandResult = decltype(drives.command(static_cast<const Vector&>(t.tau_command)));
     if constexpr (std::is_same<CommandResult, Status>::value) {
       CONTOUR_TRY(drives.command(static_cast<const Vector&>(t.tau_command)));
@@ -438,6 +463,7 @@ class Servo {
     integral_ = integral;
     t.integral = integral;
     previous_counts_ = t.counts;
+    frozen_ticks_ = frozen;
     has_previous_ = true;
     return Status::success();
   }
@@ -476,6 +502,7 @@ class Servo {
   // Controller state.
   bool has_previous_ = false;
   std::array<std::int32_t, Dof> previous_counts_{};
+  std::array<std::int32_t, Dof> frozen_ticks_{};  // stuck-encoder watchdog, per axis
   Vector velocity_ = Vector::Zero();
   Vector integral_ = Vector::Zero();
   // Outputs.

@@ -120,6 +120,8 @@ class [[nodiscard]] Result {
 }  // namespace contour
 
 // Pass a failed status up to the caller: CONTOUR_TRY(check_input(x));
+// A macro because it must return from the caller, which no function can do.
+// NOLINTNEXTLINE(cppcoreguidelines-macro-usage)
 #define CONTOUR_TRY(expr)                            \
   do {                                               \
     const ::contour::Status contour_try_s_ = (expr); \

@@ -36,9 +36,11 @@ constexpr int dof = 6;
 using Vector = JointVector<float, dof>;
 
 // Stand-ins for the encoder and drive registers.
+// NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables): registers are mutable globals
 volatile std::int32_t encoder_counts[dof];
 volatile float torque_out[dof];
 volatile float contour_input[4];
+// NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
 
 struct ProbeEncoders {
   void latch() {}
@@ -80,6 +82,7 @@ class JointGridView : public JointReferenceView<float, dof> {
 
 // Static, so that all of it is counted in .bss.
 const SerialChain<float, dof> model = racer3::model<float>();
+// NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables): the state lives in .bss by design
 Gravity gravity(racer3::rigid_body_model<float>());
 SampledReference<float, sample_capacity> reference;
 TaskIlc<float, sample_capacity> ilc;
@@ -87,6 +90,7 @@ JointGridView joint_reference;
 Servo<float, dof, sample_capacity, Gravity> servo(gravity);
 ProbeEncoders encoders;
 ProbeDrives drives;
+// NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
 
 [[nodiscard]] Status load_contour(std::int32_t n) {
   CONTOUR_TRY(reference.reset(0.0f, 0.002f));
@@ -112,8 +116,7 @@ ProbeDrives drives;
 // (learning.hpp), here the servo's own log, written in place (the servo does not read
 // it again before the next pass).
 [[nodiscard]] Status learn(const LearningOptions<float>& options) {
-  const Span<const Vector> log = servo.log();
-  const Span<Vec6<float>> work(const_cast<Vec6<float>*>(log.data()), log.size());
+  const Span<Vec6<float>> work = servo.log_buffer();
   return ilc.update(model, reference, work, options).status;
 }
 
@@ -144,9 +147,7 @@ int main() {
       options.gain = 0.5f;
       if (!learn(options).ok()) return 6;
     } else {
-      const Span<const Vector> log = servo.log();
-      if (!ilc.update(model, reference, Span<Vec6<float>>(const_cast<Vec6<float>*>(log.data()), log.size()), options)
-               .status.ok()) {
+      if (!ilc.update(model, reference, servo.log_buffer(), options).status.ok()) {
         return 7;
       }
     }

@@ -29,7 +29,7 @@ constexpr int dof = fk_check::joint_count;
 // Static, so the workspace is counted in .bss by the size report rather than hidden
 // in the stack; the model is built by a static constructor, as a drive would build it.
 const contour::SerialChain<float, dof> model = contour::racer3::model<float>();
-contour::ChainData<float, dof> data;
+contour::ChainData<float, dof> data;  // NOLINT(cppcoreguidelines-avoid-non-const-global-variables): see above
 
 void write_record_start(const char* key, int config) {
   console::write(key);

@@ -103,6 +103,7 @@ struct Figures {
 // --- static state: everything is counted by the size report -----------------------------
 
 const contour::SerialChain<float, dof> model = contour::racer3::model<float>();
+// NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables): the workspaces live in .bss by design
 contour::ChainData<float, dof> chain_data;
 Gravity gravity(contour::racer3::rigid_body_model<float>(sim::racer3::payload_kg<float>()));
 ServoType servo(gravity);
@@ -115,6 +116,7 @@ constexpr std::size_t ilc_align = std::max(alignof(JointIlcType), alignof(TaskIl
 alignas(ilc_align) unsigned char ilc_storage[ilc_bytes];
 Figures figures[max_passes];
 char cmdline[256];
+// NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
 
 // --- command line --------------------------------------------------------------------------
 
@@ -299,7 +301,8 @@ int run(const Options& o) {
   const pil::TableReference ref(table);
   const Span<const Sample> q_d = pil::table_q_d(table);
   const float ticks_real = table.dt * tick_rate_hz;
-  const std::int32_t ticks_per_sample = static_cast<std::int32_t>(ticks_real + 0.5f);
+  // ticks_real > 0 (checked table, positive rate): + 0.5 then truncation rounds to nearest.
+  const std::int32_t ticks_per_sample = static_cast<std::int32_t>(ticks_real + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
 
   // 3. The plant, the servo and the learning state: one parameter set for everything.
   const sim::PlantParameters<float, dof> plant_parameters =
@@ -314,10 +317,12 @@ int run(const Options& o) {
   TaskIlcType* task_ilc = nullptr;
   Span<const Sample> tracked = q_d;  // pid tracks q_d itself
   if (o.controller == Controller::joint_ilc) {
-    joint_ilc = new (ilc_storage) JointIlcType();
+    // Placement new into static storage: nothing is owned, nothing is ever deleted.
+    joint_ilc = new (ilc_storage) JointIlcType();  // NOLINT(cppcoreguidelines-owning-memory)
     if (const Status s = joint_ilc->reset(q_d); !s.ok()) return fail("learning", s);
     tracked = joint_ilc->joint_reference();
   } else if (o.controller != Controller::pid) {
+    // NOLINTNEXTLINE(cppcoreguidelines-owning-memory): placement new into static storage, as above
     task_ilc = new (ilc_storage) TaskIlcType(o.controller == Controller::ccilc ? contour::TaskErrorEstimate::line
                                                                                : contour::TaskErrorEstimate::newton);
     if (const Status s = task_ilc->reset(q_d); !s.ok()) return fail("learning", s);

@@ -16,7 +16,9 @@ namespace {
 
 namespace console = contour::port;
 
-// volatile: the compiler must not fold these checks away at compile time.
+// volatile: the compiler must not fold these checks away at compile time. The image
+// checks .data, .bss and static construction, so these must be mutable globals.
+// NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables)
 volatile std::uint32_t data_word = 0x12345678u;  // .data
 volatile std::uint32_t bss_words[16];            // .bss
 volatile std::uint32_t constructed_mark;         // set by a static constructor
@@ -28,6 +30,7 @@ MarksWhenConstructed marks_when_constructed;  // runs from .init_array
 
 int passed = 0;
 int failed = 0;
+// NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
 
 void check(bool ok, const char* what) {
   if (ok) {

@@ -73,6 +73,11 @@ template <typename S>
   c.ticks_per_sample = ticks_per_sample;
   c.velocity_filter_hz = S(400);
   c.gravity_compensation = true;
+  // Stuck encoder: 50 ms without a count while the feedback pushes with the axis's
+  // Coulomb friction or more (more must move it: a healthy 17-bit encoder then changes
+  // by many counts; its noise alone changes the count most ticks).
+  c.stuck_encoder_ticks = 250;
+  c.stuck_encoder_torque = plant.drive.coulomb_friction;
   return c;
 }
 
