@@ -98,12 +98,13 @@ struct Biquad {
 
 // The bilinear-with-prewarp discretization of Q(s) (see the top of the file).
 // invalid_argument, index = the argument at fault (0 cutoff, 1 zeta, 2 sample rate):
-// not finite, not positive, cutoff_hz >= sample_rate_hz / 2 (Nyquist), or (index 0) a
+// not finite, not positive (zeta: below 1e-3, a resonance of gain above 500),
+// cutoff_hz >= sample_rate_hz / 2 (Nyquist), or (index 0) a
 // cut-off so far below the rate that the poles are not inside the unit circle in S.
 template <typename S>
 [[nodiscard]] inline Result<Biquad<S>> make_q_filter(S cutoff_hz, S zeta, S sample_rate_hz) {
   if (!std::isfinite(sample_rate_hz) || !(sample_rate_hz > S(0))) return Status(StatusCode::invalid_argument, 2);
-  if (!std::isfinite(zeta) || !(zeta > S(0))) return Status(StatusCode::invalid_argument, 1);
+  if (!std::isfinite(zeta) || !(zeta >= S(1e-3))) return Status(StatusCode::invalid_argument, 1);
   if (!std::isfinite(cutoff_hz) || !(cutoff_hz > S(0)) || !(cutoff_hz < S(0.5) * sample_rate_hz)) {
     return Status(StatusCode::invalid_argument, 0);
   }
@@ -183,7 +184,9 @@ template <typename S, int C>
   const std::int32_t pad = scratch.size();
   if (pad < 1) return Status(StatusCode::invalid_argument);
   if (n < pad + 1) return Status(StatusCode::empty_input, pad + 1);
-  const S limit = std::numeric_limits<S>::max() / S(16);
+  // Inputs up to sqrt(max) (1e154 in double, 1.8e19 in float): with zeta >= 1e-3 the
+  // zero-phase gain is below 1e6 at any frequency, so nothing overflows on the way.
+  const S limit = std::sqrt(std::numeric_limits<S>::max());
   for (std::int32_t k = 0; k < n; ++k) {
     if (!all_finite(data[k])) return Status(StatusCode::non_finite_input, k);
     if (!(data[k].cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
