@@ -132,13 +132,13 @@ void bench_servo_plant(const char* suffix, int batches, std::vector<sim::BenchFi
   ChainData<S, dof> data;
   static JointReference<S, dof, n> joints;
   if (!joints.reset(5, S(1) / S(5000)).ok()) return;
-  JointVector<S, dof> q;
-  q << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
-  for (std::int32_t k = 0; k < ref.size(); ++k) {
-    Pose<S> target;
-    target.position = ref.sample_position(k);
-    target.rotation = ref.sample_orientation(k).toRotationMatrix();
-    if (!inverse_kinematics(model, data, target, JointVector<S, dof>(q), IkOptions<S>{}, q).ok()) return;
+  std::vector<Vec6<S>> q_d(static_cast<std::size_t>(ref.size()));
+  if (!joint_reference_by_ik(model, data, ref, racer3::contour_seed<S>(), IkOptions<S>{},
+                             Span<Vec6<S>>(q_d.data(), ref.size()))
+           .ok()) {
+    return;
+  }
+  for (const Vec6<S>& q : q_d) {
     if (!joints.push_back(q).ok()) return;
   }
   const sim::PlantParameters<double, dof> parameters = sim::racer3::plant_parameters<double>(sim::racer3::payload_kg<double>());
@@ -208,14 +208,9 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
   const SerialChain<S, 6> model = racer3::model<S>();
   ChainData<S, 6> data;
   std::vector<Vec6<S>> q_d(static_cast<std::size_t>(n)), log(static_cast<std::size_t>(n));
-  JointVector<S, 6> q;
-  q << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
-  for (std::int32_t k = 0; k < n; ++k) {
-    Pose<S> target;
-    target.position = ref.sample_position(k);
-    target.rotation = ref.sample_orientation(k).toRotationMatrix();
-    if (!inverse_kinematics(model, data, target, JointVector<S, 6>(q), IkOptions<S>{}, q).ok()) return;
-    q_d[std::size_t(k)] = q;
+  if (!joint_reference_by_ik(model, data, ref, racer3::contour_seed<S>(), IkOptions<S>{}, Span<Vec6<S>>(q_d.data(), n))
+           .ok()) {
+    return;
   }
   static TaskIlc<S, n> ilc(TaskErrorEstimate::newton);
   volatile S sink = S(0);

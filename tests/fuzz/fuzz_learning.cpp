@@ -27,8 +27,7 @@ struct Setup {
     if (!ref.reset(0.0, 1e-3).ok()) return;
     const contour::paper::Case2Astroid<double> c;
     contour::ChainData<double, 6> data;
-    contour::JointVector<double, 6> q;
-    q << 0, 0.5, -1.6, 0, -1.6, -3.1;
+    contour::JointVector<double, 6> q = contour::racer3::contour_seed<double>();
     for (std::int32_t k = 0; k < n; ++k) {
       contour::PathPoint<double> p;
       if (!c.evaluate(k * 1e-3, p).ok()) return;

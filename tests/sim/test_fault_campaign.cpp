@@ -95,18 +95,11 @@ const Contour& contour_case() {
     REQUIRE(contour::paper::sample_reference(contour::paper::Case2Astroid<double>{}, S(1000), out->ref).ok());
     const contour::SerialChain<S, kDof> model = contour::racer3::model<S>();
     contour::ChainData<S, kDof> data;
-    Vector seed;
-    seed << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
-    const contour::IkOptions<S> ik;
-    for (std::int32_t k = 0; k < out->ref.size(); ++k) {
-      contour::Pose<S> target;
-      target.position = out->ref.sample_position(k);
-      target.rotation = out->ref.sample_orientation(k).toRotationMatrix();
-      Vector q = seed;
-      REQUIRE(contour::inverse_kinematics(model, data, target, seed, ik, q).ok());
-      out->q_d.push_back(q);
-      seed = q;
-    }
+    out->q_d.resize(static_cast<std::size_t>(out->ref.size()));
+    REQUIRE(contour::joint_reference_by_ik(model, data, out->ref, contour::racer3::contour_seed<S>(),
+                                           contour::IkOptions<S>{},
+                                           contour::Span<Sample>(out->q_d.data(), out->ref.size()))
+                .ok());
     out->plant_parameters = sim::racer3::plant_parameters<S>(sim::racer3::payload_kg<S>());
     out->start.theta_m = out->q_d[0];
     out->start.q = out->start.theta_m;

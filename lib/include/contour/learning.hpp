@@ -353,6 +353,32 @@ class IlcBase {
 
 }  // namespace detail
 
+// The joint reference of a task reference, S^0 = IK(X) sample by sample, each solve
+// warm-started from the previous sample's solution (the first from `seed`), so the
+// whole path stays on the seed's IK branch. `out` must hold ref.size() samples
+// (invalid_argument otherwise). On an IK failure the status is the IK's code with the
+// sample as index (`report`, if given, is that sample's IK report); out[0, index) then
+// hold the solutions found so far and the rest is untouched.
+template <typename S>
+[[nodiscard]] inline Status joint_reference_by_ik(const SerialChain<S, learning_dof>& model,
+                                                  ChainData<S, learning_dof>& data, const ReferenceView<S>& ref,
+                                                  const JointVector<S, learning_dof>& seed, const IkOptions<S>& options,
+                                                  Span<LearningSample<S>> out, IkReport<S>* report = nullptr) {
+  if (out.size() != ref.size()) return Status(StatusCode::invalid_argument, ref.size());
+  JointVector<S, learning_dof> previous = seed;
+  for (std::int32_t k = 0; k < ref.size(); ++k) {
+    Pose<S> target;
+    target.position = ref.sample_position(k);
+    target.rotation = ref.sample_orientation(k).toRotationMatrix();
+    JointVector<S, learning_dof> q = previous;
+    const Status s = inverse_kinematics(model, data, target, previous, options, q, report);
+    if (!s.ok()) return Status(s.code(), k);
+    out[k] = q;
+    previous = q;
+  }
+  return Status::success();
+}
+
 // The indexes of a pass without learning (C1, or any pass): Newton CEE and synchronized
 // orientation error of F(log[k]) against `ref` over its metric range; `visit(k, tcp,
 // error)` sees every sample. Errors: invalid_argument (sizes, reference not finalized),

@@ -48,6 +48,16 @@ template <typename S>
   return SerialChain<S, dof>::make(dh_rows<S>(), default_tool<S>());
 }
 
+// The joint vector from which inverse kinematics starts along the paper's contours
+// (elbow up, wrist flipped so that joint 5 stays away from zero): every sample of both
+// cases converges from it on that branch (tests/reference/test_paper_cases.cpp).
+template <typename S>
+[[nodiscard]] inline JointVector<S, dof> contour_seed() {
+  JointVector<S, dof> q;
+  q << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
+  return q;
+}
+
 // The bare arm: the TCP is the flange.
 template <typename S>
 [[nodiscard]] inline SerialChain<S, dof> flange_model() {

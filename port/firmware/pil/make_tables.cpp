@@ -12,6 +12,7 @@
 // with its alignment padding, identical on x86-64 and the Cortex-M4F, checked by
 // static_asserts in pil_views.hpp), so the firmware's view reads them in place.
 #include <contour/kinematics.hpp>
+#include <contour/learning.hpp>
 #include <contour/paper_cases.hpp>
 #include <contour/racer3.hpp>
 #include <contour/reference.hpp>
@@ -54,22 +55,12 @@ bool write_case(std::FILE* f, const char* name, Dump& ref) {
   const contour::SerialChain<float, 6> model = contour::racer3::model<float>();
   contour::ChainData<float, 6> data;
   std::vector<contour::JointVector<float, 6>> q_d(static_cast<std::size_t>(n));
-  contour::JointVector<float, 6> seed;
-  seed << 0.0f, 0.5f, -1.6f, 0.0f, -1.6f, -3.1f;
-  contour::IkOptions<float> ik;
-  for (std::int32_t k = 0; k < n; ++k) {
-    contour::Pose<float> target;
-    target.position = ref.sample_position(k);
-    target.rotation = ref.sample_orientation(k).toRotationMatrix();
-    contour::JointVector<float, 6> q = seed;
-    contour::IkReport<float> report;
-    const contour::Status s = contour::inverse_kinematics(model, data, target, seed, ik, q, &report);
-    if (!s.ok()) {
-      std::fprintf(stderr, "pil_make_tables: %s: sample %d unreachable: %s\n", name, k, s.message());
-      return false;
-    }
-    q_d[static_cast<std::size_t>(k)] = q;
-    seed = q;
+  const contour::Status s = contour::joint_reference_by_ik(model, data, ref, contour::racer3::contour_seed<float>(),
+                                                           contour::IkOptions<float>{},
+                                                           contour::Span<contour::JointVector<float, 6>>(q_d.data(), n));
+  if (!s.ok()) {
+    std::fprintf(stderr, "pil_make_tables: %s: sample %d unreachable: %s\n", name, s.index(), s.message());
+    return false;
   }
   std::fprintf(f, "alignas(16) const float %s_samples[] = {", name);
   put_floats(f, ref.samples(), sizeof(contour::ReferenceSample<float>) * static_cast<std::size_t>(n));

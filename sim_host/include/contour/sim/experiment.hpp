@@ -207,26 +207,14 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
   const SerialChain<S, dof> model = contour::racer3::model<S>();
   ChainData<S, dof> data;
   std::vector<Sample> q_d(static_cast<std::size_t>(n));
-  {
-    Vector seed;
-    seed << S(0), S(0.5), S(-1.6), S(0), S(-1.6), S(-3.1);
-    IkOptions<S> ik;
-    for (std::int32_t k = 0; k < n; ++k) {
-      Pose<S> target;
-      target.position = ref->sample_position(k);
-      target.rotation = ref->sample_orientation(k).toRotationMatrix();
-      Vector q = seed;
-      IkReport<S> report;
-      const Status s = inverse_kinematics(model, data, target, seed, ik, q, &report);
-      if (!s.ok()) {
-        return fail("unreachable contour: sample " + std::to_string(k) + " (t = " + std::to_string(double(ref->time(k))) +
-                    " s, x y z = " + std::to_string(double(target.position.x())) + " " +
-                    std::to_string(double(target.position.y())) + " " + std::to_string(double(target.position.z())) +
-                    "): " + detail::status_text(s));
-      }
-      q_d[static_cast<std::size_t>(k)] = q;
-      seed = q;
-    }
+  if (const Status s = joint_reference_by_ik(model, data, *ref, contour::racer3::contour_seed<S>(), IkOptions<S>{},
+                                             Span<Sample>(q_d.data(), n));
+      !s.ok()) {
+    const std::int32_t k = s.index();
+    const Vec3<S> p = k >= 0 && k < n ? ref->sample_position(k) : Vec3<S>::Zero();
+    return fail("unreachable contour: sample " + std::to_string(k) + " (t = " + std::to_string(double(ref->time(k))) +
+                " s, x y z = " + std::to_string(double(p.x())) + " " + std::to_string(double(p.y())) + " " +
+                std::to_string(double(p.z())) + "): " + detail::status_text(Status(s.code())));
   }
 
   // 3. The plant, the servo and the learning state. One parameter set for everything.
