@@ -13,9 +13,9 @@ contour_add_firmware(fk_check SOURCES fk_check/main.cpp)
 # program (pil/make_tables.cpp, compiled with the host's C++ compiler against the same
 # headers) into constant tables, which stay in flash.
 set(CONTOUR_PIL_GRID_RATE_HZ 500 CACHE STRING "Learning grid of the pil image, Hz (divides 5000)")
-# Grid samples the image holds (RAM: 48 bytes each). Case 2 (astroid) at 500 Hz: 1001;
-# Case 1 (ellipse) at 500 Hz needs 2641, which at 48 B a sample does not fit 128 KB.
-set(CONTOUR_PIL_CAPACITY 1001 CACHE STRING "Learning samples the pil image holds")
+# Grid samples the image holds (RAM: 36 bytes each, main.cpp). Case 1 (ellipse) at
+# 500 Hz has 2641 samples (lead-in and lead-out included), Case 2 (astroid) 1001.
+set(CONTOUR_PIL_CAPACITY 2641 CACHE STRING "Learning samples the pil image holds")
 find_program(CONTOUR_HOST_CXX NAMES g++ c++ clang++ REQUIRED)
 get_target_property(pil_eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
 set(pil_gen ${CMAKE_CURRENT_BINARY_DIR}/pil_generated)

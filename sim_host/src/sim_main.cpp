@@ -1,10 +1,13 @@
 // contour_sim: one simulated experiment (sim_host/include/contour/sim/experiment.hpp).
 //   contour_sim --case ellipse|astroid|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc
 //               --iterations N --out DIR [--seed S] [--precision float|double]
-//               [--grid-rate HZ] [--plant-precision float|double] [--no-plots] [--quiet]
+//               [--grid-rate HZ] [--plant-precision float|double] [--log dense|compact]
+//               [--no-plots] [--quiet]
 //   --plant-precision float runs the plant in float too, as the PIL image does on the
 //   Cortex-M4F (port/firmware/pil); the default is a double plant.
 //   --evaluate-ticks: also score every pass at each 5 kHz tick in double (tick_* in summary.json)
+//   --log compact: the firmware's storage, the servo's 16-bit log and the learning update
+//   from it (lib/include/contour/compact_log.hpp); needs --precision float
 //   studies (not the parameter set): [--pid-bandwidth HZ] [--disturbance-scale F] [--noise-scale F]
 // Exit status: 0 done, 1 the experiment could not run (message on stderr), 2 usage.
 #include <contour/sim/experiment.hpp>
@@ -19,7 +22,7 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "contour_sim: %s\nusage: contour_sim --case ellipse|astroid|FILE.csv --controller "
                "pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--precision float|double] "
-               "[--grid-rate HZ] [--plant-precision float|double] [--no-plots] [--quiet]\n",
+               "[--grid-rate HZ] [--plant-precision float|double] [--log dense|compact] [--no-plots] [--quiet]\n",
                why);
   return 2;
 }
@@ -87,6 +90,9 @@ int main(int argc, char** argv) {
       (a == "--noise-scale" ? opt.noise_scale : opt.disturbance_scale) = x;
     } else if (a == "--evaluate-ticks") {
       opt.evaluate_ticks = true;
+    } else if (a == "--log") {
+      if (!value(v) || (v != "dense" && v != "compact")) return usage("--log is dense or compact");
+      opt.compact_log = v == "compact";
     } else if (a == "--no-plots") {
       opt.plots = false;
     } else if (a == "--quiet") {

@@ -1,8 +1,9 @@
 // Processor-in-the-loop against the host: three passes of Newton-ILC on the astroid
-// (Case 2) run by the `pil` image in QEMU (port/pil/run_pil.sh) and by the host
-// contour_sim in float with the plant in float too (--precision float
-// --plant-precision float, at the image's grid rate). Every index of every pass must
-// agree within 1 % (relative).
+// (Case 2), and two on the ellipse (Case 1), run by the `pil` image in QEMU
+// (port/pil/run_pil.sh) and by the host contour_sim in float with the plant in float
+// too and the image's compact log (--precision float --plant-precision float --log
+// compact, at the image's grid rate). Every index of every pass must agree within 1 %
+// (relative).
 //
 //   pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>
 //
@@ -30,7 +31,12 @@ namespace {
 constexpr const char* keys[] = {"eps_p_rms_mm", "eps_p_max_mm", "dphi_rms_mrad", "dtheta_rms_mrad", "dpsi_rms_mrad"};
 constexpr int key_count = 5;
 constexpr double tolerance = 0.01;
-constexpr int iterations = 2;  // passes 0, 1, 2
+// Case 2 three passes (the check), Case 1 two (it fits the image too).
+struct Case {
+  const char* name;
+  int iterations;
+};
+constexpr Case cases[] = {{"astroid", 2}, {"ellipse", 1}};
 
 struct Pass {
   int iteration = -1;
@@ -81,6 +87,61 @@ int run(const std::string& command) {
   return rc;
 }
 
+// One case: the PIL run, the host run, every index compared; false when a run failed.
+bool compare(const std::string& script, const std::string& elf, const std::string& sim, const std::string& work,
+             const Case& c, int& failures) {
+  const std::string it = std::to_string(c.iterations);
+  const std::string dir = work + "/" + c.name;
+  if (run("bash " + quoted(script) + " --case " + c.name + " --controller newton-ilc --iterations " + it +
+          " --seed 1 --elf " + quoted(elf) + " --out " + quoted(dir + "/pil")) != 0) {
+    std::cerr << "FAIL: the PIL run failed\n";
+    return false;
+  }
+  std::vector<Pass> target, host;
+  double target_rate = 0, host_rate = 0;
+  if (!read_summary(dir + "/pil/summary.json", target, target_rate)) return false;
+  const long rate = std::lround(target_rate);
+  if (run(quoted(sim) + " --case " + c.name + " --controller newton-ilc --iterations " + it +
+          " --seed 1 --precision float --plant-precision float --log compact --grid-rate " + std::to_string(rate) +
+          " --no-plots --quiet --out " + quoted(dir + "/host")) != 0) {
+    std::cerr << "FAIL: the host run failed\n";
+    return false;
+  }
+  if (!read_summary(dir + "/host/summary.json", host, host_rate)) return false;
+  if (target.size() != static_cast<std::size_t>(c.iterations + 1) || host.size() != target.size()) {
+    std::cerr << "FAIL: passes: target " << target.size() << ", host " << host.size() << ", expected "
+              << c.iterations + 1 << "\n";
+    return false;
+  }
+  if (std::abs(target_rate - host_rate) > 1e-6 * host_rate) {
+    std::cerr << "FAIL: grid rates differ: target " << target_rate << " Hz, host " << host_rate << " Hz\n";
+    return false;
+  }
+  double worst = 0;
+  int outside = 0;
+  std::printf("%s, grid %.6g Hz; pass index: target host relative difference (tolerance %.0f %%)\n", c.name,
+              host_rate, 100 * tolerance);
+  for (std::size_t p = 0; p < host.size(); ++p) {
+    if (target[p].iteration != host[p].iteration) {
+      std::cerr << "FAIL: iteration numbers differ at row " << p << "\n";
+      return false;
+    }
+    for (int k = 0; k < key_count; ++k) {
+      const double t = target[p].value[k], h = host[p].value[k];
+      const double rel = std::abs(t - h) / std::abs(h);
+      const bool ok = std::isfinite(t) && std::isfinite(h) && h != 0 && rel <= tolerance;
+      worst = std::max(worst, rel);
+      std::printf("%s %s pass %d %-16s %.9g %.9g %.3e\n", ok ? "ok  " : "FAIL", c.name, host[p].iteration, keys[k], t,
+                  h, rel);
+      if (!ok) ++outside;
+    }
+  }
+  std::printf("%s: largest relative difference %.3e; %d of %d indexes outside %.0f %%\n", c.name, worst, outside,
+              key_count * static_cast<int>(host.size()), 100 * tolerance);
+  failures += outside;
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -97,51 +158,10 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  const std::string it = std::to_string(iterations);
-  if (run("bash " + quoted(script) + " --case astroid --controller newton-ilc --iterations " + it + " --seed 1 --elf " +
-          quoted(elf) + " --out " + quoted(work + "/pil")) != 0) {
-    std::cerr << "FAIL: the PIL run failed\n";
-    return 1;
-  }
-  std::vector<Pass> target, host;
-  double target_rate = 0, host_rate = 0;
-  if (!read_summary(work + "/pil/summary.json", target, target_rate)) return 1;
-  const long rate = std::lround(target_rate);
-  if (run(quoted(sim) + " --case astroid --controller newton-ilc --iterations " + it +
-          " --seed 1 --precision float --plant-precision float --grid-rate " + std::to_string(rate) +
-          " --no-plots --quiet --out " + quoted(work + "/host")) != 0) {
-    std::cerr << "FAIL: the host run failed\n";
-    return 1;
-  }
-  if (!read_summary(work + "/host/summary.json", host, host_rate)) return 1;
-  if (target.size() != static_cast<std::size_t>(iterations + 1) || host.size() != target.size()) {
-    std::cerr << "FAIL: passes: target " << target.size() << ", host " << host.size() << ", expected "
-              << iterations + 1 << "\n";
-    return 1;
-  }
-  if (std::abs(target_rate - host_rate) > 1e-6 * host_rate) {
-    std::cerr << "FAIL: grid rates differ: target " << target_rate << " Hz, host " << host_rate << " Hz\n";
-    return 1;
-  }
   int failures = 0;
-  double worst = 0;
-  std::printf("grid %.6g Hz; pass index: target host relative difference (tolerance %.0f %%)\n", host_rate,
-              100 * tolerance);
-  for (std::size_t p = 0; p < host.size(); ++p) {
-    if (target[p].iteration != host[p].iteration) {
-      std::cerr << "FAIL: iteration numbers differ at row " << p << "\n";
-      return 1;
-    }
-    for (int k = 0; k < key_count; ++k) {
-      const double t = target[p].value[k], h = host[p].value[k];
-      const double rel = std::abs(t - h) / std::abs(h);
-      const bool ok = std::isfinite(t) && std::isfinite(h) && h != 0 && rel <= tolerance;
-      worst = std::max(worst, rel);
-      std::printf("%s pass %d %-16s %.9g %.9g %.3e\n", ok ? "ok  " : "FAIL", host[p].iteration, keys[k], t, h, rel);
-      if (!ok) ++failures;
-    }
+  for (const Case& c : cases) {
+    if (!compare(script, elf, sim, work, c, failures)) return 1;
   }
-  std::printf("largest relative difference %.3e; %d of %d indexes outside %.0f %%\n", worst, failures,
-              key_count * static_cast<int>(host.size()), 100 * tolerance);
   return failures == 0 ? 0 : 1;
 }
+

@@ -1,7 +1,8 @@
 // One learning update (lib/include/contour/learning.hpp), C2, C3 or C4, on an arbitrary
-// pass log (NaN, infinities, huge or tiny deviations from the joint reference) and gain:
-// a committed update leaves a finite joint reference within the joint limits; a refused
-// one leaves it bit for bit as it was.
+// pass log (NaN, infinities, huge or tiny deviations from the joint reference) and gain,
+// dense or compact (arbitrary 16-bit codes, log lsb and code scales): a committed update
+// leaves a finite joint reference within the joint limits; a refused one leaves it bit
+// for bit as it was.
 #include <contour/learning.hpp>
 #include <contour/paper_cases.hpp>
 #include <contour/racer3.hpp>
@@ -9,6 +10,7 @@
 #include "fuzz_input.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstring>
 
 namespace {
@@ -51,6 +53,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static contour::JointIlc<double, n, 64> joint;
   static contour::TaskIlc<double, n, 64> task;
   const int controller = in.byte() % 3;
+  const bool compact = in.byte() % 2 == 1;
   task.set_estimate(controller == 1 ? contour::TaskErrorEstimate::line : contour::TaskErrorEstimate::newton);
   const contour::Span<const Sample> q_d(setup.q_d.data(), n);
   if (!joint.reset(q_d).ok() || !task.reset(q_d).ok()) contour::fuzz::fail("learning", "reset failed");
@@ -59,7 +62,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   options.apply_q = in.byte() % 4 != 0;
   static std::array<Sample, n> log;
   const double scale = std::pow(10.0, -(in.byte() % 8));
-  for (std::int32_t k = 0; k < n; ++k) {
+  for (std::int32_t k = 0; k < n && !compact; ++k) {
     Sample d = Sample::Zero();
     if (!in.empty()) {
       for (int i = 0; i < 6; ++i) d[i] = in.real(scale);
@@ -68,7 +71,27 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const contour::Span<Sample> log_span(log.data(), n);
   contour::LearningReport<double> r;
-  if (controller == 2) {
+  if (compact) {
+    // Codes of any value (beyond code_limit too), a log lsb of 1e-3 .. 1e-8 rad or 0, and
+    // code scales that may be tiny (most updates then refuse with out_of_range).
+    static std::array<contour::Code16<6>, n> codes;
+    contour::CompactPassLog<double, 6> cl;
+    cl.codes = codes.data();
+    cl.size = n;
+    for (int i = 0; i < 6; ++i) cl.lsb[i] = in.byte() % 16 == 0 ? 0.0 : std::pow(10.0, -3 - in.byte() % 6);
+    if (in.byte() % 4 == 0) options.compact.position = std::pow(10.0, -4 - in.byte() % 8);
+    if (in.byte() % 4 == 0) options.compact.orientation = std::pow(10.0, -4 - in.byte() % 8);
+    if (in.byte() % 4 == 0) options.compact.correction = std::pow(10.0, -4 - in.byte() % 8);
+    if (in.byte() % 4 == 0) options.compact.joint_error = std::pow(10.0, -4 - in.byte() % 8);
+    for (std::int32_t k = 0; k < n; ++k) {
+      for (std::size_t i = 0; i < 6; ++i) {
+        const unsigned lo = in.byte(), hi = in.byte();
+        codes[std::size_t(k)][i] = static_cast<std::int16_t>(static_cast<std::uint16_t>(lo | (hi << 8u)));
+      }
+    }
+    r = controller == 2 ? joint.update(setup.model, setup.ref, q_d, cl, options)
+                        : task.update(setup.model, setup.ref, cl, options);
+  } else if (controller == 2) {
     r = joint.update(setup.model, setup.ref, q_d, log_span, options);
   } else {
     r = task.update(setup.model, setup.ref, log_span, options);

@@ -2,6 +2,7 @@
 # all contain "learning", so `ctest -R learning` runs exactly these.
 contour_add_test(test_learning_q_filter test_q_filter.cpp)
 contour_add_test(test_learning_ilc test_learning.cpp)
+contour_add_test(test_learning_compact test_compact.cpp)
 
 # The update allocates nothing: the counting allocator of tests/support plus Eigen's own
 # check (as tests/test_no_heap.cpp).

@@ -223,13 +223,13 @@ ServoConfig<S, kDof> make_config(double b = 0.5, double ki = 0.0) {
   return c;
 }
 
-template <typename S>
+template <typename S, contour::LogFormat Format = contour::LogFormat::dense>
 struct Rig {
   Plant plant;
   FakeEncoder encoder;
   FakeDrive<S> drive;
   TestGravity<S> gravity;
-  Servo<S, kDof, kLog, TestGravity<S>> servo{gravity};
+  Servo<S, kDof, kLog, TestGravity<S>, Format> servo{gravity};
   JointReference<S, kDof, kLog> reference;
 
   Rig() { encoder.plant = &plant; }
@@ -246,16 +246,16 @@ struct Rig {
   }
 };
 
-template <typename S>
-std::unique_ptr<Rig<S>> make_rig(const ServoConfig<S, kDof>& config) {
-  auto rig = std::make_unique<Rig<S>>();
+template <typename S, contour::LogFormat Format = contour::LogFormat::dense>
+std::unique_ptr<Rig<S, Format>> make_rig(const ServoConfig<S, kDof>& config) {
+  auto rig = std::make_unique<Rig<S, Format>>();
   REQUIRE(rig->servo.configure(config).ok());
   return rig;
 }
 
 // The reference q_d(t_k) = f(k, axis) on the 1 kHz grid.
-template <typename S, typename F>
-void fill_reference(Rig<S>& rig, int samples, F f) {
+template <typename S, contour::LogFormat Format, typename F>
+void fill_reference(Rig<S, Format>& rig, int samples, F f) {
   REQUIRE(rig.reference.reset(kTps, static_cast<S>(kTick)).ok());
   for (int k = 0; k < samples; ++k) {
     V<S> q;
@@ -976,4 +976,72 @@ TEST_CASE_TEMPLATE("servo: start_pass, tick, faults and the reference allocate n
   CHECK(s_abort == Status(StatusCode::pass_aborted, 3));
   CHECK(hook.calls == rig->reference.pass_ticks() + 1 + 7 + 1);
   CHECK(std::isfinite(hook.sum));
+}
+
+// --- The compact log (LogFormat::compact, compact_log.hpp) ------------------------------
+// Two identical rigs run the same pass (a deterministic plant, the log does not feed
+// back), one logging q, one logging q - q_d[k] as 16-bit codes. Decoded against the
+// reference, every code must give the dense log's q to half an lsb (the rounding of the
+// code) plus the rounding of one multiply-add in S.
+TEST_CASE_TEMPLATE("servo: the compact log decodes to the dense log within half a code", S, float, double) {
+  using contour::LogFormat;
+  ServoConfig<S, kDof> config = make_config<S>();
+  config.following_error_limit = V<S>::Constant(S(0.02));
+  auto dense = make_rig<S>(config);
+  auto compact = make_rig<S, LogFormat::compact>(config);
+  const auto f = [](int k, int i) { return 0.3 * std::sin(2 * kPi * 1.5 * k * 1e-3 + 0.4 * i) + 0.1 * i; };
+  const int samples = 800;
+  fill_reference(*dense, samples, f);
+  fill_reference(*compact, samples, f);
+  // Start at the first sample, at rest.
+  for (int i = 0; i < kDof; ++i) {
+    dense->plant.axes[static_cast<std::size_t>(i)].x = f(0, i);
+    compact->plant.axes[static_cast<std::size_t>(i)].x = f(0, i);
+  }
+  REQUIRE(dense->servo.start_pass(dense->reference, dense->drive).ok());
+  REQUIRE(compact->servo.start_pass(compact->reference, compact->drive).ok());
+  const std::int32_t ticks = dense->reference.pass_ticks();
+  for (std::int32_t t = 0; t < ticks; ++t) {
+    REQUIRE(dense->step().ok());
+    REQUIRE(compact->step().ok());
+  }
+  REQUIRE(dense->servo.log_size() == samples);
+  REQUIRE(compact->servo.log_size() == samples);
+  const V<S> lsb = compact->servo.log_lsb();
+  for (int i = 0; i < kDof; ++i) CHECK(lsb[i] == config.following_error_limit[i] / S(contour::code_limit));
+  const contour::CompactPassLog<S, kDof> log = compact->servo.compact_log();
+  REQUIRE(log.size == samples);
+  double worst = 0, worst_code = 0;
+  for (std::int32_t k = 0; k < samples; ++k) {
+    const V<S> decoded = compact->reference.sample(k) + contour::decode16<S, kDof>(log.codes[k], lsb);
+    const V<S>& q = dense->servo.log()[k];
+    for (int i = 0; i < kDof; ++i) {
+      const double tol = 0.5 * double(lsb[i]) * (1 + 1e-6) + 4 * double(eps<S>) * (std::abs(double(q[i])) + 1);
+      const double d = std::abs(double(decoded[i]) - double(q[i]));
+      worst = std::max(worst, d / double(lsb[i]));
+      worst_code = std::max(worst_code, std::abs(double(log.codes[k][static_cast<std::size_t>(i)])));
+      if (d > tol) {
+        FAIL_CHECK("sample ", k, " axis ", i, ": decoded ", double(decoded[i]), " dense ", double(q[i]));
+      }
+    }
+  }
+  MESSAGE("compact log: worst |decoded - dense| ", worst, " lsb; largest |code| ", worst_code, " (lsb ",
+          double(lsb[0]), " rad)");
+  // The pass moved off the reference by many codes (the check above is not vacuous).
+  CHECK(worst_code > 100);
+  CHECK(worst_code <= contour::code_limit);
+}
+
+TEST_CASE_TEMPLATE("servo: the compact log needs a finite following-error limit (its code range)", S, float, double) {
+  using contour::LogFormat;
+  ServoConfig<S, kDof> config = make_config<S>();
+  config.following_error_limit[3] = std::numeric_limits<S>::infinity();
+  TestGravity<S> gravity;
+  Servo<S, kDof, kLog, TestGravity<S>, LogFormat::compact> compact(gravity);
+  const Status s = compact.configure(config);
+  CHECK(s.code() == StatusCode::invalid_argument);
+  CHECK(s.index() == 3);
+  CHECK(compact.state() == contour::ServoState::unconfigured);
+  Servo<S, kDof, kLog, TestGravity<S>> dense(gravity);
+  CHECK(dense.configure(config).ok());  // +infinity switches the dense servo's check off
 }

@@ -15,6 +15,8 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -211,26 +213,69 @@ TEST_CASE("One Newton-ILC update lowers the next pass's error; seeds reproduce")
 }
 
 TEST_CASE("The 500 Hz learning grid in float scores like every 5 kHz tick in double") {
-  // Issue 6: the firmware learns on a 500 Hz grid in float; the same passes scored at
-  // every tick in double must agree within 1 % (rms) and 3 % (max).
+  // Issue 6: the firmware learns on a 500 Hz grid in float from its compact log with
+  // the plant in float (port/firmware/pil); the same passes scored at every tick in
+  // double must agree within 1 % (rms) and 3 % (max).
   for (const char* name : {"astroid", "ellipse"}) {
     CAPTURE(name);
     ExperimentOptions o = quiet(name, Controller::newton_ilc, 2);
     o.grid_rate_hz = 500;
     o.use_float = true;
+    o.plant_float = true;
+    o.compact_log = true;
     o.evaluate_ticks = true;
     const ExperimentResult r = contour::sim::run_experiment(o);
     REQUIRE(r.exit_code == 0);
     for (const contour::sim::IterationFigures& p : r.passes) {
       CAPTURE(p.iteration);
       REQUIRE(p.has_tick_figures);
-      MESSAGE(name, " pass ", p.iteration, ": grid/tick eps_p rms ", p.eps_p_rms_mm, "/", p.tick_eps_p_rms_mm,
+      MESSAGE(std::string(name), " pass ", p.iteration, ": grid/tick eps_p rms ", p.eps_p_rms_mm, "/", p.tick_eps_p_rms_mm,
               " max ", p.eps_p_max_mm, "/", p.tick_eps_p_max_mm, " dpsi ", p.dpsi_rms_mrad, "/", p.tick_dpsi_rms_mrad);
       CHECK(std::abs(p.eps_p_rms_mm / p.tick_eps_p_rms_mm - 1) <= 0.01);
       CHECK(std::abs(p.eps_p_max_mm / p.tick_eps_p_max_mm - 1) <= 0.03);
       CHECK(std::abs(p.dphi_rms_mrad / p.tick_dphi_rms_mrad - 1) <= 0.01);
       CHECK(std::abs(p.dtheta_rms_mrad / p.tick_dtheta_rms_mrad - 1) <= 0.01);
       CHECK(std::abs(p.dpsi_rms_mrad / p.tick_dpsi_rms_mrad - 1) <= 0.01);
+    }
+  }
+}
+
+TEST_CASE("The compact log (the firmware's storage) changes no index by more than 1 %") {
+  // The servo's 16-bit log and the learning update from it (compact_log.hpp) against
+  // the dense log, the same float experiment otherwise: the roundings of the work
+  // buffer (< 1 um, 1 urad) against errors of 0.1 mm and 0.05 mrad. Every controller
+  // that learns, both cases, three passes.
+  for (const char* name : {"astroid", "ellipse"}) {
+    for (const Controller c : {Controller::joint_ilc, Controller::ccilc, Controller::newton_ilc}) {
+      CAPTURE(name);
+      const std::string controller = contour::sim::controller_name(c);
+      CAPTURE(controller);
+      ExperimentOptions o = quiet(name, c, 2);
+      o.grid_rate_hz = 500;
+      o.use_float = true;
+      const ExperimentResult dense = contour::sim::run_experiment(o);
+      o.compact_log = true;
+      const ExperimentResult compact = contour::sim::run_experiment(o);
+      REQUIRE(dense.exit_code == 0);
+      REQUIRE_MESSAGE(compact.exit_code == 0, compact.error);
+      REQUIRE(dense.passes.size() == compact.passes.size());
+      double worst = 0;
+      for (std::size_t p = 0; p < dense.passes.size(); ++p) {
+        const contour::sim::IterationFigures& d = dense.passes[p];
+        const contour::sim::IterationFigures& k = compact.passes[p];
+        CHECK(d.accepted == k.accepted);
+        const double pairs[][2] = {{d.eps_p_rms_mm, k.eps_p_rms_mm},   {d.eps_p_max_mm, k.eps_p_max_mm},
+                                   {d.dphi_rms_mrad, k.dphi_rms_mrad}, {d.dtheta_rms_mrad, k.dtheta_rms_mrad},
+                                   {d.dpsi_rms_mrad, k.dpsi_rms_mrad}};
+        for (const auto& v : pairs) {
+          const double rel = std::abs(v[1] / v[0] - 1);
+          worst = std::max(worst, rel);
+          CHECK(rel <= 0.01);
+        }
+      }
+      MESSAGE(std::string(name), " ", std::string(contour::sim::controller_name(c)),
+              ": compact vs dense log, largest relative difference ",
+              worst);
     }
   }
 }

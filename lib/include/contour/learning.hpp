@@ -37,12 +37,22 @@
 // tolerance, 2e-6 m in float) is commanded, measured in the next pass and learned like
 // any other error. That saves 6 scalars a sample. Per sample:
 //     the joint reference S (6 scalars): 24 bytes in float, 48 in double,
-// plus the pass log of measured joints (6 scalars, owned by the caller), which the update
-// consumes as its work buffer: the error eps is written over the log sample it came from,
-// filtered in place, and the candidate S^{j+1} written over it again; the commit copies
-// it into S. So the learning state of a contour is 48 bytes a sample in float (S + log),
-// and nothing of it is duplicated; JointIlc reads q_d (24 bytes a sample in float) from
-// a caller buffer, which may be in flash. Fixed extras: the filter pad (PadCapacity x 6
+// plus the pass log of measured joints (owned by the caller), which the update consumes
+// as its work buffer: the error eps is written over the log sample it came from,
+// filtered in place, and the candidate S^{j+1} written over it again; the commit writes
+// it into S. The log comes in two formats:
+//  * dense (Span of joint vectors): 24 bytes a sample in float, every quantity stored
+//    as it is; 48 bytes a sample of learning state with S;
+//  * compact (CompactPassLog, the servo's LogFormat::compact; compact_log.hpp): 16-bit
+//    codes, 12 bytes a sample: the log as q^j - S^j[k] (the servo tracked S^j), the
+//    error in options.compact's lsb (position, orientation; C2's joint error), the
+//    candidate as its correction S^{j+1} - S^j; a value that does not fit refuses the
+//    update (out_of_range, index = the sample). 36 bytes a sample with S: what lets
+//    Case 1 (2,641 samples at 500 Hz) fit the Cortex-M4's 128 KB (port/firmware/pil).
+//    The roundings (< 1 um and 1 urad at the TCP) are bounded in
+//    tests/learning/test_compact.cpp.
+// Nothing of it is duplicated; JointIlc reads q_d (24 bytes a sample in float) from a
+// caller buffer, which may be in flash. Fixed extras: the filter pad (PadCapacity x 6
 // scalars), one ChainData, a few scalars.
 //
 // The guard. The update is refused, S keeps its values bit for bit, and the status says
@@ -57,6 +67,8 @@
 //    than max_joint_step in one update (a jump to another IK branch);
 //  * non_finite_input (index = the sample) in the log; invalid_argument for sizes that do
 //    not match or bad options; empty_input when the pass is shorter than the filter pad.
+//  * out_of_range (index = the sample), compact log only: an error or a correction
+//    beyond its codes' range (after the score, which is complete).
 // The guard's error is the score below (the same for every controller). After a refusal
 // the log holds partial work; S is intact. The pass still counts for the best rms.
 //
@@ -68,11 +80,12 @@
 // scored (for a trace), before the log sample is overwritten.
 //
 // Memory budget (float): a contour of n grid samples needs 24 n bytes here (S) plus the
-// caller's 24 n bytes of log, plus the reference (40 n bytes of SampledReference, which
-// a fixed contour could keep in flash). Case 1 at 500 Hz (2,641 samples) is 127 KB for
-// S + log alone; Case 2 at 500 Hz (1,001 samples) is 48 KB, 88 KB with its reference.
+// caller's log, 24 n bytes dense or 12 n compact, plus the reference (40 n bytes of
+// SampledReference, which a fixed contour can keep in flash). Case 1 at 500 Hz (2,641
+// samples) is 95 KB for S + a compact log; Case 2 at 500 Hz (1,001 samples) 36 KB.
 #pragma once
 
+#include "contour/compact_log.hpp"
 #include "contour/contour_error.hpp"
 #include "contour/kinematics.hpp"
 #include "contour/q_filter.hpp"
@@ -124,6 +137,8 @@ struct LearningOptions {
   S max_joint_step = S(0.25);
   NewtonCeeOptions<S> cee{};
   IkOptions<S> ik{};
+  // The lsb of the error and correction codes of an update from a compact log.
+  CompactScales<S> compact{};
 };
 
 // The outcome of one update. status ok means S^{j+1} was committed.
@@ -169,17 +184,119 @@ template <typename S>
   return std::sqrt(p.dphi_rms * p.dphi_rms + p.dtheta_rms * p.dtheta_rms + p.dpsi_rms * p.dpsi_rms);
 }
 
+// The work buffer of an update, over the caller's pass log, in one of two formats.
+// The slot of sample k holds, in turn: the logged joints q^j[k] (joints(k)), the
+// learning error eps^j[k] (put_error / get / set, which the Q filter uses), and the
+// candidate S^{j+1}[k] (put_candidate; candidate() reads it back as it will be
+// committed); commit() writes the candidates into S. put_* and set return false when a
+// value cannot be stored (compact codes out of range).
+//
+// DenseWork: the log of joint vectors, every quantity stored as it is.
+template <typename S>
+class DenseWork {
+ public:
+  using Sample = LearningSample<S>;
+  explicit DenseWork(Span<Sample> log) : log_(log) {}
+  [[nodiscard]] std::int32_t size() const { return log_.size(); }
+  [[nodiscard]] Status check() const { return check_samples(log_.data(), log_.size()); }
+  [[nodiscard]] Sample joints(std::int32_t k) const { return log_[k]; }
+  [[nodiscard]] bool put_error(std::int32_t k, const Sample& e) const { return set(k, e); }
+  [[nodiscard]] const Sample& get(std::int32_t k) const { return log_[k]; }
+  [[nodiscard]] bool set(std::int32_t k, const Sample& v) const {
+    log_[k] = v;
+    return true;
+  }
+  [[nodiscard]] bool put_candidate(std::int32_t k, const Sample& candidate, const Sample&) const {
+    return set(k, candidate);
+  }
+  [[nodiscard]] Sample candidate(std::int32_t k, const Sample&) const { return log_[k]; }
+  template <std::size_t N>
+  void commit(std::array<Sample, N>& reference) const {
+    std::copy(log_.begin(), log_.end(), reference.begin());
+  }
+
+  // non_finite_input (index = the sample) for a NaN or infinity.
+  [[nodiscard]] static Status check_samples(const Sample* v, std::int32_t n) {
+    for (std::int32_t k = 0; k < n; ++k) {
+      if (!all_finite(v[k])) return Status(StatusCode::non_finite_input, k);
+    }
+    return Status::success();
+  }
+
+ private:
+  Span<Sample> log_;
+};
+
+// CompactWork: the servo's compact log (compact_log.hpp), codes of q^j[k] - base[k]
+// where base is the reference the pass tracked; the error and the correction as codes
+// of CompactScales. The error's lsb is set by the update (task or joint error).
+template <typename S>
+class CompactWork {
+ public:
+  using Sample = LearningSample<S>;
+  CompactWork(const CompactPassLog<S, learning_dof>& log, const Sample* base, const CompactScales<S>& scales)
+      : codes_(log.codes),
+        size_(log.size),
+        base_(base),
+        log_lsb_(log.lsb),
+        correction_lsb_(Sample::Constant(scales.correction)),
+        correction_inv_(Sample::Constant(S(1) / scales.correction)) {}
+  void set_error_lsb(const Sample& lsb) {
+    error_lsb_ = lsb;
+    error_inv_ = lsb.cwiseInverse();
+  }
+  [[nodiscard]] std::int32_t size() const { return size_; }
+  // invalid_argument for a log without codes or with an lsb that is not finite and > 0.
+  [[nodiscard]] Status check() const {
+    if (codes_ == nullptr || base_ == nullptr) return Status(StatusCode::invalid_argument);
+    for (int i = 0; i < learning_dof; ++i) {
+      if (!std::isfinite(log_lsb_[i]) || !(log_lsb_[i] > S(0))) return Status(StatusCode::invalid_argument, i);
+    }
+    return Status::success();
+  }
+  [[nodiscard]] Sample joints(std::int32_t k) const { return base_[k] + decode16<S, learning_dof>(codes_[k], log_lsb_); }
+  [[nodiscard]] bool put_error(std::int32_t k, const Sample& e) const { return set(k, e); }
+  [[nodiscard]] Sample get(std::int32_t k) const { return decode16<S, learning_dof>(codes_[k], error_lsb_); }
+  [[nodiscard]] bool set(std::int32_t k, const Sample& v) const { return encode16<S, learning_dof>(v, error_inv_, codes_[k]); }
+  [[nodiscard]] bool put_candidate(std::int32_t k, const Sample& candidate, const Sample& current) const {
+    return encode16<S, learning_dof>(Sample(candidate - current), correction_inv_, codes_[k]);
+  }
+  [[nodiscard]] Sample candidate(std::int32_t k, const Sample& current) const {
+    return current + decode16<S, learning_dof>(codes_[k], correction_lsb_);
+  }
+  template <std::size_t N>
+  void commit(std::array<Sample, N>& reference) const {
+    for (std::int32_t k = 0; k < size_; ++k) {
+      Sample& r = reference[static_cast<std::size_t>(k)];
+      r = candidate(k, r);
+    }
+  }
+
+ private:
+  Code16<learning_dof>* codes_;
+  std::int32_t size_;
+  const Sample* base_;
+  Sample log_lsb_;
+  Sample correction_lsb_;
+  Sample correction_inv_;
+  Sample error_lsb_ = Sample::Ones();
+  Sample error_inv_ = Sample::Ones();
+};
+
 // Pass 1 of every update: forward kinematics of each logged sample, the score (Newton
-// CEE, metric range) and the learning error written to work[k] (which may be the log
-// itself: log[k] is read before work[k] is written). q_d is read for LearnFrom::joint.
-template <typename S, typename Visitor>
+// CEE, metric range) and, when `write`, the learning error put into the work buffer's
+// slot k (which held the log: joints(k) is read before the slot is written). The first
+// sample whose error cannot be stored is `unstored` (-1: none); the score goes on to
+// the end. q_d is read for LearnFrom::joint.
+template <typename S, typename Work, typename Visitor>
 [[nodiscard]] inline Status measure_pass(const SerialChain<S, learning_dof>& model, ChainData<S, learning_dof>& data,
-                                         const ReferenceView<S>& ref, const LearningSample<S>* log,
+                                         const ReferenceView<S>& ref, const Work& work, bool write,
                                          const LearningSample<S>* q_d, LearnFrom from, const NewtonCeeOptions<S>& cee,
-                                         LearningSample<S>* work, IndexAccumulator<S>& acc, Visitor& visit) {
+                                         IndexAccumulator<S>& acc, Visitor& visit, std::int32_t& unstored) {
+  unstored = -1;
   const std::int32_t n = ref.size();
   for (std::int32_t k = 0; k < n; ++k) {
-    const JointVector<S, learning_dof> q = log[k];
+    const JointVector<S, learning_dof> q = work.joints(k);
     const Status fk = forward_kinematics(model, data, q);
     if (!fk.ok()) return Status(fk.code(), k);
     const Pose<S> tcp = data.tcp;
@@ -188,30 +305,29 @@ template <typename S, typename Visitor>
     if (!s.ok()) return Status(s.code(), k);
     if (k >= ref.metric_begin() && k < ref.metric_end()) acc.add(score);
     visit(k, tcp, score);
-    if (work == nullptr) continue;
+    if (!write) continue;
+    LearningSample<S> e;
     if (from == LearnFrom::joint) {
-      work[k] = q_d[k] - q;
+      e = q_d[k] - q;
     } else {
       ContourError<S> line;
-      const ContourError<S>* e = &score;
+      const ContourError<S>* est = &score;
       if (from == LearnFrom::line) {
         s = line_contour_error(ref, k, tcp.position, tcp.rotation, line);
         if (!s.ok()) return Status(s.code(), k);
-        e = &line;
+        est = &line;
       }
-      work[k].template head<3>() = e->position;
-      work[k].template tail<3>() = so3_log(e->rotation);
+      e.template head<3>() = est->position;
+      e.template tail<3>() = so3_log(est->rotation);
     }
+    if (!work.put_error(k, e) && unstored < 0) unstored = k;
   }
   return Status::success();
 }
 
 template <typename S>
 [[nodiscard]] inline Status check_log(const LearningSample<S>* log, std::int32_t n) {
-  for (std::int32_t k = 0; k < n; ++k) {
-    if (!all_finite(log[k])) return Status(StatusCode::non_finite_input, k);
-  }
-  return Status::success();
+  return DenseWork<S>::check_samples(log, n);
 }
 
 // Joint limits (less the margin) and the step bound of a candidate sample; on failure
@@ -279,15 +395,16 @@ class IlcBase {
   IlcBase(const IlcBase&) = delete;
   IlcBase& operator=(const IlcBase&) = delete;
 
-  // Checks, pass 1 and the divergence guard, then Q and L on the work buffer.
-  template <typename Visitor>
-  void measure_and_filter(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
-                          Span<Sample> log, const Sample* q_d, LearnFrom from, const LearningOptions<S>& o,
-                          Visitor& visit, LearningReport<S>& r) {
+  // Checks, pass 1 and the divergence guard, then Q on the work buffer (L is applied
+  // where the candidate is formed).
+  template <typename Work, typename Visitor>
+  void measure_and_filter(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work,
+                          const Sample* q_d, LearnFrom from, const LearningOptions<S>& o, Visitor& visit,
+                          LearningReport<S>& r) {
     r.status = check_learning_options(o);
     if (!r.status.ok()) return;
     const std::int32_t n = size_;
-    if (n < 2 || !ref.finalized() || ref.size() != n || log.size() != n) {
+    if (n < 2 || !ref.finalized() || ref.size() != n || work.size() != n) {
       r.status = Status(StatusCode::invalid_argument, n);
       return;
     }
@@ -309,11 +426,12 @@ class IlcBase {
         return;
       }
     }
-    r.status = check_log(log.data(), n);
+    r.status = work.check();
     if (!r.status.ok()) return;
 
     IndexAccumulator<S> acc;
-    r.status = measure_pass(model, data_, ref, log.data(), q_d, from, o.cee, log.data(), acc, visit);
+    std::int32_t unstored = -1;
+    r.status = measure_pass(model, data_, ref, work, true, q_d, from, o.cee, acc, visit, unstored);
     if (!r.status.ok()) return;
     r.indexes = acc.result();
     r.position_rms = r.indexes.eps_p_rms;
@@ -331,15 +449,14 @@ class IlcBase {
       r.status = Status(StatusCode::learning_diverged);
       return;
     }
+    if (unstored >= 0) {
+      r.status = Status(StatusCode::out_of_range, unstored);
+      return;
+    }
     if (o.apply_q) {
-      r.status = zero_phase_filter<S, learning_dof>(q, log, scratch_.span(r.pad));
+      r.status = zero_phase_filter_store<S, learning_dof>(q, work, scratch_.span(r.pad));
       if (!r.status.ok()) return;
     }
-    for (std::int32_t k = 0; k < n; ++k) log[k] *= o.gain;
-  }
-
-  void commit(Span<const Sample> candidate) {
-    std::copy(candidate.begin(), candidate.end(), reference_.begin());
   }
 
   std::array<Sample, static_cast<std::size_t>(Capacity)> reference_{};
@@ -379,6 +496,28 @@ template <typename S>
   return Status::success();
 }
 
+namespace detail {
+// A read-only dense log, for the score.
+template <typename S>
+struct DenseReader {
+  const LearningSample<S>* log;
+  [[nodiscard]] LearningSample<S> joints(std::int32_t k) const { return log[k]; }
+  [[nodiscard]] bool put_error(std::int32_t, const LearningSample<S>&) const { return false; }
+};
+
+template <typename S, typename Work, typename Visitor>
+[[nodiscard]] inline Result<PerformanceIndexes<S>> score_work(const SerialChain<S, learning_dof>& model,
+                                                              ChainData<S, learning_dof>& data,
+                                                              const ReferenceView<S>& ref, const Work& work,
+                                                              const NewtonCeeOptions<S>& cee, Visitor& visit) {
+  IndexAccumulator<S> acc;
+  std::int32_t unstored = -1;
+  CONTOUR_TRY(measure_pass(model, data, ref, work, false, static_cast<const LearningSample<S>*>(nullptr),
+                           LearnFrom::newton, cee, acc, visit, unstored));
+  return acc.result();
+}
+}  // namespace detail
+
 // The indexes of a pass without learning (C1, or any pass): Newton CEE and synchronized
 // orientation error of F(log[k]) against `ref` over its metric range; `visit(k, tcp,
 // error)` sees every sample. Errors: invalid_argument (sizes, reference not finalized),
@@ -392,11 +531,26 @@ template <typename S, typename Visitor = detail::NoVisit>
                                                               Visitor&& visit = Visitor{}) {
   if (!ref.finalized() || log.size() != ref.size()) return Status(StatusCode::invalid_argument, ref.size());
   CONTOUR_TRY(detail::check_log(log.data(), log.size()));
-  IndexAccumulator<S> acc;
-  CONTOUR_TRY(detail::measure_pass(model, data, ref, log.data(), static_cast<const LearningSample<S>*>(nullptr),
-                                   detail::LearnFrom::newton, cee, static_cast<LearningSample<S>*>(nullptr), acc,
-                                   visit));
-  return acc.result();
+  return detail::score_work(model, data, ref, detail::DenseReader<S>{log.data()}, cee, visit);
+}
+
+// The same for a compact log (compact_log.hpp) of a pass that tracked `tracked` (the
+// codes are deviations from it). The log is only read. invalid_argument also for a
+// `tracked` of another size or an lsb that is not finite and > 0 (index = the joint).
+template <typename S, typename Visitor = detail::NoVisit>
+[[nodiscard]] inline Result<PerformanceIndexes<S>> score_pass(const SerialChain<S, learning_dof>& model,
+                                                              ChainData<S, learning_dof>& data,
+                                                              const ReferenceView<S>& ref,
+                                                              const CompactPassLog<S, learning_dof>& log,
+                                                              Span<const LearningSample<S>> tracked,
+                                                              const NewtonCeeOptions<S>& cee = {},
+                                                              Visitor&& visit = Visitor{}) {
+  if (!ref.finalized() || log.size != ref.size() || tracked.size() != ref.size()) {
+    return Status(StatusCode::invalid_argument, ref.size());
+  }
+  const detail::CompactWork<S> work(log, tracked.data(), CompactScales<S>{});
+  CONTOUR_TRY(work.check());
+  return detail::score_work(model, data, ref, work, cee, visit);
 }
 
 // C2: P-type joint-space ILC, S^{j+1} = S^j + Q L (q_d - q^j) (eq. 23 with the joint error).
@@ -413,6 +567,27 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
   LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
                            Span<const Sample> q_d, Span<Sample> log, const LearningOptions<S>& options = {},
                            Visitor&& visit = Visitor{}) {
+    detail::DenseWork<S> work(log);
+    return run(model, ref, q_d, work, options, visit);
+  }
+
+  // The same from the servo's compact log of a pass that tracked S^j (this controller's
+  // joint_reference()); the codes are consumed as the work buffer. The error and the
+  // correction are stored as codes of options.compact: out_of_range (index = the
+  // sample) when one does not fit (the update is refused, S intact).
+  template <typename Visitor = detail::NoVisit>
+  LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
+                           Span<const Sample> q_d, const CompactPassLog<S, learning_dof>& log,
+                           const LearningOptions<S>& options = {}, Visitor&& visit = Visitor{}) {
+    detail::CompactWork<S> work(log, this->reference_.data(), options.compact);
+    work.set_error_lsb(Sample::Constant(options.compact.joint_error));
+    return run(model, ref, q_d, work, options, visit);
+  }
+
+ private:
+  template <typename Work, typename Visitor>
+  LearningReport<S> run(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
+                        Span<const Sample> q_d, Work& work, const LearningOptions<S>& options, Visitor& visit) {
     LearningReport<S> r;
     if (q_d.size() != this->size_) {
       r.status = Status(StatusCode::invalid_argument, this->size_);
@@ -422,17 +597,24 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
       r.status = s;
       return r;
     }
-    this->measure_and_filter(model, ref, log, q_d.data(), detail::LearnFrom::joint, options, visit, r);
+    if (!valid(options.compact)) {
+      r.status = Status(StatusCode::invalid_argument);
+      return r;
+    }
+    this->measure_and_filter(model, ref, work, q_d.data(), detail::LearnFrom::joint, options, visit, r);
     if (!r.status.ok()) return r;
     // Candidate S^{j+1} over the filtered error, sample by sample; then commit.
     for (std::int32_t k = 0; k < this->size_; ++k) {
       const Sample& current = this->reference_[static_cast<std::size_t>(k)];
-      const Sample candidate = current + log[k];
-      r.status = detail::check_candidate(model, options, candidate, current, k, r.joint);
+      const Sample e = options.gain * work.get(k);
+      if (!work.put_candidate(k, Sample(current + e), current)) {
+        r.status = Status(StatusCode::out_of_range, k);
+        return r;
+      }
+      r.status = detail::check_candidate(model, options, work.candidate(k, current), current, k, r.joint);
       if (!r.status.ok()) return r;
-      log[k] = candidate;
     }
-    this->commit(Span<const Sample>(log.data(), log.size()));
+    work.commit(this->reference_);
     r.committed = true;
     return r;
   }
@@ -466,10 +648,38 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
   template <typename Visitor = detail::NoVisit>
   LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
                            Span<Sample> log, const LearningOptions<S>& options = {}, Visitor&& visit = Visitor{}) {
+    detail::DenseWork<S> work(log);
+    return run(model, ref, work, options, visit);
+  }
+
+  // The same from the servo's compact log of a pass that tracked S^j (this controller's
+  // joint_reference()); the codes are consumed as the work buffer. The error and the
+  // correction are stored as codes of options.compact: out_of_range (index = the
+  // sample) when one does not fit (the update is refused, S intact).
+  template <typename Visitor = detail::NoVisit>
+  LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
+                           const CompactPassLog<S, learning_dof>& log, const LearningOptions<S>& options = {},
+                           Visitor&& visit = Visitor{}) {
+    detail::CompactWork<S> work(log, this->reference_.data(), options.compact);
+    Sample lsb;
+    lsb.template head<3>().setConstant(options.compact.position);
+    lsb.template tail<3>().setConstant(options.compact.orientation);
+    work.set_error_lsb(lsb);
+    return run(model, ref, work, options, visit);
+  }
+
+ private:
+  template <typename Work, typename Visitor>
+  LearningReport<S> run(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work,
+                        const LearningOptions<S>& options, Visitor& visit) {
     LearningReport<S> r;
+    if (!valid(options.compact)) {
+      r.status = Status(StatusCode::invalid_argument);
+      return r;
+    }
     const detail::LearnFrom from =
         estimate_ == TaskErrorEstimate::line ? detail::LearnFrom::line : detail::LearnFrom::newton;
-    this->measure_and_filter(model, ref, log, static_cast<const Sample*>(nullptr), from, options, visit, r);
+    this->measure_and_filter(model, ref, work, static_cast<const Sample*>(nullptr), from, options, visit, r);
     if (!r.status.ok()) return r;
     ChainData<S, learning_dof>& data = this->data_;
     for (std::int32_t k = 0; k < this->size_; ++k) {
@@ -480,12 +690,15 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
         r.status = Status(fk.code(), k);
         return r;
       }
-      const Sample e = log[k];
+      const Sample e = options.gain * work.get(k);
       Pose<S> target;
       target.position = data.tcp.position + e.template head<3>();
       target.rotation.noalias() = so3_exp<S>(e.template tail<3>()) * data.tcp.rotation;
       JointVector<S, learning_dof> seed = current;
-      if (k > 0) seed = log[k - 1] + (current - this->reference_[static_cast<std::size_t>(k) - 1]);
+      if (k > 0) {
+        const Sample& before = this->reference_[static_cast<std::size_t>(k) - 1];
+        seed = work.candidate(k - 1, before) + (current - before);
+      }
       JointVector<S, learning_dof> candidate = current;
       const Status ik = inverse_kinematics(model, data, target, seed, options.ik, candidate, &r.ik);
       r.ik_iterations_total += r.ik.iterations;
@@ -495,16 +708,18 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
         r.status = Status(ik.code(), k);
         return r;
       }
-      r.status = detail::check_candidate(model, options, candidate, current, k, r.joint);
+      if (!work.put_candidate(k, candidate, current)) {
+        r.status = Status(StatusCode::out_of_range, k);
+        return r;
+      }
+      r.status = detail::check_candidate(model, options, work.candidate(k, current), current, k, r.joint);
       if (!r.status.ok()) return r;
-      log[k] = candidate;
     }
-    this->commit(Span<const Sample>(log.data(), log.size()));
+    work.commit(this->reference_);
     r.committed = true;
     return r;
   }
 
- private:
   TaskErrorEstimate estimate_;
 };
 

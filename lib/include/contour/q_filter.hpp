@@ -176,9 +176,15 @@ struct BiquadState {
 // Zero-phase Q (forward, then backward) in place on `data`, C channels a sample, with a
 // pad of P = scratch.size() samples at each end (see the top of the file). The result
 // has the frequency response |Q_d(e^{j w T})|^2 and no phase.
-template <typename S, int C>
-[[nodiscard]] inline Status zero_phase_filter(const Biquad<S>& q, Span<Eigen::Matrix<S, C, 1>> data,
-                                              Span<Eigen::Matrix<S, C, 1>> scratch) {
+//
+// `data` is any sample store with size(), get(k) -> Eigen::Matrix<S, C, 1> and
+// set(k, sample) -> bool (false: the value cannot be stored; the filter then stops with
+// out_of_range, index = k, and the store holds partial work). Between the two passes
+// the store holds the forward pass's output (the deviation from the chord, below), so
+// a store that quantizes rounds twice. The Span overload below is the plain case.
+template <typename S, int C, typename Data>
+[[nodiscard]] inline Status zero_phase_filter_store(const Biquad<S>& q, Data& data,
+                                                    Span<Eigen::Matrix<S, C, 1>> scratch) {
   using Sample = Eigen::Matrix<S, C, 1>;
   const std::int32_t n = data.size();
   const std::int32_t pad = scratch.size();
@@ -188,35 +194,64 @@ template <typename S, int C>
   // zero-phase gain is below 1e6 at any frequency, so nothing overflows on the way.
   const S limit = std::sqrt(std::numeric_limits<S>::max());
   for (std::int32_t k = 0; k < n; ++k) {
-    if (!all_finite(data[k])) return Status(StatusCode::non_finite_input, k);
-    if (!(data[k].cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
+    const Sample& x = data.get(k);  // a reference, or a temporary kept alive
+    if (!all_finite(x)) return Status(StatusCode::non_finite_input, k);
+    if (!(x.cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
   }
   // Filter the residual from the chord line through the end samples and add the line
   // back: the same result in exact arithmetic (lines pass unchanged), but the recursion
   // then works on the signal's deviation from a line instead of its full magnitude.
-  const Sample line_start = data[0];
-  const Sample line_step = (data[n - 1] - line_start) / S(n - 1);
-  for (std::int32_t k = 0; k < n; ++k) data[k] -= line_start + S(k) * line_step;
+  const Sample line_start = data.get(0);
+  const Sample line_step = (data.get(n - 1) - line_start) / S(n - 1);
+  const auto residual = [&](std::int32_t k) -> Sample { return data.get(k) - (line_start + S(k) * line_step); };
 
   // The raw right-hand pad, before the forward pass overwrites the data.
-  const Sample last = data[n - 1];
-  for (std::int32_t i = 0; i < pad; ++i) scratch[i] = S(2) * last - data[n - 2 - i];
+  const Sample last = residual(n - 1);
+  for (std::int32_t i = 0; i < pad; ++i) scratch[i] = S(2) * last - residual(n - 2 - i);
 
   // Forward over [left pad, data, right pad]; the left pad is 2 x[0] - x[pad - i].
   detail::BiquadState<S, C> st;
-  const Sample first = data[0];
-  st.start_on_ramp(q, Sample(S(2) * first - data[pad]), Sample((data[pad] - first) / S(pad)));
-  for (std::int32_t i = 0; i < pad; ++i) st.step(q, Sample(S(2) * first - data[pad - i]));
-  for (std::int32_t k = 0; k < n; ++k) data[k] = st.step(q, data[k]);
+  const Sample first = residual(0);
+  const Sample at_pad = residual(pad);
+  st.start_on_ramp(q, Sample(S(2) * first - at_pad), Sample((at_pad - first) / S(pad)));
+  for (std::int32_t i = 0; i < pad; ++i) st.step(q, Sample(S(2) * first - residual(pad - i)));
+  for (std::int32_t k = 0; k < n; ++k) {
+    if (!data.set(k, st.step(q, residual(k)))) return Status(StatusCode::out_of_range, k);
+  }
   for (std::int32_t i = 0; i < pad; ++i) scratch[i] = st.step(q, scratch[i]);
 
   // Backward from the far end of the right pad.
   const Sample far = scratch[pad - 1];
-  st.start_on_ramp(q, far, Sample((data[n - 1] - far) / S(pad)));
+  st.start_on_ramp(q, far, Sample((data.get(n - 1) - far) / S(pad)));
   for (std::int32_t i = pad - 1; i >= 0; --i) st.step(q, scratch[i]);
-  for (std::int32_t k = n - 1; k >= 0; --k) data[k] = st.step(q, data[k]);
-  for (std::int32_t k = 0; k < n; ++k) data[k] += line_start + S(k) * line_step;
+  for (std::int32_t k = n - 1; k >= 0; --k) {
+    if (!data.set(k, Sample(st.step(q, data.get(k)) + (line_start + S(k) * line_step)))) {
+      return Status(StatusCode::out_of_range, k);
+    }
+  }
   return Status::success();
+}
+
+namespace detail {
+// A plain buffer as a sample store.
+template <typename S, int C>
+struct SpanStore {
+  Span<Eigen::Matrix<S, C, 1>> data;
+  [[nodiscard]] std::int32_t size() const { return data.size(); }
+  [[nodiscard]] const Eigen::Matrix<S, C, 1>& get(std::int32_t k) const { return data[k]; }
+  [[nodiscard]] bool set(std::int32_t k, const Eigen::Matrix<S, C, 1>& v) const {
+    data[k] = v;
+    return true;
+  }
+};
+}  // namespace detail
+
+// Zero-phase Q in place on a plain buffer of samples (zero_phase_filter_store).
+template <typename S, int C>
+[[nodiscard]] inline Status zero_phase_filter(const Biquad<S>& q, Span<Eigen::Matrix<S, C, 1>> data,
+                                              Span<Eigen::Matrix<S, C, 1>> scratch) {
+  detail::SpanStore<S, C> store{data};
+  return zero_phase_filter_store<S, C>(q, store, scratch);
 }
 
 // A pad buffer of capacity P for C channels, for zero_phase_filter(q, data, ws.span(pad)).

@@ -29,7 +29,13 @@
 //     encoder_stale, axis); drives.command(tau_cmd).
 //  9. at the grid instants of a pass (every ticks_per_sample ticks, tick 0 and the
 //     last tick included) the measured q is appended to the log (what the learning
-//     step reads); the per-tick hook, if any, sees the tick's data.
+//     step reads); the per-tick hook, if any, sees the tick's data. The log holds q
+//     itself (LogFormat::dense) or, in 12 bytes a sample for six axes, its deviation
+//     q - q_d[k] from the reference sample of that instant as 16-bit codes
+//     (LogFormat::compact, compact_log.hpp; lsb_i = following_error_limit_i /
+//     code_limit, so the limit must then be finite). A code out of range (only
+//     possible a rounding beyond the limit) faults with out_of_range, index = axis,
+//     after the tick's command.
 // A fault disables the drives in the tick that found it (no command is sent then),
 // returns the status naming the axis, and marks the pass invalid; every later tick
 // disables the drives again and returns pass_aborted (index = the axis of the fault)
@@ -39,6 +45,7 @@
 // reference (a segment's polynomial is formed once when the tick enters it).
 #pragma once
 
+#include "contour/compact_log.hpp"
 #include "contour/hal/hal.hpp"
 #include "contour/joint_reference.hpp"
 #include "contour/span.hpp"
@@ -170,12 +177,18 @@ enum class ServoState : std::uint8_t {
   faulted,       // a fault stopped the servo; the drives are disabled
 };
 
+// What the servo's log keeps per grid sample (step 9 of the file comment).
+enum class LogFormat : std::uint8_t {
+  dense,    // the measured joint vector (Dof scalars)
+  compact,  // q - q_d[k] as Dof 16-bit codes (compact_log.hpp)
+};
+
 // The servo of one arm: Gravity is held by reference (it may own a model and a
 // workspace) and must outlive the servo; the reference given to start_pass() must
 // outlive the pass and stay unchanged during it. The measured joint vector at each
 // grid instant is kept in a log of LogCapacity samples (the reference of a pass may
-// have at most that many samples).
-template <typename S, int Dof, std::int32_t LogCapacity, typename Gravity>
+// have at most that many samples), in the given format.
+template <typename S, int Dof, std::int32_t LogCapacity, typename Gravity, LogFormat Format = LogFormat::dense>
 class Servo {
   static_assert(Dof >= 1, "a servo needs at least one axis");
   static_assert(LogCapacity >= 2, "the log holds at least two samples");
@@ -189,18 +202,29 @@ class Servo {
   using TickData = ServoTickData<S, Dof>;
   using ReferenceView = JointReferenceView<S, Dof>;
   static constexpr std::int32_t log_capacity = LogCapacity;
+  static constexpr LogFormat log_format = Format;
+  // One log sample: the joint vector, or its codes.
+  using LogSample = std::conditional_t<Format == LogFormat::dense, Vector, Code16<Dof>>;
 
   explicit Servo(Gravity& gravity) : gravity_(&gravity) {}
   Servo(const Servo&) = delete;
   Servo& operator=(const Servo&) = delete;
   ~Servo() = default;
 
-  // Take a config (check_config()); not while a pass runs or holds (invalid_argument).
-  // On error the servo keeps its previous config and state. A faulted servo stays
-  // faulted (only start_pass() or stop() leave that state).
+  // Take a config (check_config(); with the compact log also a finite
+  // following_error_limit, else invalid_argument with the axis); not while a pass runs
+  // or holds (invalid_argument). On error the servo keeps its previous config and
+  // state. A faulted servo stays faulted (only start_pass() or stop() leave that state).
   [[nodiscard]] Status configure(const Config& config) {
     if (state_ == ServoState::running || state_ == ServoState::holding) return Status(StatusCode::invalid_argument);
     CONTOUR_TRY(check_config(config));
+    if constexpr (Format == LogFormat::compact) {
+      for (int i = 0; i < Dof; ++i) {
+        if (!std::isfinite(config.following_error_limit[i])) return Status(StatusCode::invalid_argument, i);
+      }
+      log_lsb_ = config.following_error_limit / S(code_limit);
+      log_inv_lsb_ = log_lsb_.cwiseInverse();
+    }
     config_ = config;
     for (int i = 0; i < Dof; ++i) radians_per_count_[i] = config.encoder[static_cast<std::size_t>(i)].radians_per_count();
     inv_tick_period_ = S(1) / config.tick_period;
@@ -304,7 +328,9 @@ class Servo {
     data_.tick += 1;
     data_.in_pass = in_pass;
     data_.logged = false;
-    const Status s = compute(encoders, drives, in_pass);
+    Status s = compute(encoders, drives, in_pass);
+    const bool log_tick = in_pass && (phase_ == 0 || phase_ == config_.ticks_per_sample);
+    if (s.ok() && log_tick) s = record();
     data_.status = s;
     if (!s.ok()) {
       drives.disable();
@@ -319,8 +345,7 @@ class Servo {
       return s;
     }
     if (in_pass) {
-      if (phase_ == 0 || phase_ == config_.ticks_per_sample) {
-        log_[static_cast<std::size_t>(log_size_)] = data_.q;
+      if (log_tick) {
         ++log_size_;
         report_.samples_logged = log_size_;
         data_.logged = true;
@@ -352,12 +377,24 @@ class Servo {
   [[nodiscard]] Status fault() const { return fault_; }
   [[nodiscard]] const Report& report() const { return report_; }
   // The measured q at the grid instants of the last pass: log()[k] at tick
-  // k * ticks_per_sample, as many as the pass reached.
-  [[nodiscard]] Span<const Vector> log() const { return Span<const Vector>(log_.data(), log_size_); }
+  // k * ticks_per_sample, as many as the pass reached (the codes, for the compact log).
+  [[nodiscard]] Span<const LogSample> log() const { return Span<const LogSample>(log_.data(), log_size_); }
   [[nodiscard]] std::int32_t log_size() const { return log_size_; }
   // The same samples, writable: the learning update may consume the log in place as its
   // work buffer (learning.hpp) instead of a copy. Valid until the next start_pass().
-  [[nodiscard]] Span<Vector> log_buffer() { return Span<Vector>(log_.data(), log_size_); }
+  [[nodiscard]] Span<LogSample> log_buffer() { return Span<LogSample>(log_.data(), log_size_); }
+  // The compact log with its scale (LogFormat::compact only): codes[k] is
+  // q[k] - reference.sample(k) of the pass's reference, in units of lsb.
+  template <LogFormat F = Format, std::enable_if_t<F == LogFormat::compact, int> = 0>
+  [[nodiscard]] CompactPassLog<S, Dof> compact_log() {
+    CompactPassLog<S, Dof> out;
+    out.codes = log_.data();
+    out.size = log_size_;
+    out.lsb = log_lsb_;
+    return out;
+  }
+  // rad per code of the compact log (zero before configure()).
+  [[nodiscard]] const Vector& log_lsb() const { return log_lsb_; }
   [[nodiscard]] const Config& config() const { return config_; }
   // What the last tick computed.
   [[nodiscard]] const TickData& last_tick() const { return data_; }
@@ -468,6 +505,27 @@ class Servo {
     return Status::success();
   }
 
+  // Log sample log_size_ from this tick's measured q (the caller then counts it).
+  [[nodiscard]] Status record() {
+    const std::size_t k = static_cast<std::size_t>(log_size_);
+    if constexpr (Format == LogFormat::dense) {
+      log_[k] = data_.q;
+    } else {
+      const Vector deviation = data_.q - reference_->sample(log_size_);
+      if (!encode16<S, Dof>(deviation, log_inv_lsb_, log_[k])) {
+        int axis = 0;
+        for (int i = 0; i < Dof; ++i) {
+          if (!(std::abs(deviation[i] * log_inv_lsb_[i]) <= S(code_limit))) {
+            axis = i;
+            break;
+          }
+        }
+        return Status(StatusCode::out_of_range, axis);
+      }
+    }
+    return Status::success();
+  }
+
   // To the next tick of the pass; completes it after its last tick.
   void advance() {
     if (report_.ticks_run == pass_ticks_) {
@@ -509,8 +567,10 @@ class Servo {
   TickData data_{};
   Report report_{};
   Status fault_{};
-  std::array<Vector, static_cast<std::size_t>(LogCapacity)> log_{};
+  std::array<LogSample, static_cast<std::size_t>(LogCapacity)> log_{};
   std::int32_t log_size_ = 0;
+  Vector log_lsb_ = Vector::Zero();      // compact log: rad per code
+  Vector log_inv_lsb_ = Vector::Zero();
 };
 
 }  // namespace contour

@@ -16,9 +16,11 @@
 // Memory (what lives where), per learning sample of the contour:
 //   flash  the task reference (48 B: ReferenceSample<float>) and q_d (24 B), generated
 //          at build time by make_tables.cpp;
-//   RAM    the learning controller's joint reference S^j (24 B), which the servo tracks
-//          directly through a view (no per-pass copy), and the servo's pass log (24 B),
-//          which the learning update consumes in place as its work buffer: 48 B.
+//   RAM    the learning controller's joint reference S^j (24 B, float), which the servo
+//          tracks directly through a view (no per-pass copy), and the servo's compact
+//          pass log (12 B: 16-bit codes of q - S^j[k], compact_log.hpp), which the
+//          learning update consumes in place as its work buffer (the error, then the
+//          correction, as codes): 36 B. Both paper cases fit at 500 Hz.
 // Output between the lines "pil summary begin" and "pil summary end" is summary.json.
 #include "pil_tables.hpp"
 #include "pil_tables_size.hpp"
@@ -69,7 +71,7 @@ using Sample = contour::LearningSample<float>;
 using Vector = contour::JointVector<float, dof>;
 using Plant = sim::LumpedPlant<float, dof>;
 using Gravity = contour::RigidBodyGravity<float, dof>;
-using ServoType = contour::Servo<float, dof, capacity, Gravity>;
+using ServoType = contour::Servo<float, dof, capacity, Gravity, contour::LogFormat::compact>;
 using JointIlcType = contour::JointIlc<float, capacity, pad_capacity>;
 using TaskIlcType = contour::TaskIlc<float, capacity, pad_capacity>;
 
@@ -279,9 +281,9 @@ void write_summary(const Options& o, int passes) {
 template <typename Joint, typename Task, typename Model, typename Ref, typename Qd, typename Work, typename Options>
 [[gnu::noinline]] contour::LearningReport<float> pil_learning_update(Joint* joint, Task* task, const Model& chain,
                                                                      const Ref& reference, const Qd& joints_d,
-                                                                     const Work& buffer, const Options& options) {
-  return joint != nullptr ? joint->update(chain, reference, joints_d, buffer, options)
-                          : task->update(chain, reference, buffer, options);
+                                                                     const Work& log, const Options& options) {
+  return joint != nullptr ? joint->update(chain, reference, joints_d, log, options)
+                          : task->update(chain, reference, log, options);
 }
 
 int run(const Options& o) {
@@ -392,12 +394,12 @@ int run(const Options& o) {
 
     // 5. Score (every controller the same way) and learn; the log is the work buffer.
     const bool last = pass == o.iterations;
-    const Span<Sample> work = servo.log_buffer();
+    const contour::CompactPassLog<float, dof> work = servo.compact_log();
     Figures& f = figures[pass];
     contour::PerformanceIndexes<float> indexes;
     if (last || o.controller == Controller::pid) {
       const contour::Result<contour::PerformanceIndexes<float>> scored =
-          contour::score_pass(model, chain_data, ref, Span<const Sample>(work.data(), n), learning.cee);
+          contour::score_pass(model, chain_data, ref, work, tracked, learning.cee);
       if (!scored.ok()) return fail("score", scored.status(), pass);
       indexes = scored.value();
     } else {
@@ -422,6 +424,8 @@ int run(const Options& o) {
     console::write_int(pass);
     console::write(" eps_p_rms_mm ");
     console::write_scientific9(1e3 * static_cast<double>(f.eps_p_rms));
+    console::write(" max_following_error_mrad ");
+    console::write_scientific9(1e3 * static_cast<double>(servo.report().max_following_error.maxCoeff()));
     console::write(f.refused ? " (update refused)\n" : "\n");
   }
   write_summary(o, o.iterations + 1);

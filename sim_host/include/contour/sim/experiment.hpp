@@ -105,6 +105,9 @@ struct ExperimentOptions {
   // figures (IterationFigures::tick_*).
   bool evaluate_ticks = false;
   double noise_scale = 1;
+  // The firmware's storage (port/firmware/pil): the servo's compact 16-bit log and the
+  // learning update from it (compact_log.hpp). Float only (use_float).
+  bool compact_log = false;
 };
 
 struct ExperimentResult {
@@ -177,7 +180,7 @@ std::string load_case(const std::string& name, double rate, SampledReference<S, 
 // Runs the experiment in scalar type S, the plant in P. Writes DIR/summary.json,
 // DIR/trace.csv (the last pass), DIR/trace_iteration0.csv and the plots when
 // opt.out_dir is set.
-template <typename S, typename P = double>
+template <typename S, typename P = double, LogFormat Format = LogFormat::dense>
 ExperimentResult run_experiment(const ExperimentOptions& opt) {
   using Sample = LearningSample<S>;
   constexpr int dof = racer3::dof;
@@ -224,7 +227,8 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
   LumpedPlant<P, dof> plant(plant_parameters, opt.seed);
   DriveAdapter<S, P> drives(plant.drives());
   RigidBodyGravity<S, dof> gravity(contour::racer3::rigid_body_model<S>(racer3::payload_kg<S>()));
-  using ServoType = Servo<S, dof, capacity, RigidBodyGravity<S, dof>>;
+  using ServoType = Servo<S, dof, capacity, RigidBodyGravity<S, dof>, Format>;
+  constexpr bool compact = Format == LogFormat::compact;
   auto servo = std::make_unique<ServoType>(gravity);
   if (const Status s = servo->configure(racer3::servo_config<S>(
           opt.pid_bandwidth_hz > 0 ? S(opt.pid_bandwidth_hz) : racer3::pid_bandwidth_hz<S>(), ticks_per_sample));
@@ -307,8 +311,22 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
                   std::to_string(ticks) + ": " + detail::status_text(fault) + "; largest following errors (rad):" +
                   err);
     }
-    const Span<const Vector> log = servo->log();
-    for (std::int32_t k = 0; k < n; ++k) work[static_cast<std::size_t>(k)] = log[k];
+    // The logged joints: copied into the work buffer (dense), or decoded from the
+    // compact log's codes against the reference the pass tracked.
+    CompactPassLog<S, dof> codes;
+    if constexpr (compact) {
+      codes = servo->compact_log();
+    } else {
+      const Span<const typename ServoType::LogSample> log = servo->log();
+      for (std::int32_t k = 0; k < n; ++k) work[static_cast<std::size_t>(k)] = log[k];
+    }
+    const auto logged = [&](std::int32_t k) -> Vector {
+      if constexpr (compact) {
+        return joint_reference->sample(k) + decode16<S, dof>(codes.codes[k], codes.lsb);
+      } else {
+        return work[static_cast<std::size_t>(k)];
+      }
+    };
 
     // 5. Score (every controller the same way) and learn.
     const bool last = pass == opt.iterations;
@@ -330,7 +348,8 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
         r.ref[i] = ref_values[i];
         r.actual[i] = actual_values[i];
       }
-      for (int i = 0; i < dof; ++i) r.q[i] = double(log[k][i]);
+      const Vector q = logged(k);  // called before the update overwrites sample k
+      for (int i = 0; i < dof; ++i) r.q[i] = double(q[i]);
       for (int i = 0; i < 3; ++i) {
         r.eps[i] = double(e.position[i]);
         r.eps[3 + i] = double(e.angles[i]);
@@ -342,14 +361,23 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
     PerformanceIndexes<S> indexes;
     const Span<Sample> work_span(work.data(), n);
     if (last || opt.controller == Controller::pid) {
-      const Result<PerformanceIndexes<S>> scored =
-          score_pass(model, data, *ref, Span<const Sample>(work.data(), n), learning.cee, visit);
+      Result<PerformanceIndexes<S>> scored = Status(StatusCode::invalid_argument);
+      if constexpr (compact) {
+        scored = score_pass(model, data, *ref, codes, joint_reference->samples(), learning.cee, visit);
+      } else {
+        scored = score_pass(model, data, *ref, Span<const Sample>(work.data(), n), learning.cee, visit);
+      }
       if (!scored.ok()) return fail("pass " + std::to_string(pass) + ": score: " + detail::status_text(scored.status()));
       indexes = scored.value();
     } else {
-      const LearningReport<S> r = opt.controller == Controller::joint_ilc
-                                      ? joint_ilc->update(model, *ref, q_d_span, work_span, learning, visit)
-                                      : task_ilc->update(model, *ref, work_span, learning, visit);
+      LearningReport<S> r;
+      if constexpr (compact) {
+        r = opt.controller == Controller::joint_ilc ? joint_ilc->update(model, *ref, q_d_span, codes, learning, visit)
+                                                    : task_ilc->update(model, *ref, codes, learning, visit);
+      } else {
+        r = opt.controller == Controller::joint_ilc ? joint_ilc->update(model, *ref, q_d_span, work_span, learning, visit)
+                                                    : task_ilc->update(model, *ref, work_span, learning, visit);
+      }
       indexes = r.indexes;
       figures.accepted = r.committed;
       if (!r.committed) figures.note = std::string("update refused: ") + detail::status_text(r.status);
@@ -451,6 +479,16 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
 }
 
 inline ExperimentResult run_experiment(const ExperimentOptions& opt) {
+  if (opt.compact_log) {
+    if (!opt.use_float) {
+      ExperimentResult r;
+      r.exit_code = 1;
+      r.error = "the compact log is the firmware's float storage: it needs --precision float";
+      return r;
+    }
+    return opt.plant_float ? run_experiment<float, float, LogFormat::compact>(opt)
+                           : run_experiment<float, double, LogFormat::compact>(opt);
+  }
   if (opt.plant_float) return opt.use_float ? run_experiment<float, float>(opt) : run_experiment<double, float>(opt);
   return opt.use_float ? run_experiment<float>(opt) : run_experiment<double>(opt);
 }

@@ -67,6 +67,8 @@ template <typename S>
     c.ki[i] = c.kp[i] * (w / S(8));
   }
   c.integrator_limit = plant.drive.torque_limit * S(0.25);
+  // 0.1 rad: far above any error of a healthy pass (10 mrad at most, at the start of
+  // Case 2), and the range of the compact log's codes (3.1 urad an lsb).
   c.following_error_limit = JointVector<S, dof>::Constant(S(0.1));
   c.encoder = plant.encoder;
   c.tick_period = plant.tick_period;
