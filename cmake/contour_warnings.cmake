@@ -17,7 +17,8 @@ if(CONTOUR_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   target_link_options(contour_build_flags INTERFACE -fsanitize=address,undefined,float-cast-overflow)
 endif()
 if(CONTOUR_COVERAGE AND NOT CMAKE_CROSSCOMPILING)
-  # Line and branch coverage by gcov; no inlining, so that header code counts where it is.
-  target_compile_options(contour_build_flags INTERFACE --coverage -fno-inline -O1)
+  # Line and branch coverage by gcov at -O1: code inlined early keeps its header lines, and
+  # Eigen stays fast enough for the simulation suites (-fno-inline made them time out).
+  target_compile_options(contour_build_flags INTERFACE --coverage -O1)
   target_link_options(contour_build_flags INTERFACE --coverage)
 endif()

@@ -184,6 +184,21 @@ TEST_CASE("axis status names and status codes") {
   static_assert(hal::to_drive_status_code(AxisStatus::stale) == StatusCode::drive_fault);
   static_assert(hal::to_drive_status_code(AxisStatus::comm_error) == StatusCode::drive_fault);
   static_assert(hal::to_drive_status_code(AxisStatus::fault) == StatusCode::drive_fault);
+  // The same at run time (the static_asserts above are evaluated by the compiler only).
+  const AxisStatus all[] = {AxisStatus::ok, AxisStatus::stale, AxisStatus::comm_error, AxisStatus::fault};
+  const StatusCode encoder_codes[] = {StatusCode::ok, StatusCode::encoder_stale, StatusCode::encoder_comm_error,
+                                      StatusCode::encoder_fault};
+  for (int i = 0; i < 4; ++i) {
+    CHECK(hal::to_status_code(all[i]) == encoder_codes[i]);
+    CHECK(hal::to_drive_status_code(all[i]) == (i == 0 ? StatusCode::ok : StatusCode::drive_fault));
+  }
+  // A corrupted status byte from a driver (no enumerator) is a fault, never ok.
+  AxisStatus corrupted{};
+  const std::uint8_t byte = 0x5a;
+  std::memcpy(&corrupted, &byte, 1);
+  CHECK(std::strcmp(hal::name(corrupted), "unknown axis status") == 0);
+  CHECK(hal::to_status_code(corrupted) == StatusCode::encoder_fault);
+  CHECK(hal::to_drive_status_code(corrupted) == StatusCode::drive_fault);
 }
 
 TEST_CASE_TEMPLATE("encoder scale: counts to joint radians by hand", S, float, double) {
@@ -208,6 +223,7 @@ TEST_CASE_TEMPLATE("encoder scale: counts to joint radians by hand", S, float, d
   CHECK(scale.counts(S(1e12)) == INT32_MIN);
   CHECK(scale.counts(std::numeric_limits<S>::quiet_NaN()) == 0);
   CHECK(scale.counts(-std::numeric_limits<S>::infinity()) == INT32_MAX);
+  CHECK(scale.counts(std::numeric_limits<S>::infinity()) == INT32_MIN);  // direction -1
 }
 
 TEST_CASE_TEMPLATE("encoder scale: round trip of counts", S, float, double) {
