@@ -34,7 +34,7 @@ FILTERS = ("lib/", "hal/")
 NO_STATEMENT = re.compile(r"^[\s{}();]*$")
 
 
-def gcov_records(build, gcda):
+def gcov_records(gcda):
     """The gcov JSON documents for one .gcda (one per line of gcov's --stdout output)."""
     out = subprocess.run(
         ["gcov", "--json-format", "--stdout", "--branch-probabilities", os.path.basename(gcda)],
@@ -47,10 +47,9 @@ def gcov_records(build, gcda):
             yield json.loads(text)
 
 
-def relative(source, path, cwd):
-    full = path if os.path.isabs(path) else os.path.normpath(os.path.join(cwd, path))
-    full = os.path.realpath(full)
-    root = os.path.realpath(source)
+def relative(root, path, cwd):
+    """path relative to root (a realpath) when it lies under lib/ or hal/, else None."""
+    full = os.path.realpath(path if os.path.isabs(path) else os.path.join(cwd, path))
     if not full.startswith(root + os.sep):
         return None
     rel = os.path.relpath(full, root)
@@ -70,13 +69,14 @@ def main():
     if not gcdas:
         sys.exit(f"coverage_report: no .gcda files under {args.build} (did the suite run?)")
 
+    root = os.path.realpath(args.source)
     line_count = defaultdict(int)                    # (file, line) -> executions
     branch_taken = defaultdict(dict)                 # (file, line) -> {k: taken}
     for gcda in sorted(gcdas):
-        for doc in gcov_records(args.build, gcda):
+        for doc in gcov_records(gcda):
             cwd = doc.get("current_working_directory", os.path.dirname(gcda))
             for f in doc.get("files", []):
-                rel = relative(args.source, f["file"], cwd)
+                rel = relative(root, f["file"], cwd)
                 if rel is None:
                     continue
                 for ln in f.get("lines", []):

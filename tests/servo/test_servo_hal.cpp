@@ -193,9 +193,7 @@ TEST_CASE("axis status names and status codes") {
     CHECK(hal::to_drive_status_code(all[i]) == (i == 0 ? StatusCode::ok : StatusCode::drive_fault));
   }
   // A corrupted status byte from a driver (no enumerator) is a fault, never ok.
-  AxisStatus corrupted{};
-  const std::uint8_t byte = 0x5a;
-  std::memcpy(&corrupted, &byte, 1);
+  const auto corrupted = static_cast<AxisStatus>(0x5a);  // defined: the underlying type is uint8_t
   CHECK(std::strcmp(hal::name(corrupted), "unknown axis status") == 0);
   CHECK(hal::to_status_code(corrupted) == StatusCode::encoder_fault);
   CHECK(hal::to_drive_status_code(corrupted) == StatusCode::drive_fault);
