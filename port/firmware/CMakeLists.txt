@@ -10,8 +10,9 @@ contour_add_firmware(fk_check SOURCES fk_check/main.cpp)
 # Processor-in-the-loop: whole passes of a paper case (servo, lumped plant, score,
 # learning) in float, as sim_host's experiment runs them; port/pil/run_pil.sh runs it.
 # The task reference and q_d of both cases are generated at build time by a HOST
-# program (pil/make_tables.cpp, compiled with the host's C++ compiler against the same
-# headers) into constant tables, which stay in flash.
+# program (sim_host/tools/pil_make_tables.cpp, compiled with the host's C++ compiler
+# against the same headers; a host tool, so it lives outside port/ and may use the heap)
+# into constant tables, which stay in flash.
 set(CONTOUR_PIL_GRID_RATE_HZ 500 CACHE STRING "Learning grid of the pil image, Hz (divides 5000)")
 # Grid samples the image holds (RAM: 36 bytes each, main.cpp). Case 1 (ellipse) at
 # 500 Hz has 2641 samples (lead-in and lead-out included), Case 2 (astroid) 1001.
@@ -28,8 +29,8 @@ add_custom_command(
   OUTPUT ${pil_gen}/pil_make_tables
   COMMAND ${CMAKE_COMMAND} -E make_directory ${pil_gen}
   COMMAND ${CONTOUR_HOST_CXX} -std=c++17 -O2 ${pil_host_includes}
-          ${CMAKE_CURRENT_SOURCE_DIR}/pil/make_tables.cpp -o ${pil_gen}/pil_make_tables
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pil/make_tables.cpp ${pil_lib_headers}
+          ${contour_SOURCE_DIR}/sim_host/tools/pil_make_tables.cpp -o ${pil_gen}/pil_make_tables
+  DEPENDS ${contour_SOURCE_DIR}/sim_host/tools/pil_make_tables.cpp ${pil_lib_headers}
   COMMENT "Building the host table generator of the pil image"
   VERBATIM)
 add_custom_command(

@@ -341,3 +341,102 @@ TEST_CASE_TEMPLATE("performance indexes of Section IV-A", S, double, float) {
   CHECK(std::abs(double(r.dpsi_rms) - std::sqrt(9e-6 / 3)) <= tol);
   CHECK(IndexAccumulator<S>{}.result().count == 0);
 }
+
+TEST_CASE("CeeOutcome names, and a corrupted outcome byte") {
+  CHECK(std::string(name(CeeOutcome::newton)) == "newton");
+  CHECK(std::string(name(CeeOutcome::safeguarded)) == "safeguarded");
+  CHECK(std::string(name(CeeOutcome::reference_end)) == "reference end");
+  CHECK(std::string(name(CeeOutcome::window_edge)) == "window edge");
+  CHECK(std::string(name(CeeOutcome::line)) == "line");
+  CHECK(std::string(name(CeeOutcome::tracking)) == "tracking");
+  // A value no enumerator has (defined for a uint8_t-based enum) is named, not UB.
+  CHECK(std::string(name(static_cast<CeeOutcome>(0x5a))) == "unknown");
+}
+
+// The refusals the test above leaves out, each with its documented status and index,
+// and `out` untouched (the sentinel) after every one of them.
+TEST_CASE_TEMPLATE("contouring error estimators: every option and every estimator refuses alike", S, double, float) {
+  auto& ref = line_reference<S>();
+  ContourError<S> e;
+  e.position = Vec3<S>(S(7), S(7), S(7));  // sentinel
+  const Vec3<S> good(S(0.45), S(0), S(0.3));
+  const Mat3<S> eye = Mat3<S>::Identity();
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S inf = std::numeric_limits<S>::infinity();
+  const NewtonCeeOptions<S> options;
+  for (int which = 0; which < 7; ++which) {
+    NewtonCeeOptions<S> bad = options;
+    if (which == 0) bad.step_size = S(0);
+    if (which == 1) bad.step_size = nan;
+    if (which == 2) bad.tolerance = S(-1e-9);
+    if (which == 3) bad.max_iterations = -1;
+    if (which == 4) bad.window = inf;
+    if (which == 5) bad.window = nan;
+    if (which == 6) bad.window = S(0);
+    CAPTURE(which);
+    CHECK(newton_contour_error<S>(ref, 5, good, eye, bad, e) == Status(StatusCode::invalid_argument));
+  }
+  // max_iterations = 0 is allowed: the safeguard alone finds the closest point. On the
+  // line x = 0.4 + 0.1 t the point 0.45 + 0.1 * 0.0125 lies at t* = 0.5125 s.
+  {
+    NewtonCeeOptions<S> no_newton = options;
+    no_newton.max_iterations = 0;
+    ContourError<S> z;
+    const Vec3<S> p(S(0.45 + 0.1 * 0.0125), S(0), S(0.3 + 4e-4));
+    REQUIRE(newton_contour_error<S>(ref, 500, p, eye, no_newton, z).ok());
+    CHECK(z.iterations == 0);
+    CHECK(z.outcome == CeeOutcome::safeguarded);
+    const double t_star = (z.t_star.segment + static_cast<double>(z.t_star.tau)) * 1e-3;
+    CHECK(t_star == doctest::Approx(0.5125).epsilon(std::is_same<S, float>::value ? 1e-5 : 1e-9));
+    CHECK(static_cast<double>(z.position.z()) == doctest::Approx(-4e-4).epsilon(1e-3));
+  }
+  // Out of range samples, for each estimator (index = the sample).
+  for (const std::int32_t k : {-1, 1001, std::numeric_limits<std::int32_t>::min()}) {
+    CAPTURE(k);
+    CHECK(newton_contour_error<S>(ref, k, good, eye, options, e) == Status(StatusCode::out_of_range, k));
+    CHECK(line_contour_error<S>(ref, k, good, eye, e) == Status(StatusCode::out_of_range, k));
+  }
+  // Non-finite rotation for the Newton and tracking estimators.
+  Mat3<S> bad_rotation = eye;
+  bad_rotation(2, 0) = inf;
+  CHECK(newton_contour_error<S>(ref, 9, good, bad_rotation, options, e) == Status(StatusCode::non_finite_input, 9));
+  CHECK(tracking_error<S>(ref, 9, good, bad_rotation, e) == Status(StatusCode::non_finite_input, 9));
+  CHECK(tracking_error<S>(ref, 9, Vec3<S>(S(0), S(0), nan), eye, e) == Status(StatusCode::non_finite_input, 9));
+  // A finite point whose squared distance from the contour overflows: out_of_range,
+  // for all three (|p| = 1e20 in float: 1e40 > FLT_MAX; 1e160 in double).
+  const S huge = std::numeric_limits<S>::digits > 30 ? S(1e160) : S(1e20);
+  const Vec3<S> far(huge, S(0), S(0));
+  REQUIRE_FALSE(std::isfinite((far - ref.origin()).squaredNorm()));
+  CHECK(newton_contour_error<S>(ref, 11, far, eye, options, e) == Status(StatusCode::out_of_range, 11));
+  CHECK(line_contour_error<S>(ref, 11, far, eye, e) == Status(StatusCode::out_of_range, 11));
+  CHECK(tracking_error<S>(ref, 11, far, eye, e) == Status(StatusCode::out_of_range, 11));
+  // Finite rotations whose products overflow give a non-finite result: commit_result
+  // refuses it (the check behind every estimator).
+  const Mat3<S> giant = Mat3<S>::Constant(std::numeric_limits<S>::max());
+  CHECK(tracking_error<S>(ref, 12, good, giant, e) == Status(StatusCode::out_of_range, 12));
+  CHECK(line_contour_error<S>(ref, 12, good, giant, e) == Status(StatusCode::out_of_range, 12));
+  for (int part = 0; part < 3; ++part) {
+    ContourError<S> r;
+    if (part == 0) r.position.y() = nan;
+    if (part == 1) r.rotation(1, 1) = inf;
+    if (part == 2) r.angles.z() = nan;
+    CAPTURE(part);
+    CHECK(commit_result<S>(r, 13, e) == Status(StatusCode::out_of_range, 13));
+  }
+  CHECK(e.position == Vec3<S>(S(7), S(7), S(7)));
+  ContourError<S> fine;
+  fine.position = Vec3<S>(S(1), S(2), S(3));
+  REQUIRE(commit_result<S>(fine, 14, e).ok());
+  CHECK(e.position == fine.position);
+}
+
+TEST_CASE_TEMPLATE("performance indexes of no samples are zero", S, double, float) {
+  const IndexAccumulator<S> acc;
+  const PerformanceIndexes<S> p = acc.result();
+  CHECK(p.count == 0);
+  CHECK(p.eps_p_rms == S(0));
+  CHECK(p.eps_p_max == S(0));
+  CHECK(p.dphi_rms == S(0));
+  CHECK(p.dtheta_rms == S(0));
+  CHECK(p.dpsi_rms == S(0));
+}

@@ -14,13 +14,24 @@ Merged here, per source line:
 - a line is covered when any instantiation executed it;
 - branch k of a line is covered when any instantiation with at least k+1 branches took it;
   the line has as many branches as its instantiation with the most;
+- branches on a line whose statement holds no decision of its own (no if, ?:, &&, ||,
+  loop, switch, assert, CONTOUR_TRY, std::min/max/clamp): an accessor such as
+  Status::ok() `return code_ == StatusCode::ok;` or a constructor. gcov places there the
+  branch instructions of the callers' decisions the accessor was inlined into (at -O1,
+  442 outcomes on status.hpp:82 alone), most of them a test's CHECK or REQUIRE whose
+  failing side cannot run in a passing suite; they are the callers' branches, not the
+  line's. They are counted apart, and the figure with them is printed too;
 - exception-unwinding branches ("throw") are left out (the library is built without
   exceptions; they come from the host tests' C++), and so are branches on lines that hold
   no statement of their own (braces only: compiler-made destructor and cleanup edges),
   as gcovr's --exclude-throw-branches --exclude-unreachable-branches do.
 
 Prints a table per file with the uncovered lines and branch lines, then the summary
-`lines: X% branches: Y%` as its last line.
+`lines: X% branches: Y%` as its last line. --detail FILE also lists every line with an
+untaken branch, its branches in gcov's order as + (taken) and - (never), and its source.
+Branch k of different instantiations is matched by its index in gcov's list, which is
+exact when the instantiations compile the line alike (the common case) and approximate
+where inlining differs between them.
 """
 import argparse
 import json
@@ -32,6 +43,8 @@ from collections import defaultdict
 
 FILTERS = ("lib/", "hal/")
 NO_STATEMENT = re.compile(r"^[\s{}();]*$")
+# A decision written in the source: what makes a branch of its own.
+DECISION = re.compile(r"\bif\b|\?|&&|\|\||\bwhile\b|\bfor\b|\bswitch\b|\bcase\b|\bassert\b|\bCONTOUR_TRY\b|\bstd::(min|max|clamp)\b")
 
 
 def gcov_records(gcda):
@@ -61,6 +74,7 @@ def main():
     ap.add_argument("--build", required=True)
     ap.add_argument("--source", required=True)
     ap.add_argument("--out")
+    ap.add_argument("--detail", help="also write every line with an untaken branch: file:line taken/total source")
     args = ap.parse_args()
 
     gcdas = []
@@ -96,6 +110,25 @@ def main():
         lines = sources[rel]
         return lines[number - 1] if 0 < number <= len(lines) else ""
 
+    def code(text):
+        return text.split("//", 1)[0].rstrip()
+
+    def ends_statement(text):
+        t = code(text).strip()
+        return t == "" or t.startswith("#") or t.endswith((";", "{", "}")) or re.search(r"\b(public|private|protected):$", t)
+
+    def statement_of(rel, number):
+        """The source of the whole statement line `number` belongs to (a few lines at most)."""
+        first = number
+        while first > 1 and number - first < 8 and not ends_statement(text_of(rel, first - 1)):
+            first -= 1
+        last = number
+        while number - last > -8 and not ends_statement(text_of(rel, last)):
+            last += 1
+        return " ".join(code(text_of(rel, n)) for n in range(first, last + 1))
+
+    inlined = {"branches": 0, "branches_hit": 0, "lines": 0}
+    detail_rows = []
     per_file = defaultdict(lambda: {"lines": 0, "lines_hit": 0, "branches": 0, "branches_hit": 0,
                                     "missing_lines": [], "missing_branches": []})
     for (rel, number), count in sorted(line_count.items()):
@@ -106,12 +139,21 @@ def main():
         else:
             entry["missing_lines"].append(number)
         taken = branch_taken.get((rel, number), {})
+        if taken and not NO_STATEMENT.match(text_of(rel, number)) and not DECISION.search(statement_of(rel, number)):
+            # No decision of its own (an accessor, a comparison returned): its branches
+            # are the inlined callers' decisions, and not this line's to count.
+            inlined["lines"] += 1
+            inlined["branches"] += len(taken)
+            inlined["branches_hit"] += sum(1 for v in taken.values() if v)
+            continue
         if taken and not NO_STATEMENT.match(text_of(rel, number)):
             entry["branches"] += len(taken)
             hit = sum(1 for v in taken.values() if v)
             entry["branches_hit"] += hit
             if hit < len(taken):
                 entry["missing_branches"].append(number)
+                marks = "".join("+" if taken[k] else "-" for k in sorted(taken))
+                detail_rows.append(f"{rel}:{number} {hit}/{len(taken)} [{marks}] {text_of(rel, number).strip()}")
 
     def pct(a, b):
         return 100.0 * a / b if b else 100.0
@@ -147,7 +189,16 @@ def main():
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             fh.write(report + "\n")
+    if args.detail:
+        with open(args.detail, "w", encoding="utf-8") as fh:
+            fh.write("\n".join(detail_rows) + "\n")
     print(report)
+    all_branches = total["branches"] + inlined["branches"]
+    all_hit = total["branches_hit"] + inlined["branches_hit"]
+    print(f"left out: {inlined['branches_hit']}/{inlined['branches']} branch outcomes gcov places on "
+          f"{inlined['lines']} lines with no decision of their own (inlined accessors: the callers' decisions)")
+    print(f"every branch outcome as gcov places it, those included: {all_hit}/{all_branches} "
+          f"{pct(all_hit, all_branches):.1f}%")
     print(f"lines: {lines_pct:.1f}% branches: {branches_pct:.1f}%")
 
 

@@ -9,3 +9,4 @@ contour_add_test(test_learning_compact test_compact.cpp)
 contour_add_test(test_learning_no_heap test_learning_no_heap.cpp ../support/alloc_counter.cpp)
 target_compile_definitions(test_learning_no_heap PRIVATE EIGEN_RUNTIME_NO_MALLOC
   $<$<BOOL:${CONTOUR_SANITIZE}>:CONTOUR_ALLOC_COUNTER_OPERATORS_ONLY>)
+contour_add_test(test_learning_errors test_learning_errors.cpp)

@@ -2,6 +2,7 @@
 // pose-offset plant (see test_learning.cpp's file comment).
 #pragma once
 
+#include <contour/compact_log.hpp>
 #include <contour/learning.hpp>
 #include <contour/paper_cases.hpp>
 #include <contour/racer3.hpp>
@@ -113,6 +114,18 @@ void pose_offset_plant(const Case<S>& c, Span<const V6<S>> s, const Offset& offs
     REQUIRE_MESSAGE(st.ok(), "plant IK failed at sample ", k, ": ", std::string(st.message()));
     log[static_cast<std::size_t>(k)] = q;
   }
+}
+
+// A pass log in the compact format over a vector of codes (the servo's log, by hand).
+using Codes = std::vector<Code16<6>>;
+
+template <typename S>
+CompactPassLog<S, 6> pass_log(Codes& codes, const V6<S>& lsb) {
+  CompactPassLog<S, 6> log;
+  log.codes = codes.data();
+  log.size = static_cast<std::int32_t>(codes.size());
+  log.lsb = lsb;
+  return log;
 }
 
 }  // namespace

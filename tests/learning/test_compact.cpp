@@ -36,7 +36,6 @@
 
 namespace {
 
-using Codes = std::vector<Code16<6>>;
 
 // The servo's log lsb for the Racer3 set: 0.1 rad following-error limit / code_limit.
 template <typename S>
@@ -57,15 +56,6 @@ Codes encode_log(const std::vector<V6<S>>& log, Span<const V6<S>> base, const V6
     decoded[k] = base[i] + decode16<S, 6>(codes[k], lsb);
   }
   return codes;
-}
-
-template <typename S>
-CompactPassLog<S, 6> pass_log(Codes& codes, const V6<S>& lsb) {
-  CompactPassLog<S, 6> log;
-  log.codes = codes.data();
-  log.size = static_cast<std::int32_t>(codes.size());
-  log.lsb = lsb;
-  return log;
 }
 
 // l1 norm of the zero-phase Q's response to an impulse in the middle of n samples.

@@ -431,3 +431,44 @@ TEST_CASE_TEMPLATE("Zero-phase Q: errors name the sample and write nothing", S, 
   CHECK(ws.span(-1).size() == 0);
   CHECK(ws.span(5).size() == 5);
 }
+
+// The decay time behind suggested_pad(), against the free response of the recursion
+// itself: y[n] = -a1 y[n-1] - a2 y[n-2] from y[-1] = y[-2] = 1, run in long double on
+// the filter's own coefficients. With real poles (zeta >= 1) the slower one dominates, so
+// y[n+1] / y[n] -> r_slow; the time constant -1 / ln r_slow is read off the ratio after
+// 2,000 samples (the faster pole's share is then below (r_fast / r_slow)^2000). The old
+// -2 / ln a2, the geometric mean of the two poles, gave 16 samples where 3 time constants
+// of Q(15 Hz, zeta 2, 1 kHz) need 119. With complex poles (zeta < 1, the paper's Q)
+// both have the radius sqrt(a2), the product of the roots.
+TEST_CASE_TEMPLATE("Q filter: the time constant is the slower pole's, for real and complex poles", S, float, double) {
+  const double tol = is_double<S> ? 1e-9 : 2e-4;
+  for (const double zeta : {1.5, 2.0, 5.0}) {
+    CAPTURE(zeta);
+    const auto made = make_q_filter<S>(S(15), static_cast<S>(zeta), S(1000));
+    REQUIRE(made.ok());
+    const Biquad<S> q = made.value();
+    const W a1 = static_cast<W>(q.a1()), a2 = static_cast<W>(q.a2);
+    W y1 = 1, y2 = 1, ratio = 0;
+    for (int n = 0; n < 2001; ++n) {
+      const W y = -a1 * y1 - a2 * y2;
+      ratio = y / y1;
+      y2 = y1;
+      y1 = y;
+    }
+    const W tau = -1 / std::log(ratio);
+    CHECK(std::abs(static_cast<W>(q.time_constant_samples()) - tau) <= tol * tau);
+    // suggested_pad covers three of them (rounded up), within the capacity.
+    const std::int32_t pad = suggested_pad(q, S(3), 100000);
+    CHECK(static_cast<W>(pad) >= 3 * tau * (1 - tol));
+    CHECK(static_cast<W>(pad) <= 3 * tau * (1 + tol) + 1);
+    MESSAGE("zeta ", zeta, ": slow pole ", static_cast<double>(ratio), ", time constant ", static_cast<double>(tau),
+            " samples, suggested pad (3 of them) ", pad);
+  }
+  // Complex poles: |z|^2 = z z* = a2.
+  const Biquad<S> q = paper_q<S>(1000.0);
+  const W a1 = static_cast<W>(q.a1()), a2 = static_cast<W>(q.a2);
+  REQUIRE(a1 * a1 - 4 * a2 < 0);
+  const W r = std::sqrt(a2);
+  CHECK(std::abs(static_cast<W>(q.pole_radius()) - r) <= 1e-6L * r);
+  CHECK(std::abs(static_cast<W>(q.time_constant_samples()) + 1 / std::log(r)) <= tol * 10 / -std::log(r));
+}

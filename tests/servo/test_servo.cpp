@@ -1045,3 +1045,142 @@ TEST_CASE_TEMPLATE("servo: the compact log needs a finite following-error limit 
   Servo<S, kDof, kLog, TestGravity<S>> dense(gravity);
   CHECK(dense.configure(config).ok());  // +infinity switches the dense servo's check off
 }
+
+// check_config field by field: every per-axis field broken on every axis, one at a
+// time, gives invalid_argument naming that axis; every scalar field gives it without an
+// index (the contract written above check_config in servo.hpp). The expectation is the
+// documented contract, not a run of the code: NaN, +inf and a negative value are each
+// outside "finite and >= 0"; 0 is outside "> 0" for the following error limit.
+TEST_CASE_TEMPLATE("servo: check_config names the axis of every bad per-axis field", S, float, double) {
+  using Config = ServoConfig<S, kDof>;
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S inf = std::numeric_limits<S>::infinity();
+  const Config good = make_config<S>();
+  REQUIRE(contour::check_config(good).ok());
+  // Pointers to the per-axis vectors, with the bad values each one must refuse.
+  struct Field {
+    const char* name;
+    V<S> Config::*member;
+    bool zero_refused;  // > 0 required rather than >= 0
+  };
+  const Field fields[] = {{"kp", &Config::kp, false},
+                          {"ki", &Config::ki, false},
+                          {"kd", &Config::kd, false},
+                          {"integrator_limit", &Config::integrator_limit, false},
+                          {"stuck_encoder_torque", &Config::stuck_encoder_torque, false},
+                          {"following_error_limit", &Config::following_error_limit, true}};
+  for (const Field& f : fields) {
+    for (int axis = 0; axis < kDof; ++axis) {
+      for (const S bad : {nan, inf, -inf, S(-1), S(0)}) {
+        Config c = good;
+        (c.*(f.member))[axis] = bad;
+        // +inf is allowed only where the field is a limit compared against (following
+        // error: > 0 and not NaN, so +inf switches the check off).
+        const bool refused = std::isnan(bad) || bad < S(0) || (bad == S(0) && f.zero_refused) ||
+                             (std::isinf(bad) && f.member != &Config::following_error_limit);
+        INFO(f.name << "[" << axis << "] = " << bad);
+        CHECK(contour::check_config(c) ==
+              (refused ? Status(StatusCode::invalid_argument, axis) : Status::success()));
+      }
+    }
+  }
+  // Encoder scales (EncoderScale::valid()).
+  for (int axis = 0; axis < kDof; ++axis) {
+    const std::size_t a = static_cast<std::size_t>(axis);
+    for (int which = 0; which < 9; ++which) {
+      Config c = good;
+      auto& e = c.encoder[a];
+      switch (which) {
+        case 0: e.counts_per_motor_rev = nan; break;
+        case 1: e.counts_per_motor_rev = S(0); break;
+        case 2: e.counts_per_motor_rev = -e.counts_per_motor_rev; break;
+        case 3: e.gear_ratio = inf; break;
+        case 4: e.gear_ratio = S(0); break;
+        case 5: e.offset = nan; break;
+        case 6: e.direction = S(0.5); break;
+        case 7: e.counts_per_motor_rev = std::numeric_limits<S>::max(); e.gear_ratio = std::numeric_limits<S>::max(); break;  // k underflows to 0
+        default: e.offset = inf; break;
+      }
+      INFO("encoder[" << axis << "] case " << which);
+      CHECK(contour::check_config(c) == Status(StatusCode::invalid_argument, axis));
+    }
+    Config c = good;
+    c.encoder[a].direction = S(-1);  // a reversed encoder is valid
+    CHECK(contour::check_config(c).ok());
+  }
+  // The scalars: no index.
+  for (const S bad : {nan, inf, S(0), S(-1e-4)}) {
+    Config c = good;
+    c.tick_period = bad;
+    INFO("tick_period = " << bad);
+    CHECK(contour::check_config(c) == Status(StatusCode::invalid_argument));
+  }
+  for (const S bad : {nan, inf, S(-1)}) {
+    Config c = good;
+    c.velocity_filter_hz = bad;
+    INFO("velocity_filter_hz = " << bad);
+    CHECK(contour::check_config(c) == Status(StatusCode::invalid_argument));
+  }
+  Config c = good;
+  c.stuck_encoder_ticks = -1;
+  CHECK(contour::check_config(c) == Status(StatusCode::invalid_argument));
+  c = good;
+  c.ticks_per_sample = -3;
+  CHECK(contour::check_config(c) == Status(StatusCode::invalid_argument));
+}
+
+// The compact log's one fault of its own (servo.hpp, step 9): a deviation exactly at the
+// following-error limit passes the limit check (<=) but its code |e * (1 / lsb)|, with
+// lsb = limit / code_limit, can round above code_limit. Such counts are found by brute
+// force over the encoder counts of axis 2 (offset 0, direction +1), with the limit set to
+// that very angle; the servo must then send the tick's command, fault with out_of_range
+// naming axis 2, disable the drives and mark the pass invalid.
+TEST_CASE_TEMPLATE("servo: a compact log code rounding past its range faults with the axis", S, float, double) {
+  using contour::LogFormat;
+  constexpr int axis = 2;
+  const ServoConfig<S, kDof> base = make_config<S>();
+  const hal::EncoderScale<S>& scale = base.encoder[static_cast<std::size_t>(axis)];
+  REQUIRE(scale.offset == S(0));
+  std::int32_t counts = 0;
+  S limit = S(0);
+  for (std::int32_t c = 1; c < 100000 && counts == 0; ++c) {
+    const S q = scale.joint_radians(c);
+    const S inv_lsb = S(1) / (q / S(contour::code_limit));
+    if (!(std::abs(q * inv_lsb) <= S(contour::code_limit))) {
+      counts = c;
+      limit = q;
+    }
+  }
+  REQUIRE_MESSAGE(counts != 0, "no count in 1..1e5 rounds past code_limit");
+  MESSAGE("axis ", axis, ": counts ", counts, ", angle = limit ", limit, " rad");
+  ServoConfig<S, kDof> config = base;
+  config.following_error_limit[axis] = limit;
+  auto rig = make_rig<S, LogFormat::compact>(config);
+  fill_reference(*rig, 11, [](int, int) { return 0.0; });
+  for (int i = 0; i < kDof; ++i) rig->encoder.overridden[static_cast<std::size_t>(i)] = true;
+  // Every other axis at its zero angle (the count nearest to q = 0), axis 2 at the edge.
+  for (int i = 0; i < kDof; ++i) {
+    rig->encoder.override_counts[static_cast<std::size_t>(i)] = rig->encoder.scale[static_cast<std::size_t>(i)].counts(0.0);
+  }
+  rig->encoder.override_counts[axis] = counts;
+  REQUIRE(rig->servo.start_pass(rig->reference, rig->drive).ok());
+  const int commands = rig->drive.commands;
+  CHECK(rig->step() == Status(StatusCode::out_of_range, axis));
+  CHECK(rig->drive.commands == commands + 1);  // the command went out before the record
+  CHECK_FALSE(rig->drive.enabled());
+  CHECK(rig->servo.state() == ServoState::faulted);
+  CHECK_FALSE(rig->servo.pass_complete());
+  CHECK(rig->servo.fault() == Status(StatusCode::out_of_range, axis));
+  // One count nearer zero, (counts - 1) / counts of the limit, is representable: the same
+  // pass runs its first tick and logs it.
+  auto near = make_rig<S, LogFormat::compact>(config);
+  fill_reference(*near, 11, [](int, int) { return 0.0; });
+  for (int i = 0; i < kDof; ++i) {
+    near->encoder.overridden[static_cast<std::size_t>(i)] = true;
+    near->encoder.override_counts[static_cast<std::size_t>(i)] = near->encoder.scale[static_cast<std::size_t>(i)].counts(0.0);
+  }
+  near->encoder.override_counts[axis] = counts - 1;
+  REQUIRE(near->servo.start_pass(near->reference, near->drive).ok());
+  CHECK(near->step().ok());
+  CHECK(near->servo.log_size() == 1);
+}

@@ -16,7 +16,7 @@
 #       implements the HAL interfaces). pil/main.cpp needs the tables the cortex-m4f build generates; without
 #       them (CONTOUR_PIL_GENERATED, default build/cortex-m4f/port/firmware/pil_generated)
 #       it is skipped with a notice.
-#   Not analysed: port/firmware/pil/make_tables.cpp, a host build-time generator that
+#   Not analysed: sim_host/tools/pil_make_tables.cpp, a host build-time generator that
 #   writes the tables with stdio and std::vector; it is not firmware and falls outside
 #   the no-heap/no-vararg rules the check list enforces.
 #

@@ -162,11 +162,13 @@ class Case1Ellipse {
   }
 
   // The contour parameter u with arc_length(u) = s. Errors: non_finite_input (s not
-  // finite; u untouched), search_not_converged (never seen; u untouched).
+  // finite; u untouched), out_of_range (so many turns that u would not be finite, e.g.
+  // s = 1e308 m; u untouched), search_not_converged (never seen; u untouched).
   [[nodiscard]] Status contour_parameter(S s, S& u) const {
     if (!std::isfinite(s)) return Status(StatusCode::non_finite_input, 0);
     const S p = perimeter();
     const S turns = std::floor(s / p);
+    if (!std::isfinite(turns * two_pi())) return Status(StatusCode::out_of_range, 0);
     const S reduced = std::min(std::max(s - turns * p, S(0)), p);
     const auto* table = arc_length_table_.data();
     const std::int32_t i = std::min<std::int32_t>(
@@ -219,7 +221,7 @@ class Case1Ellipse {
   }
 
   // r_p(t), r_p'(t), r_p''(t). Errors (out untouched): non_finite_input (t not finite),
-  // search_not_converged (from contour_parameter).
+  // out_of_range and search_not_converged (from contour_parameter).
   [[nodiscard]] Status evaluate(S t, PathPoint<S>& out) const {
     if (!std::isfinite(t)) return Status(StatusCode::non_finite_input, 0);
     const FeedPoint<S> f = feed_profile(t);
@@ -292,11 +294,12 @@ class Case2Astroid {
   [[nodiscard]] static constexpr S metric_begin_time() { return S(0); }
   [[nodiscard]] static constexpr S metric_end_time() { return period; }
 
-  // r_p(t) = r_p(pi t), r_p' = pi r_u, r_p'' = pi^2 r_uu. Error (out untouched):
-  // non_finite_input when t is not finite.
+  // r_p(t) = r_p(pi t), r_p' = pi r_u, r_p'' = pi^2 r_uu. Errors (out untouched):
+  // non_finite_input when t is not finite, out_of_range when pi t is not (t ~ 1e308 s).
   [[nodiscard]] static Status evaluate(S t, PathPoint<S>& out) {
     if (!std::isfinite(t)) return Status(StatusCode::non_finite_input, 0);
     const S u = pi_v<S> * t;
+    if (!std::isfinite(u)) return Status(StatusCode::out_of_range, 0);
     out.position = r_p(u);
     out.velocity = pi_v<S> * dr_du(u);
     out.acceleration = (pi_v<S> * pi_v<S>) * d2r_du2(u);

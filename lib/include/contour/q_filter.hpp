@@ -90,10 +90,16 @@ struct Biquad {
   [[nodiscard]] S a1() const { return d - S(1) - a2; }
   // DC group delay of one pass, samples: (1 - a2) / d = zeta / tan(wn T / 2).
   [[nodiscard]] S dc_delay_samples() const { return (S(1) - a2) / d; }
-  // Radius of the (complex or real) pole pair, sqrt(a2), and the samples in which the
-  // free response decays by e: -1 / ln r (~ 1 / (zeta wn T)).
-  [[nodiscard]] S pole_radius() const { return std::sqrt(a2); }
-  [[nodiscard]] S time_constant_samples() const { return S(-2) / std::log(a2); }
+  // Radius of the slower pole, the roots of z^2 + a1 z + a2: sqrt(a2) for a complex pair
+  // (zeta < 1), (|a1| + sqrt(a1^2 - 4 a2)) / 2 for real poles (zeta >= 1, where sqrt(a2)
+  // would be the geometric mean of the two and too fast a decay); and the samples in
+  // which the free response decays by e: -1 / ln r (~ 1 / (zeta wn T) for zeta < 1).
+  [[nodiscard]] S pole_radius() const {
+    const S a = a1();
+    const S discriminant = a * a - S(4) * a2;
+    return discriminant < S(0) ? std::sqrt(a2) : S(0.5) * (std::abs(a) + std::sqrt(discriminant));
+  }
+  [[nodiscard]] S time_constant_samples() const { return S(-1) / std::log(pole_radius()); }
 };
 
 // The bilinear-with-prewarp discretization of Q(s) (see the top of the file).
@@ -132,8 +138,8 @@ template <typename S>
   return make_q_filter<S>(paper_q_cutoff_hz<S>, paper_q_zeta<S>, sample_rate_hz);
 }
 
-// A pad length for the zero-phase filter: `time_constants` decay times of the poles,
-// rounded up, at least 1 and at most `capacity`.
+// A pad length for the zero-phase filter: `time_constants` decay times of the slower
+// pole, rounded up, at most `capacity` and at least 1 (even for a capacity below 1).
 template <typename S>
 [[nodiscard]] inline std::int32_t suggested_pad(const Biquad<S>& q, S time_constants, std::int32_t capacity) {
   const S want = std::ceil(time_constants * q.time_constant_samples());

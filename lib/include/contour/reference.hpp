@@ -265,6 +265,7 @@ class SampledReference : public ReferenceView<S> {
     this->finalized_ = false;
     this->metric_begin_ = 0;
     this->metric_end_ = 0;
+    metric_range_set_ = false;
     this->t0_ = t0;
     this->dt_ = dt;
     return Status::success();
@@ -284,10 +285,24 @@ class SampledReference : public ReferenceView<S> {
     if (!is_unit(orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
     // Finite in P is not enough: the stored offsets must stay finite once rounded to S.
     const std::int32_t block = k / reference_block_size;
-    const Vec3<S> origin = k == 0 ? Vec3<S>(position.template cast<S>()) : this->origin_;
-    const Vec3<P> relative = position - origin.template cast<P>();
-    const Vec3<S> anchor = k % reference_block_size == 0 ? Vec3<S>(relative.template cast<S>()) : anchors_storage_[block];
-    const Vec3<S> local = (relative - anchor.template cast<P>()).template cast<S>();
+    // The first sample is the origin, a block's first sample its anchor: S takes what it
+    // can hold of them (split_to, types.hpp) and the rest goes on, in P, to the offset.
+    Vec3<S> origin = this->origin_;
+    Vec3<P> relative;
+    if (k == 0) {
+      split_to(position, origin, relative);
+    } else {
+      relative = position - origin.template cast<P>();
+    }
+    Vec3<S> anchor = anchors_storage_[block];
+    Vec3<S> local;
+    if (k % reference_block_size == 0) {
+      Vec3<P> rest;
+      split_to(relative, anchor, rest);
+      local = rest.template cast<S>();
+    } else {
+      local = (relative - anchor.template cast<P>()).template cast<S>();
+    }
     if (!all_finite(origin) || !all_finite(anchor) || !all_finite(local)) return Status(StatusCode::non_finite_input, k);
     this->origin_ = origin;
     anchors_storage_[block] = anchor;
@@ -359,19 +374,18 @@ class SampledReference : public ReferenceView<S> {
     if (end <= begin || end > this->size_) return Status(StatusCode::out_of_range, end);
     this->metric_begin_ = begin;
     this->metric_end_ = end;
+    metric_range_set_ = true;
     return Status::success();
   }
 
   // Validate and build the search bounds. empty_input with fewer than two samples;
   // non_finite_input (index = sample) when a segment's polynomial or bounds overflow.
-  // A reference whose metric range was never set scores every sample.
+  // A reference whose metric range was never set scores every sample (all of them at
+  // this finalize, however many were appended since the last). On error only the
+  // search bounds, unusable until a finalize succeeds, may have changed.
   [[nodiscard]] Status finalize() {
     this->finalized_ = false;
     if (this->size_ < 2) return Status(StatusCode::empty_input, this->size_);
-    if (this->metric_end_ == 0) {
-      this->metric_begin_ = 0;
-      this->metric_end_ = this->size_;
-    }
     const std::int32_t segs = this->segments();
     for (std::int32_t b = 0; b * reference_block_size < segs; ++b) {
       const std::int32_t first = b * reference_block_size;
@@ -434,6 +448,10 @@ class SampledReference : public ReferenceView<S> {
       bound.speed_min = speed_min;
       bound.accel_max = accel_max;
     }
+    if (!metric_range_set_) {
+      this->metric_begin_ = 0;
+      this->metric_end_ = this->size_;
+    }
     this->finalized_ = true;
     return Status::success();
   }
@@ -444,8 +462,9 @@ class SampledReference : public ReferenceView<S> {
   [[nodiscard]] Status set_position(std::int32_t k, const Vec3<P>& position) {
     if (k < 0 || k >= this->size_) return Status(StatusCode::out_of_range, k);
     if (!all_finite(position)) return Status(StatusCode::non_finite_input, k);
-    const Vec3<P> anchor = (this->origin_ + anchors_storage_[k / reference_block_size]).template cast<P>();
-    const Vec3<S> local = (position - anchor).template cast<S>();
+    // In P and in push_back's order: a double position keeps its digits in a float reference.
+    const Vec3<P> relative = position - this->origin_.template cast<P>();
+    const Vec3<S> local = (relative - anchors_storage_[k / reference_block_size].template cast<P>()).template cast<S>();
     if (!all_finite(local)) return Status(StatusCode::non_finite_input, k);
     storage_[k].local_position = local;
     this->finalized_ = false;
@@ -457,6 +476,7 @@ class SampledReference : public ReferenceView<S> {
   std::array<Vec3<S>, (Capacity + reference_block_size - 1) / reference_block_size> anchors_storage_{};
   std::array<BlockBound<S>, max_blocks> bounds_storage_{};
   std::array<BlockBound<S>, max_super_blocks> super_bounds_storage_{};
+  bool metric_range_set_ = false;  // by set_metric_range(), since the last reset()
 };
 
 }  // namespace contour

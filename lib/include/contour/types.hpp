@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 namespace contour {
 
@@ -59,6 +60,33 @@ template <typename Derived>
     }
   }
   return true;
+}
+
+// x = hi + lo exactly, with hi in S (the S nearest x, ties and subnormals aside) and lo
+// in P: how a position given in double keeps its digits in a float reference
+// (reference.hpp). When P carries more digits than S, hi comes from Veltkamp's split,
+// t = (2^(dP - dS) + 1) x, h = t - (t - x), exact in P. The obvious hi = S(x),
+// lo = x - P(hi) is the same in exact arithmetic, but GCC 12.2's SLP vectorizer
+// (x86-64, -O2) folds the narrowing-widening pair P(S(x)) to x in two lanes of a
+// 3-vector, so lo came out 0 there (tests/reference/test_reference_errors.cpp, "fixed:
+// push_back keeps..."). Where t overflows (|x| > max / 2^(dP - dS)), hi = S(x), which
+// the callers' finiteness checks then judge.
+template <typename S, typename P>
+inline void split_to(const Vec3<P>& x, Vec3<S>& hi, Vec3<P>& lo) {
+  constexpr int extra = std::numeric_limits<P>::digits - std::numeric_limits<S>::digits;
+  if constexpr (extra <= 0) {
+    hi = x.template cast<S>();
+    lo = x - hi.template cast<P>();  // S holds every P: hi == x, lo == 0
+  } else {
+    static_assert(extra < 63, "split_to: P has too many more digits than S");
+    const P c = static_cast<P>((std::uint64_t(1) << extra) + 1);
+    for (int i = 0; i < 3; ++i) {
+      const P t = c * x[i];
+      const P h = std::isfinite(t) ? t - (t - x[i]) : x[i];
+      hi[i] = static_cast<S>(h);                // exact: h has dS digits
+      lo[i] = x[i] - static_cast<P>(hi[i]);     // the pair folded or not: P(S(h)) == h
+    }
+  }
 }
 
 template <typename S> constexpr S pi_v = S(3.14159265358979323846264338327950288);

@@ -15,7 +15,7 @@
 //
 // Memory (what lives where), per learning sample of the contour:
 //   flash  the task reference (48 B: ReferenceSample<float>) and q_d (24 B), generated
-//          at build time by make_tables.cpp;
+//          at build time by sim_host/tools/pil_make_tables.cpp;
 //   RAM    the learning controller's joint reference S^j (24 B, float), which the servo
 //          tracks directly through a view (no per-pass copy), and the servo's compact
 //          pass log (12 B: 16-bit codes of q - S^j[k], compact_log.hpp), which the

@@ -1,4 +1,4 @@
-// The constant tables of the PIL image (generated at build time by make_tables.cpp):
+// The constant tables of the PIL image (generated at build time by sim_host/tools/pil_make_tables.cpp):
 // per paper case the sampled task reference (the raw words of SampledReference<float>'s
 // storage) and the original joint reference q_d. Plain floats and pointers only, so the
 // tables are constant-initialised and stay in flash.

@@ -18,7 +18,7 @@
 
 namespace contour::pil {
 
-// The flash tables are the raw words of these types (make_tables.cpp): same layout on
+// The flash tables are the raw words of these types (sim_host/tools/pil_make_tables.cpp): same layout on
 // the host that wrote them and on the target.
 static_assert(sizeof(ReferenceSample<float>) == 12 * sizeof(float), "ReferenceSample<float>: 12 floats (48 bytes)");
 static_assert(alignof(ReferenceSample<float>) <= 16, "the sample table is 16-byte aligned");
