@@ -105,8 +105,9 @@ struct Biquad {
 // The bilinear-with-prewarp discretization of Q(s) (see the top of the file).
 // invalid_argument, index = the argument at fault (0 cutoff, 1 zeta, 2 sample rate):
 // not finite, not positive (zeta: below 1e-3, a resonance of gain above 500),
-// cutoff_hz >= sample_rate_hz / 2 (Nyquist), or (index 0) a
-// cut-off so far below the rate that the poles are not inside the unit circle in S.
+// cutoff_hz >= sample_rate_hz / 2 (Nyquist), or (index 0) coefficients whose poles are
+// not inside the unit circle in S: a cut-off so far below the rate that a pole rounds
+// onto it, or, in float, one within a few ulps of Nyquist (1 - a1 + a2 rounds to <= 0).
 template <typename S>
 [[nodiscard]] inline Result<Biquad<S>> make_q_filter(S cutoff_hz, S zeta, S sample_rate_hz) {
   if (!std::isfinite(sample_rate_hz) || !(sample_rate_hz > S(0))) return Status(StatusCode::invalid_argument, 2);
@@ -122,8 +123,8 @@ template <typename S>
   q.cutoff_hz = cutoff_hz;
   q.zeta = zeta;
   q.sample_rate_hz = sample_rate_hz;
-  // A cut-off so low against the rate that a pole rounds onto (or past) the unit circle
-  // in S would give a filter that never forgets: refused like the others.
+  // A pole rounded onto (or past) the unit circle in S would give a filter that never
+  // forgets (a cut-off far below the rate) or rings undamped (next to Nyquist): refused.
   // Jury's conditions for z^2 + a1 z + a2: |a2| < 1, 1 + a1 + a2 = d > 0, 1 - a1 + a2 > 0.
   if (!std::isfinite(q.d) || !(q.d > S(0)) || !std::isfinite(q.a2) || !(q.a2 < S(1)) || !(q.a2 > S(-1)) ||
       !(S(2) + S(2) * q.a2 - q.d > S(0))) {
