@@ -790,7 +790,8 @@ TEST_CASE_TEMPLATE("inverse_kinematics: solution outside a joint limit", S, floa
   CHECK(q_out == Q<S>::Zero());
 }
 
-TEST_CASE_TEMPLATE("inverse_kinematics: non-finite input and invalid options", S, float, double) {
+TEST_CASE_TEMPLATE("inverse_kinematics: non-finite input, invalid options, an overflowing step", S, float,
+                   double) {
   const Model<S> model = contour::racer3::model<S>();
   const IkOptions<S> options;
   const Q<S> q_true = make_q<S>(0.3, 0.4, -0.6, 0.7, 0.9, -0.2);
@@ -837,7 +838,7 @@ TEST_CASE_TEMPLATE("inverse_kinematics: non-finite input and invalid options", S
     CHECK(run(good, seed, options) == Status(StatusCode::non_finite_input, i));
   }
   // Invalid options.
-  std::array<IkOptions<S>, 11> bad_options;
+  std::array<IkOptions<S>, 15> bad_options;
   bad_options.fill(options);
   bad_options[0].max_iterations = 0;
   bad_options[1].max_iterations = -5;
@@ -850,6 +851,10 @@ TEST_CASE_TEMPLATE("inverse_kinematics: non-finite input and invalid options", S
   bad_options[8].damping_bias = nan;
   bad_options[9].max_step = S(0);
   bad_options[10].max_step = nan;
+  bad_options[11].max_step = S(-0.1);
+  bad_options[12].orientation_tolerance = S(-1e-6);
+  bad_options[13].singular_threshold = S(-1e-9);
+  bad_options[14].singular_threshold = nan;
   for (std::size_t i = 0; i < bad_options.size(); ++i) {
     CAPTURE(i);
     CHECK(run(good, q_true, bad_options[i]) == Status(StatusCode::invalid_argument));
@@ -860,42 +865,19 @@ TEST_CASE_TEMPLATE("inverse_kinematics: non-finite input and invalid options", S
   Q<S> q_out = sentinel;
   Data<S> data;
   CHECK(contour::inverse_kinematics(model, data, good, (q_true + Q<S>::Constant(S(0.01))).eval(), undamped, q_out).ok());
-}
 
-// The options the test above leaves out, and a target so far away that the damped
-// normal equations overflow: |e|^2 = inf on the diagonal of J^T J + (|e|^2 + lambda) I,
-// whose LDLT then has no finite step (inf - 0 * inf = NaN). Expected: ik_singular (the
-// documented status for a step that is not finite), q_out untouched, and the report's
-// smallest singular value filled from the finite Jacobian of the seed.
-TEST_CASE_TEMPLATE("inverse_kinematics: singular threshold, orientation tolerance, an overflowing step", S, float,
-                   double) {
-  const Model<S> model = contour::racer3::model<S>();
-  const IkOptions<S> options;
-  const Q<S> q_true = make_q<S>(0.3, 0.4, -0.6, 0.7, 0.9, -0.2);
-  const Pose<S> good = fk_tcp(model, q_true);
-  const Q<S> sentinel = Q<S>::Constant(S(5));
-  const S nan = std::numeric_limits<S>::quiet_NaN();
-  for (int which = 0; which < 4; ++which) {
-    IkOptions<S> bad = options;
-    if (which == 0) bad.singular_threshold = S(-1e-9);
-    if (which == 1) bad.singular_threshold = nan;
-    if (which == 2) bad.orientation_tolerance = S(-1e-6);
-    if (which == 3) bad.max_step = S(-0.1);
-    CAPTURE(which);
-    Q<S> q_out = sentinel;
-    Data<S> data;
-    CHECK(contour::inverse_kinematics(model, data, good, q_true, bad, q_out) == Status(StatusCode::invalid_argument));
-    CHECK(q_out == sentinel);
-  }
-  // |e| = 1e30 m in float (|e|^2 = 1e60 > FLT_MAX 3.4e38), 1e200 m in double
-  // (1e400 > DBL_MAX 1.8e308): both finite targets, both overflowing squares.
+  // A target so far away that the damped normal equations overflow: |e|^2 = inf on the
+  // diagonal of J^T J + (|e|^2 + lambda) I, whose LDLT then has no finite step
+  // (inf - 0 * inf = NaN). Expected: ik_singular (the documented status for a step that
+  // is not finite), q_out untouched, and the report's smallest singular value filled
+  // from the finite Jacobian of the seed. |e| = 1e30 m in float (|e|^2 = 1e60 >
+  // FLT_MAX 3.4e38), 1e200 m in double (1e400 > DBL_MAX 1.8e308).
   Pose<S> far = good;
   far.position.x() = std::numeric_limits<S>::digits > 30 ? S(1e200) : S(1e30);
   REQUIRE(std::isfinite(far.position.x()));
   REQUIRE_FALSE(std::isfinite(far.position.squaredNorm()));
-  Q<S> q_out = sentinel;
-  Data<S> data;
   IkReport<S> report;
+  q_out = sentinel;
   CHECK(contour::inverse_kinematics(model, data, far, q_true, options, q_out, &report) ==
         Status(StatusCode::ik_singular));
   CHECK(q_out == sentinel);
@@ -906,3 +888,4 @@ TEST_CASE_TEMPLATE("inverse_kinematics: singular threshold, orientation toleranc
   const Eigen::JacobiSVD<Jac<S>> svd(at_seed.jacobian);
   CHECK(report.min_singular_value == doctest::Approx(svd.singularValues().minCoeff()).epsilon(1e-3));
 }
+

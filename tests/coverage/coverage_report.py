@@ -123,7 +123,7 @@ def main():
         while first > 1 and number - first < 8 and not ends_statement(text_of(rel, first - 1)):
             first -= 1
         last = number
-        while number - last > -8 and not ends_statement(text_of(rel, last)):
+        while last - number < 8 and not ends_statement(text_of(rel, last)):
             last += 1
         return " ".join(code(text_of(rel, n)) for n in range(first, last + 1))
 
@@ -139,16 +139,17 @@ def main():
         else:
             entry["missing_lines"].append(number)
         taken = branch_taken.get((rel, number), {})
-        if taken and not NO_STATEMENT.match(text_of(rel, number)) and not DECISION.search(statement_of(rel, number)):
+        if not taken or NO_STATEMENT.match(text_of(rel, number)):
+            continue
+        hit = sum(1 for v in taken.values() if v)
+        if not DECISION.search(statement_of(rel, number)):
             # No decision of its own (an accessor, a comparison returned): its branches
             # are the inlined callers' decisions, and not this line's to count.
             inlined["lines"] += 1
             inlined["branches"] += len(taken)
-            inlined["branches_hit"] += sum(1 for v in taken.values() if v)
-            continue
-        if taken and not NO_STATEMENT.match(text_of(rel, number)):
+            inlined["branches_hit"] += hit
+        else:
             entry["branches"] += len(taken)
-            hit = sum(1 for v in taken.values() if v)
             entry["branches_hit"] += hit
             if hit < len(taken):
                 entry["missing_branches"].append(number)

@@ -63,6 +63,13 @@ bool same_bits(const std::vector<V6<S>>& a, const std::vector<V6<S>>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(V6<S>)) == 0;
 }
 
+// Nothing learned: no pass counted, the joint reference still q_d bit for bit.
+template <typename S, typename Learner>
+void check_nothing_learned(const std::vector<V6<S>>& q_d, const Learner& learner) {
+  CHECK(learner.passes() == 0);
+  CHECK(bit_identical(q_d, learner.joint_reference()));
+}
+
 // The servo's log lsb for the Racer3 set: 0.1 rad following-error limit / code_limit.
 template <typename S>
 V6<S> racer3_log_lsb() {
@@ -201,10 +208,8 @@ TEST_CASE_TEMPLATE("Learning options: each invalid field refuses the update befo
     options.pad = -1;
     refused_untouched(options);
   }
-  CHECK(joint->passes() == 0);
-  CHECK(task->passes() == 0);
-  CHECK(bit_identical(c->q_d, joint->joint_reference()));
-  CHECK(bit_identical(c->q_d, task->joint_reference()));
+  check_nothing_learned(c->q_d, *joint);
+  check_nothing_learned(c->q_d, *task);
   // The bounds themselves are valid: growth_bound 1, floors and margin 0.
   LearningOptions<S> edge;
   edge.growth_bound = S(1);
@@ -295,10 +300,8 @@ TEST_CASE_TEMPLATE("Learning update: no grid, an unfinalized or other-sized refe
   r = joint->update(c->model, c->ref, cspan(c->q_d), short_log);
   CHECK(r.status == Status(StatusCode::invalid_argument, n));
   CHECK(codes == codes_before);
-  CHECK(task->passes() == 0);
-  CHECK(joint->passes() == 0);
-  CHECK(bit_identical(c->q_d, task->joint_reference()));
-  CHECK(bit_identical(c->q_d, joint->joint_reference()));
+  check_nothing_learned(c->q_d, *task);
+  check_nothing_learned(c->q_d, *joint);
 }
 
 TEST_CASE_TEMPLATE("Learning update: a pad above PadCapacity, or a pass shorter than pad + 1, is refused", S, float,
@@ -429,10 +432,8 @@ TEST_CASE_TEMPLATE("Learning update and score_pass: a failure of kinematics or o
     const Result<PerformanceIndexes<S>> scored = score_pass(c->model, data, c->ref, cspan(pass), bad_cee[i]);
     CHECK(scored.status() == Status(StatusCode::invalid_argument, 0));
   }
-  CHECK(task->passes() == 0);
-  CHECK(joint->passes() == 0);
-  CHECK(bit_identical(c->q_d, task->joint_reference()));
-  CHECK(bit_identical(c->q_d, joint->joint_reference()));
+  check_nothing_learned(c->q_d, *task);
+  check_nothing_learned(c->q_d, *joint);
 }
 
 TEST_CASE_TEMPLATE("score_pass and compact updates: sizes, unfinalized references, bad logs and lsb are refused", S,
@@ -500,10 +501,8 @@ TEST_CASE_TEMPLATE("score_pass and compact updates: sizes, unfinalized reference
   LearningReport<S> r = joint->update(c->model, c->ref, cspan(c->q_d), no_codes);
   CHECK(r.status == Status(StatusCode::invalid_argument));
   CHECK(codes == original);
-  CHECK(task->passes() == 0);
-  CHECK(joint->passes() == 0);
-  CHECK(bit_identical(c->q_d, task->joint_reference()));
-  CHECK(bit_identical(c->q_d, joint->joint_reference()));
+  check_nothing_learned(c->q_d, *task);
+  check_nothing_learned(c->q_d, *joint);
 }
 
 TEST_CASE_TEMPLATE("Guard: the orientation clause and the position clause each refuse a pass on their own", S, float,

@@ -288,20 +288,19 @@ class SampledReference : public ReferenceView<S> {
     // The first sample is the origin, a block's first sample its anchor: S takes what it
     // can hold of them (split_to, types.hpp) and the rest goes on, in P, to the offset.
     Vec3<S> origin = this->origin_;
-    Vec3<P> relative;
-    if (k == 0) {
-      split_to(position, origin, relative);
-    } else {
-      relative = position - origin.template cast<P>();
-    }
     Vec3<S> anchor = anchors_storage_[block];
     Vec3<S> local;
     if (k % reference_block_size == 0) {
-      Vec3<P> rest;
+      Vec3<P> relative, rest;
+      if (k == 0) {
+        split_to(position, origin, relative);
+      } else {
+        relative = position - origin.template cast<P>();
+      }
       split_to(relative, anchor, rest);
       local = rest.template cast<S>();
     } else {
-      local = (relative - anchor.template cast<P>()).template cast<S>();
+      local = offset_in_block(position, block);
     }
     if (!all_finite(origin) || !all_finite(anchor) || !all_finite(local)) return Status(StatusCode::non_finite_input, k);
     this->origin_ = origin;
@@ -462,9 +461,7 @@ class SampledReference : public ReferenceView<S> {
   [[nodiscard]] Status set_position(std::int32_t k, const Vec3<P>& position) {
     if (k < 0 || k >= this->size_) return Status(StatusCode::out_of_range, k);
     if (!all_finite(position)) return Status(StatusCode::non_finite_input, k);
-    // In P and in push_back's order: a double position keeps its digits in a float reference.
-    const Vec3<P> relative = position - this->origin_.template cast<P>();
-    const Vec3<S> local = (relative - anchors_storage_[k / reference_block_size].template cast<P>()).template cast<S>();
+    const Vec3<S> local = offset_in_block(position, k / reference_block_size);
     if (!all_finite(local)) return Status(StatusCode::non_finite_input, k);
     storage_[k].local_position = local;
     this->finalized_ = false;
@@ -472,6 +469,14 @@ class SampledReference : public ReferenceView<S> {
   }
 
  private:
+  // A position's offset from the origin and block b's anchor, formed in P and rounded
+  // once to S: a double position keeps its digits in a float reference.
+  template <typename P>
+  [[nodiscard]] Vec3<S> offset_in_block(const Vec3<P>& position, std::int32_t b) const {
+    const Vec3<P> relative = position - this->origin_.template cast<P>();
+    return (relative - anchors_storage_[static_cast<std::size_t>(b)].template cast<P>()).template cast<S>();
+  }
+
   std::array<ReferenceSample<S>, Capacity> storage_{};
   std::array<Vec3<S>, (Capacity + reference_block_size - 1) / reference_block_size> anchors_storage_{};
   std::array<BlockBound<S>, max_blocks> bounds_storage_{};
