@@ -9,9 +9,10 @@ if(CONTOUR_ASSERTIONS)
   target_compile_options(contour_build_flags INTERFACE -UNDEBUG)
 endif()
 if(CONTOUR_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
-  # g++'s -fsanitize=undefined leaves out float-cast-overflow (a float-to-integer
-  # conversion out of the integer's range, undefined behaviour), which clang's includes:
-  # asked for by name. -fno-sanitize-recover=all: every report aborts its test.
+  # float-cast-overflow (a float-to-integer conversion out of the integer's range,
+  # undefined behaviour) is asked for by name: g++'s -fsanitize=undefined leaves it out
+  # (the preset host-asan builds with clang, whose set includes it).
+  # -fno-sanitize-recover=all: every report aborts its test.
   target_compile_options(contour_build_flags INTERFACE
     -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(contour_build_flags INTERFACE -fsanitize=address,undefined,float-cast-overflow)

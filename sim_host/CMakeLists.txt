@@ -4,6 +4,17 @@ add_library(contour_sim_host INTERFACE)
 target_include_directories(contour_sim_host INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(contour_sim_host INTERFACE contour::contour)
 
+# The tools and the experiment runner are the host build's; the sanitizer build (preset
+# host-asan) only needs the headers above.
+if(CONTOUR_SANITIZE)
+  return()
+endif()
+
+# The experiment runner (contour/sim/experiment.hpp), compiled once: its six
+# scalar/log combinations in three units that build in parallel.
+add_library(contour_experiment STATIC src/experiment_double.cpp src/experiment_float.cpp src/experiment_compact.cpp)
+target_link_libraries(contour_experiment PUBLIC contour_sim_host PRIVATE contour_build_flags)
+
 add_executable(contour_kin src/kin_main.cpp)
 target_link_libraries(contour_kin PRIVATE contour_sim_host contour_build_flags)
 
@@ -11,7 +22,7 @@ add_executable(contour_bench src/bench_main.cpp)
 target_link_libraries(contour_bench PRIVATE contour_sim_host contour_build_flags)
 
 add_executable(contour_demo src/demo_main.cpp)
-target_link_libraries(contour_demo PRIVATE contour_sim_host contour_build_flags)
+target_link_libraries(contour_demo PRIVATE contour_experiment contour_build_flags)
 
 add_executable(contour_sim src/sim_main.cpp)
-target_link_libraries(contour_sim PRIVATE contour_sim_host contour_build_flags)
+target_link_libraries(contour_sim PRIVATE contour_experiment contour_build_flags)

@@ -6,18 +6,36 @@ add_library(contour_doctest_main STATIC support/doctest_main.cpp)
 target_include_directories(contour_doctest_main PUBLIC ${DOCTEST_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(contour_doctest_main PUBLIC contour::contour contour_build_flags)
 
-# contour_add_test(NAME SOURCES...): one doctest executable, one CTest test.
+# CTest labels, so that one part can run alone (`ctest --preset host -L sim`); `./run test`
+# runs them all:
+#   unit      the suites of each piece (also built and run under ASan + UBSan)
+#   sim       multi-pass experiments on the plant (the host build only: they run the
+#             same code as the unit suites, for minutes under the sanitizers)
+#   firmware  images in QEMU, link and memory probes, the audit (tests/firmware)
+#   static    cppcheck and clang-tidy over lib/, hal/, port/ (tests/static)
+#   fuzz      the libFuzzer harnesses (tests/fuzz, the sanitizer build)
+
+# contour_add_test(NAME SOURCES...): one doctest executable, one CTest test, label unit.
 function(contour_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE contour_doctest_main)
   add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS unit)
 endfunction()
 
-# Suites kept in their own folders, each with its own owner and CMakeLists.txt.
-foreach(suite reference contour_error dynamics servo plant learning sim)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
-    add_subdirectory(${suite})
+# contour_add_sim_test(NAME SOURCES...): the same with label sim; not part of the
+# sanitizer build.
+function(contour_add_sim_test name)
+  if(CONTOUR_SANITIZE)
+    return()
   endif()
+  contour_add_test(${name} ${ARGN})
+  set_tests_properties(${name} PROPERTIES LABELS sim)
+endfunction()
+
+# Suites kept in their own folders, each with its own CMakeLists.txt.
+foreach(suite reference contour_error dynamics servo plant learning sim)
+  add_subdirectory(${suite})
 endforeach()
 
 # --- Unit suites ------------------------------------------------------------------
@@ -72,14 +90,20 @@ add_executable(test_headers ${header_check_sources})
 target_link_libraries(test_headers PRIVATE contour::contour contour_build_flags)
 add_test(NAME test_headers COMMAND test_headers)
 
-# --- libFuzzer harnesses (preset host-fuzz, clang) ----------------------------------
+# --- libFuzzer harnesses (clang; the sanitizer build) -------------------------------
 if(CONTOUR_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
-# --- Firmware checks (their own owner; run from the host build) ----------------------
+# --- Static analysis of lib/, hal/ and port/ (the host build; the firmware's tables are
+# the cortex-m4f build's, which `./run test` builds first) -----------------------------
+if(NOT CONTOUR_SANITIZE)
+  add_test(NAME static_analysis COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/static/run_static.sh)
+  set_tests_properties(static_analysis PROPERTIES LABELS static PROCESSORS 2 TIMEOUT 900
+    ENVIRONMENT "CONTOUR_PIL_GENERATED=${CONTOUR_FIRMWARE_DIR}/port/firmware/pil_generated")
+endif()
+
+# --- Firmware checks (run from the host build) -----------------------------------------
 if(CONTOUR_FIRMWARE_DIR)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)
-    add_subdirectory(firmware)
-  endif()
+  add_subdirectory(firmware)
 endif()

@@ -486,13 +486,19 @@ TEST_CASE("jacobian: float agrees with the FD-checked double Jacobian") {
 // ---------------------------------------------------------------------------------
 
 namespace {
-// min_singular_value goes through J^T J: its eigenvalues carry an absolute error of
-// ~n eps sigma_max^2, so the result is exact to |sigma^2_computed - sigma^2| <=
-// 16 eps sigma_max^2, and at a singular J it is <= sqrt(16 eps) sigma_max (float:
-// 1.4e-3 sigma_max, double 6e-8 sigma_max) rather than ~eps sigma_max.
+// manipulability goes through det(J J^T): the products carry an absolute error of
+// ~n eps sigma_max^2, so at a singular J its smallest factor is <= sqrt(16 eps) sigma_max
+// (float: 1.4e-3 sigma_max, double 6e-8 sigma_max) rather than ~eps sigma_max.
 template <typename S>
 S sigma_floor(double sigma_max) {
   return S(std::sqrt(16 * static_cast<double>(eps<S>)) * sigma_max);
+}
+// min_singular_value works on J itself by one-sided Jacobi rotations, each backward
+// stable: every singular value comes out within a small multiple of eps sigma_max (1.3
+// eps measured over 20,000 random configurations); 16 eps sigma_max is the bound held.
+template <typename S>
+double sigma_tolerance(double sigma_max) {
+  return 16 * static_cast<double>(eps<S>) * sigma_max;
 }
 
 // Known singular configurations, derived from the DH table:
@@ -532,7 +538,7 @@ TEST_CASE_TEMPLATE("singularity measures: near zero at known singular configurat
     CAPTURE(smin);
     CAPTURE(m);
     CHECK(smin >= S(0));
-    CHECK(smin <= sigma_floor<S>(sv[0]));
+    CHECK(static_cast<double>(smin) <= sv[5] + sigma_tolerance<S>(sv[0]));
     // manipulability^2 = det(J J^T + E), |E| <= 16 eps sigma_max^2: at most
     // prod_i (sigma_i^2 + 16 eps sigma_max^2), the smallest factor being the floor^2.
     double bound = static_cast<double>(sigma_floor<S>(sv[0]));
@@ -560,9 +566,9 @@ TEST_CASE_TEMPLATE("singularity measures: against JacobiSVD at random configurat
     INFO("q = ", str(q), "  singular values = ", str(sv));
     const double smax = sv[0], sref = sv[5];
     const double smin = static_cast<double>(contour::min_singular_value(j));
-    // |sigma_computed^2 - sigma^2| <= 16 eps sigma_max^2 (see sigma_floor).
-    const double e_sigma = std::abs(smin * smin - sref * sref) / (smax * smax);
-    CHECK(e_sigma <= 16 * static_cast<double>(eps<S>));
+    // |sigma_computed - sigma| <= 16 eps sigma_max (see sigma_tolerance).
+    const double e_sigma = std::abs(smin - sref) / smax;
+    CHECK(e_sigma <= sigma_tolerance<S>(1.0));
     worst_sigma = std::max(worst_sigma, e_sigma / static_cast<double>(eps<S>));
     if (sref > 2 * static_cast<double>(sigma_floor<S>(smax))) {
       CHECK(smin > 0);
@@ -582,7 +588,7 @@ TEST_CASE_TEMPLATE("singularity measures: against JacobiSVD at random configurat
       ++positive;
     }
   }
-  MESSAGE("singularity measures (", precision_name<S>(), "): worst |smin^2 - sigma^2| / sigma_max^2 = ",
+  MESSAGE("singularity measures (", precision_name<S>(), "): worst |smin - sigma| / sigma_max = ",
           worst_sigma, " eps; worst manipulability error = ", worst_det, " of its tolerance; ", positive,
           " of ", n, " configurations regular");
   CHECK(positive > n * 9 / 10);
@@ -886,6 +892,6 @@ TEST_CASE_TEMPLATE("inverse_kinematics: non-finite input, invalid options, an ov
   Data<S> at_seed;
   REQUIRE(contour::forward_kinematics_jacobian(model, at_seed, q_true).ok());
   const Eigen::JacobiSVD<Jac<S>> svd(at_seed.jacobian);
-  CHECK(report.min_singular_value == doctest::Approx(svd.singularValues().minCoeff()).epsilon(1e-3));
+  CHECK(report.min_singular_value == doctest::Approx(static_cast<double>(svd.singularValues().minCoeff())).epsilon(1e-3));
 }
 

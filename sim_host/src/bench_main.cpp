@@ -6,7 +6,16 @@
 #include <contour/paper_cases.hpp>
 #include <contour/racer3.hpp>
 #include <contour/sim/bench.hpp>
-#include <contour/sim/experiment.hpp>
+#include <contour/dynamics.hpp>
+#include <contour/joint_reference.hpp>
+#include <contour/kinematics.hpp>
+#include <contour/learning.hpp>
+#include <contour/racer3_dynamics.hpp>
+#include <contour/servo.hpp>
+#include <contour/sim/drive_adapter.hpp>
+#include <contour/sim/plant.hpp>
+#include <contour/sim/racer3_plant.hpp>
+#include <contour/sim/racer3_setup.hpp>
 
 #include <cstdio>
 #include <filesystem>

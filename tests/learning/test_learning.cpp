@@ -111,8 +111,8 @@ TEST_CASE_TEMPLATE("C2 joint ILC converges geometrically at the rate (1 - L |Q|^
     CHECK(r.indexes.count == c->ref.metric_end() - c->ref.metric_begin());
     MESSAGE(precision<S>(), " pass ", pass, ": Newton eps_p rms ", static_cast<double>(r.indexes.eps_p_rms) * 1e3, " mm, max ",
             static_cast<double>(r.indexes.eps_p_max) * 1e3, " mm, orientation rms ", static_cast<double>(r.orientation_rms) * 1e3, " mrad");
-    CHECK(r.position_rms < previous_rms);
-    previous_rms = r.position_rms;
+    CHECK(static_cast<double>(r.position_rms) < previous_rms);
+    previous_rms = static_cast<double>(r.position_rms);
   }
 }
 

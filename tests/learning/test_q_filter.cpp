@@ -101,7 +101,7 @@ TEST_CASE_TEMPLATE("make_q_filter: the bilinear-with-prewarp coefficients of Q(s
   // Relative tolerance of each coefficient: a few roundings of tan and of n (float 1.2e-7,
   // double 2.2e-16), times the conditioning of a1 = 2(W^2 - 1)/n near -2 (none) and of
   // the small b0 (none: it is a product and a quotient).
-  const double tol = is_double<S> ? 1e-14 : 2e-6;
+  const W tol = is_double<S> ? 1e-14L : 2e-6L;
   for (const double rate : {500.0, 1000.0, 5000.0, 100.0}) {
     CAPTURE(rate);
     const Biquad<S> q = paper_q<S>(rate);
@@ -119,7 +119,7 @@ TEST_CASE_TEMPLATE("make_q_filter: the bilinear-with-prewarp coefficients of Q(s
     CHECK(std::abs(static_cast<W>(q.dc_delay_samples()) - tau) <= tol * 100 * tau);
     MESSAGE(rate, " Hz: b0 ", static_cast<double>(b0), " a1 ", static_cast<double>(a1), " a2 ", static_cast<double>(a2),
             "; one-way DC delay ", static_cast<double>(tau), " samples (continuous 2 zeta/wn = ",
-            static_cast<double>(2 * zeta / wn * rate), "), time constant ", static_cast<double>(q.time_constant_samples()),
+            static_cast<double>(2 * zeta / wn * static_cast<W>(rate)), "), time constant ", static_cast<double>(q.time_constant_samples()),
             " samples");
   }
   // Errors: invalid_argument with the index of the argument at fault.
@@ -441,7 +441,7 @@ TEST_CASE_TEMPLATE("Zero-phase Q: errors name the sample and write nothing", S, 
 // of Q(15 Hz, zeta 2, 1 kHz) need 119. With complex poles (zeta < 1, the paper's Q)
 // both have the radius sqrt(a2), the product of the roots.
 TEST_CASE_TEMPLATE("Q filter: the time constant is the slower pole's, for real and complex poles", S, float, double) {
-  const double tol = is_double<S> ? 1e-9 : 2e-4;
+  const W tol = is_double<S> ? 1e-9L : 2e-4L;
   for (const double zeta : {1.5, 2.0, 5.0}) {
     CAPTURE(zeta);
     const auto made = make_q_filter<S>(S(15), static_cast<S>(zeta), S(1000));

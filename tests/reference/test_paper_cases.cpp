@@ -64,7 +64,8 @@ long double chord_sum(long double a, long double b, long n) {
 }
 // The chord deficit is c h^2 + O(h^4): Richardson on n and 2n chords removes c h^2.
 double arc_length_by_chords(double a, double b, long n) {
-  return static_cast<double>((4 * chord_sum(a, b, 2 * n) - chord_sum(a, b, n)) / 3);
+  const long double la = static_cast<long double>(a), lb = static_cast<long double>(b);
+  return static_cast<double>((4 * chord_sum(la, lb, 2 * n) - chord_sum(la, lb, n)) / 3);
 }
 
 template <typename Case>
@@ -117,7 +118,7 @@ Vec3d rotation_vector(const Eigen::Matrix3d& r) {
 TEST_CASE_TEMPLATE("Case 1: perimeter and loop duration match a brute-force chord sum of eq. (29)", S, float, double) {
   const Case1Ellipse<S> c;
   // 1e6 chords: deficit = (h^2/24) int |r_u x r_uu|^2 / |r_u|^3 du ~ h^2 * 0.4 / 24 = 7e-13 m.
-  const double brute = static_cast<double>(chord_sum(0, 2 * pi, 1000000));
+  const double brute = static_cast<double>(chord_sum(0, 2 * static_cast<long double>(pi), 1000000));
   // double: the table is exact to roundoff; float: a few ulps of 0.4 m.
   const double tol = std::is_same_v<S, double> ? 2e-12 : 1e-7;
   MESSAGE("perimeter: brute force ", text(brute, 16), " m, table ", text(static_cast<double>(c.perimeter()), 16), " m");

@@ -3,7 +3,7 @@
 // (sim_host/include/contour/sim/plant.hpp, double, the Racer3 parameter set of
 // racer3_setup.hpp with its 1 kg payload and racer3::servo_config) on Case 2 (the
 // astroid, eq. 30) at a 1 kHz joint reference grid built by inverse kinematics as
-// experiment.hpp builds it; the learning faults go through the real TaskIlc (C4,
+// the experiment runner builds it (sim_host/src/experiment_impl.hpp); the learning faults go through the real TaskIlc (C4,
 // learning.hpp) fed with the log of a real pass.
 //
 // Every case states its expected safe outcome (the documented status code and index),
@@ -23,7 +23,17 @@
 //
 // Servo and plant in double only: the float servo runs the same code paths (tests/servo
 // covers its fault paths in both precisions); a double plant is the host's reference.
-#include <contour/sim/experiment.hpp>
+#include <contour/dynamics.hpp>
+#include <contour/joint_reference.hpp>
+#include <contour/kinematics.hpp>
+#include <contour/learning.hpp>
+#include <contour/paper_cases.hpp>
+#include <contour/racer3.hpp>
+#include <contour/racer3_dynamics.hpp>
+#include <contour/servo.hpp>
+#include <contour/sim/plant.hpp>
+#include <contour/sim/racer3_plant.hpp>
+#include <contour/sim/racer3_setup.hpp>
 
 #include <doctest/doctest.h>
 
@@ -81,7 +91,7 @@ void record(const std::string& fault, const std::string& expected, const std::st
 
 // --- The contour, built once ----------------------------------------------------------
 // The astroid at 1 kHz and its joint reference q_d by inverse kinematics warm-started
-// along the path (experiment.hpp, step 2), and the start state of every pass (step 4).
+// along the path, and the start state of every pass, as the experiment runner builds them.
 struct Contour {
   Reference ref;
   std::vector<Sample> q_d;

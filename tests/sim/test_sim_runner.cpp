@@ -11,6 +11,7 @@
 // - Learning does something: one C4 update lowers the error of the next pass.
 // - Reproducible: the same seed gives the same figures bit for bit; another seed
 //   differs (the noise and disturbance are seeded).
+#include <contour/paper_cases.hpp>
 #include <contour/sim/experiment.hpp>
 
 #include <doctest/doctest.h>

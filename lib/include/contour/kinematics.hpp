@@ -18,7 +18,6 @@
 #include "contour/types.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include <array>
 #include <cmath>
@@ -162,12 +161,52 @@ template <typename S, int Dof>
 
 // Smallest singular value of J (rows in m and rad, as J is): the distance to the
 // nearest singular Jacobian in the 2-norm, the singularity measure the IK reports.
+//
+// One-sided Jacobi (Hestenes 1958): plane rotations applied to the columns of A = J
+// make them mutually orthogonal, A V = U Sigma, and the singular values are then the
+// column norms. Each rotation zeroes the inner product gamma = a_p . a_q of one pair,
+// with alpha = |a_p|^2, beta = |a_q|^2, zeta = (beta - alpha) / (2 gamma),
+// t = sign(zeta) / (|zeta| + sqrt(1 + zeta^2)), c = 1 / sqrt(1 + t^2), s = c t
+// (Golub & Van Loan, Sec. 8.6.3). A pair counts as orthogonal when |gamma| <=
+// eps sqrt(alpha beta); the sweeps over all pairs converge quadratically (6 to 8 for a
+// 6 x 6 J). Working on J itself, not on J^T J, keeps the absolute error of each sigma
+// near eps sigma_max instead of sqrt(eps) sigma_max at a singular J, and needs no
+// dense eigensolver (small code on the target). A non-finite J gives NaN.
 template <typename S, int Dof>
 [[nodiscard]] inline S min_singular_value(const Jacobian<S, Dof>& j) {
   static_assert(Dof <= 6, "for redundant chains use the 6x6 J J^T instead");
-  const Eigen::Matrix<S, Dof, Dof> jtj = j.transpose() * j;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<S, Dof, Dof>> eig(jtj, Eigen::EigenvaluesOnly);
-  return std::sqrt(std::max(S(0), eig.eigenvalues()(0)));
+  constexpr S eps = std::numeric_limits<S>::epsilon();
+  if (!all_finite(j)) return std::numeric_limits<S>::quiet_NaN();
+  Jacobian<S, Dof> a = j;
+  for (int sweep = 0; sweep < 30; ++sweep) {
+    bool rotated = false;
+    for (int p = 0; p + 1 < Dof; ++p) {
+      for (int q = p + 1; q < Dof; ++q) {
+        const S alpha = a.col(p).squaredNorm();
+        const S beta = a.col(q).squaredNorm();
+        const S gamma = a.col(p).dot(a.col(q));
+        if (!(std::abs(gamma) > eps * std::sqrt(alpha * beta))) continue;
+        rotated = true;
+        const S zeta = (beta - alpha) / (S(2) * gamma);
+        // For |zeta| beyond 1 / eps, zeta^2 could overflow and t = 1 / (2 zeta) is exact.
+        const S t = std::abs(zeta) > S(1) / eps
+                        ? S(1) / (S(2) * zeta)
+                        : std::copysign(S(1), zeta) / (std::abs(zeta) + std::sqrt(S(1) + zeta * zeta));
+        const S c = S(1) / std::sqrt(S(1) + t * t);
+        const S s = c * t;
+        for (int r = 0; r < 6; ++r) {
+          const S ap = a(r, p);
+          const S aq = a(r, q);
+          a(r, p) = c * ap - s * aq;
+          a(r, q) = s * ap + c * aq;
+        }
+      }
+    }
+    if (!rotated) break;
+  }
+  S smallest = a.col(0).norm();
+  for (int i = 1; i < Dof; ++i) smallest = std::min(smallest, a.col(i).norm());
+  return smallest;
 }
 
 // The 6-vector pose error that takes `actual` to `target`: [p_t - p; log(R_t R^T)], in
