@@ -12,9 +12,15 @@ if(CONTOUR_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   # float-cast-overflow (a float-to-integer conversion out of the integer's range,
   # undefined behaviour) is asked for by name: g++'s -fsanitize=undefined leaves it out
   # (the preset host-asan builds with clang, whose set includes it).
+  # -fno-sanitize=object-size: UBSan's check of an access against the object size the
+  # compiler can prove; AddressSanitizer checks every access against the real bounds of
+  # its heap, stack or global object, which covers it, and in Eigen's inlined
+  # fixed-size code object-size alone doubles the suites' run time. Every other UBSan
+  # check stays on.
   # -fno-sanitize-recover=all: every report aborts its test.
   target_compile_options(contour_build_flags INTERFACE
-    -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    -fsanitize=address,undefined,float-cast-overflow -fno-sanitize=object-size -fno-sanitize-recover=all
+    -fno-omit-frame-pointer)
   target_link_options(contour_build_flags INTERFACE -fsanitize=address,undefined,float-cast-overflow)
 endif()
 if(CONTOUR_COVERAGE AND NOT CMAKE_CROSSCOMPILING)

@@ -1,1 +1,2 @@
-contour_add_test(test_contour_error test_contour_error.cpp)
+# The contouring error estimators (lib/include/contour/contour_error.hpp).
+contour_add_suite(test_contour_error TESTS test_contour_error test_contour_error.cpp)

@@ -18,6 +18,8 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -80,27 +82,55 @@ class BruteForce {
  public:
   explicit BruteForce(const Curve& c) : curve_(c), table_(table_size) {
     for (int m = 0; m < table_size; ++m) table_[m] = c.r(2 * pi * m / table_size);
+    for (int b = 0; b < block_count; ++b) {
+      V3 centre = V3::Zero();
+      for (int m = b * block_size; m < (b + 1) * block_size; ++m) centre += table_[m];
+      centre /= block_size;
+      double radius = 0;
+      for (int m = b * block_size; m < (b + 1) * block_size; ++m) radius = std::max(radius, (table_[m] - centre).norm());
+      blocks_[b] = Block{centre, radius};
+    }
   }
   // Every local minimum of the table is refined; the closest wins, and the next
   // closest is kept to tell an ambiguous point (two branches equally near) apart.
+  // Only the blocks of the table whose bounding sphere comes within `margin` of the
+  // nearest point's upper bound are scanned: a block beyond holds no table entry
+  // closer than best + margin, so neither the closest point nor a runner-up that could
+  // make it ambiguous (within 2 tolerances, far below the margin) lies there. The
+  // curve between table entries sags from their chords by ~1e-10 m, also far below it.
   Truth closest(const V3& p) const {
-    std::vector<double> d2(table_size);
-    for (int m = 0; m < table_size; ++m) d2[m] = (table_[m] - p).squaredNorm();
+    constexpr double margin = 1e-3;
+    double upper = 1e300;
+    std::array<double, block_count> lower{};
+    for (int b = 0; b < block_count; ++b) {
+      const double to_centre = (blocks_[b].centre - p).norm();
+      lower[b] = to_centre - blocks_[b].radius;
+      upper = std::min(upper, to_centre + blocks_[b].radius);
+    }
+    std::vector<double> d2(table_size, -1.0);  // -1: not computed
+    const auto distance2 = [&](int m) {
+      if (d2[m] < 0) d2[m] = (table_[m] - p).squaredNorm();
+      return d2[m];
+    };
     Truth best{0, V3::Zero(), 1e300};
     double best_d = 1e300;
-    for (int m = 0; m < table_size; ++m) {
-      const double prev = d2[(m + table_size - 1) % table_size], next = d2[(m + 1) % table_size];
-      if (!(d2[m] <= prev && d2[m] < next)) continue;
-      const double u = refine(p, m);
-      const V3 eps = curve_.r(u) - p;
-      const double d = eps.norm();
-      if (d < best_d) {
-        best.runner_up = best_d;
-        best_d = d;
-        best.u = u;
-        best.eps = eps;
-      } else {
-        best.runner_up = std::min(best.runner_up, d);
+    for (int b = 0; b < block_count; ++b) {
+      if (lower[b] > upper + margin) continue;
+      for (int m = b * block_size; m < (b + 1) * block_size; ++m) {
+        const double here = distance2(m);
+        const double prev = distance2((m + table_size - 1) % table_size), next = distance2((m + 1) % table_size);
+        if (!(here <= prev && here < next)) continue;
+        const double u = refine(p, m);
+        const V3 eps = curve_.r(u) - p;
+        const double d = eps.norm();
+        if (d < best_d) {
+          best.runner_up = best_d;
+          best_d = d;
+          best.u = u;
+          best.eps = eps;
+        } else {
+          best.runner_up = std::min(best.runner_up, d);
+        }
       }
     }
     return best;
@@ -124,9 +154,16 @@ class BruteForce {
     return 0.5 * (a + b);
   }
 
+  struct Block {
+    V3 centre;
+    double radius;
+  };
   static constexpr int table_size = 40000;
+  static constexpr int block_size = 100;
+  static constexpr int block_count = table_size / block_size;
   const Curve& curve_;
   std::vector<V3> table_;
+  std::array<Block, block_count> blocks_{};
 };
 
 // Within 3 mm of an extreme point: the ellipse ends (u = 0, pi) and the astroid cusps.
