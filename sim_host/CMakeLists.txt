@@ -26,3 +26,10 @@ target_link_libraries(contour_demo PRIVATE contour_experiment contour_build_flag
 
 add_executable(contour_sim src/sim_main.cpp)
 target_link_libraries(contour_sim PRIVATE contour_experiment contour_build_flags)
+
+add_executable(contour_analyze src/analyze_main.cpp)
+target_link_libraries(contour_analyze PRIVATE contour_sim_host contour_build_flags)
+# Dynamic-size Eigen trips GCC 12's -Wnull-dereference inside Eigen's packet loads.
+# (A source property: it comes after the warning flags on the command line.)
+set_property(SOURCE src/analyze_main.cpp APPEND PROPERTY COMPILE_OPTIONS
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-null-dereference> $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overread>)

@@ -21,6 +21,7 @@
 #include "contour/racer3.hpp"
 #include "contour/racer3_dynamics.hpp"
 #include "contour/servo.hpp"
+#include "contour/sim/closed_loop.hpp"
 #include "contour/sim/csv_reference.hpp"
 #include "contour/sim/drive_adapter.hpp"
 #include "contour/sim/experiment.hpp"
@@ -40,137 +41,8 @@
 
 namespace contour::sim::detail {
 
-inline std::string status_text(const Status& s) {
-  std::string out = s.message();
-  if (s.index() != Status::no_index) out += " (index " + std::to_string(s.index()) + ")";
-  return out;
-}
-
-// The task reference of a case at the grid rate; an error message on failure.
-template <typename S, std::int32_t N>
-std::string load_case(const std::string& name, double rate, SampledReference<S, N>& ref) {
-  Status s;
-  if (name == "ellipse") {
-    s = paper::sample_reference(paper::Case1Ellipse<double>{}, S(rate), ref);
-  } else if (name == "astroid") {
-    s = paper::sample_reference(paper::Case2Astroid<double>{}, S(rate), ref);
-  } else {
-    const CsvReferenceReport r = load_csv_reference(name, ref);
-    if (!r.ok()) return name + ": " + r.message;
-    const double ticks = double(ref.dt()) * tick_rate_hz;
-    if (std::abs(ticks - std::round(ticks)) > 1e-3 || std::round(ticks) < 1) {
-      return name + ": sample spacing " + std::to_string(double(ref.dt())) +
-             " s is not a whole number of 0.2 ms servo ticks";
-    }
-    return "";
-  }
-  if (!s.ok()) return "case " + name + ": " + status_text(s);
-  return "";
-}
-
 inline constexpr int dof = racer3::dof;
 inline constexpr std::int32_t capacity = host_grid_capacity;
-
-// The closed loop of one experiment: the plant (scalar P) behind the HAL, the servo
-// (scalar S, C1: PID + gravity compensation) and the joint reference it tracks. One
-// parameter set for everything (racer3_setup.hpp); only the noise and disturbance
-// scales of the options change the plant.
-template <typename S, typename P, LogFormat Format>
-class ClosedLoop {
- public:
-  using Sample = LearningSample<S>;
-  using ServoType = Servo<S, dof, capacity, RigidBodyGravity<S, dof>, Format>;
-  using Reference = JointReference<S, dof, capacity>;
-
-  explicit ClosedLoop(const ExperimentOptions& opt)
-      : parameters_(plant_parameters(opt)),
-        plant_(parameters_, opt.seed),
-        drives_(plant_.drives()),
-        gravity_(contour::racer3::rigid_body_model<S>(racer3::payload_kg<S>())),
-        servo_(std::make_unique<ServoType>(gravity_)),
-        reference_(std::make_unique<Reference>()) {}
-
-  // The servo configured for the grid, the joint reference q_d, and the start state of
-  // every pass: at rest, the motors (what the encoders see) at q_d[0] and the links
-  // sagging under gravity by the transmission deflection G/K, as the servo would hold
-  // them.
-  std::string setup(const ExperimentOptions& opt, Span<const Sample> q_d, std::int32_t ticks_per_sample) {
-    const S bandwidth = opt.pid_bandwidth_hz > 0 ? S(opt.pid_bandwidth_hz) : racer3::pid_bandwidth_hz<S>();
-    if (const Status s = servo_->configure(racer3::servo_config<S>(bandwidth, ticks_per_sample)); !s.ok()) {
-      return "servo configuration: " + status_text(s);
-    }
-    if (const Status s = reference_->reset(ticks_per_sample, S(1) / S(tick_rate_hz)); !s.ok()) {
-      return "joint reference: " + status_text(s);
-    }
-    for (std::int32_t k = 0; k < q_d.size(); ++k) {
-      if (const Status s = reference_->push_back(q_d[k]); !s.ok()) return "joint reference: " + status_text(s);
-    }
-    start_.theta_m = q_d[0].template cast<P>();
-    start_.q = start_.theta_m;
-    DynamicsData<P, dof> dyn;
-    for (int it = 0; it < 3; ++it) {
-      JointVector<P, dof> g;
-      if (const Status s = gravity_torque(parameters_.arm, dyn, start_.q, g); !s.ok()) {
-        return "gravity at the start: " + status_text(s);
-      }
-      start_.q = start_.theta_m - g.cwiseQuotient(parameters_.drive.stiffness);
-    }
-    return "";
-  }
-
-  // The joint reference of the next pass, S^{j+1}.
-  std::string set_reference(Span<const Sample> next) {
-    for (std::int32_t k = 0; k < next.size(); ++k) {
-      if (const Status s = reference_->set(k, next[k]); !s.ok()) return "joint reference update: " + status_text(s);
-    }
-    return "";
-  }
-
-  // One pass from rest through the joint reference; `record` sees every tick's data.
-  // Afterwards servo().log() holds the measured joints at the grid samples.
-  template <typename Record>
-  std::string run_pass(int pass, Record&& record) {
-    if (const Status s = plant_.reset(start_); !s.ok()) return "plant reset: " + status_text(s);
-    if (const Status s = servo_->start_pass(*reference_, drives_); !s.ok()) {
-      return "pass " + std::to_string(pass) + ": start: " + status_text(s);
-    }
-    const std::int32_t ticks = reference_->pass_ticks();
-    Status fault;
-    for (std::int32_t t = 0; t < ticks; ++t) {
-      fault = servo_->tick(plant_.encoders(), drives_, record);
-      if (!fault.ok()) break;
-      if (const Status s = plant_.advance(); !s.ok()) return "plant: " + status_text(s);
-    }
-    servo_->stop(drives_);
-    if (!fault.ok() || servo_->log_size() != reference_->size()) {
-      const auto& rep = servo_->report();
-      std::string err;
-      for (int i = 0; i < dof; ++i) err += " " + std::to_string(double(rep.max_following_error[i]));
-      return "pass " + std::to_string(pass) + ": servo fault at tick " + std::to_string(rep.ticks_run) + " of " +
-             std::to_string(ticks) + ": " + status_text(fault) + "; largest following errors (rad):" + err;
-    }
-    return "";
-  }
-
-  [[nodiscard]] ServoType& servo() { return *servo_; }
-  [[nodiscard]] const Reference& reference() const { return *reference_; }
-
- private:
-  static PlantParameters<P, dof> plant_parameters(const ExperimentOptions& opt) {
-    PlantParameters<P, dof> p = racer3::plant_parameters<P>(racer3::payload_kg<P>());
-    p.disturbance_rms *= static_cast<P>(opt.disturbance_scale);
-    p.encoder_noise_counts *= static_cast<P>(opt.noise_scale);
-    return p;
-  }
-
-  PlantParameters<P, dof> parameters_;
-  LumpedPlant<P, dof> plant_;
-  DriveAdapter<S, P> drives_;
-  RigidBodyGravity<S, dof> gravity_;
-  std::unique_ptr<ServoType> servo_;
-  std::unique_ptr<Reference> reference_;
-  typename LumpedPlant<P, dof>::State start_;
-};
 
 // One experiment (the header's comment), step by step.
 template <typename S, typename P, LogFormat Format>
@@ -210,6 +82,7 @@ class Experiment {
       return "grid rate " + std::to_string(opt_.grid_rate_hz) + " Hz does not divide the 5 kHz tick";
     }
     n_ = ref_->size();
+    learning_ = learning_options<S>(opt_.learning, 1.0 / double(ref_->dt()));
     result_.samples = n_;
     result_.scored_samples = ref_->metric_end() - ref_->metric_begin();
     q_d_.resize(static_cast<std::size_t>(n_));
@@ -320,7 +193,8 @@ class Experiment {
     const Span<const Sample> q_d(q_d_.data(), n_);
     const Span<Sample> work(work_.data(), n_);
     PerformanceIndexes<S> indexes;
-    if (last || opt_.controller == Controller::pid) {
+    const bool frozen = opt_.learning_passes >= 0 && pass >= opt_.learning_passes;
+    if (last || frozen || opt_.controller == Controller::pid) {
       Result<PerformanceIndexes<S>> scored = Status(StatusCode::invalid_argument);
       if constexpr (compact) {
         scored = score_pass(model_, data_, *ref_, codes_, loop_.reference().samples(), learning_.cee, visit);
@@ -398,6 +272,7 @@ class Experiment {
     h.seed = opt_.seed;
     h.grid_rate_hz = 1.0 / double(ref_->dt());
     h.tick_rate_hz = tick_rate_hz;
+    h.learning = opt_.controller == Controller::pid ? "none" : describe(opt_.learning);
     if (!write_summary_json(opt_.out_dir + "/summary.json", h, result_.passes) ||
         !write_trace_csv(opt_.out_dir + "/trace.csv", trace_)) {
       return "cannot write into " + opt_.out_dir;
@@ -444,7 +319,7 @@ class Experiment {
   Loop loop_;
   std::unique_ptr<JointIlc<S, capacity>> joint_ilc_ = std::make_unique<JointIlc<S, capacity>>();
   std::unique_ptr<TaskIlc<S, capacity>> task_ilc_ = std::make_unique<TaskIlc<S, capacity>>();
-  const LearningOptions<S> learning_{};
+  LearningOptions<S> learning_;  // set by load(), on the reference's grid
   std::vector<Sample> work_;
   CompactPassLog<S, dof> codes_;
   std::vector<TraceRow> trace_, first_trace_;

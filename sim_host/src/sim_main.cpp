@@ -8,6 +8,9 @@
 //   --evaluate-ticks: also score every pass at each 5 kHz tick in double (tick_* in summary.json)
 //   --log compact: the firmware's storage, the servo's 16-bit log and the learning update
 //   from it (lib/include/contour/compact_log.hpp); needs --precision float
+//   the learning law of C2-C4 (default: the project's design; --learning paper, Section IV-B):
+//   [--learning paper|default] [--gain L] [--q-cutoff HZ] [--q-zeta Z] [--form increment|accumulated]
+//   [--lead SECONDS] [--normal-projection on|off] [--learning-window SECONDS] [--learning-passes N]
 //   studies (not the parameter set): [--pid-bandwidth HZ] [--disturbance-scale F] [--noise-scale F]
 // Exit status: 0 done, 1 the experiment could not run (message on stderr), 2 usage.
 #include <contour/sim/experiment.hpp>
@@ -88,6 +91,10 @@ int main(int argc, char** argv) {
       const double x = std::strtod(v.c_str(), &end);
       if (end == nullptr || *end != '\0' || !(x >= 0) || x > 100) return usage("a scale is a number 0..100");
       (a == "--noise-scale" ? opt.noise_scale : opt.disturbance_scale) = x;
+    } else if (a == "--learning-passes") {
+      long long n = 0;
+      if (!value(v) || !parse_int(v, 0, 1000, n)) return usage("--learning-passes needs a whole number 0..1000");
+      opt.learning_passes = static_cast<int>(n);
     } else if (a == "--evaluate-ticks") {
       opt.evaluate_ticks = true;
     } else if (a == "--log") {
@@ -100,6 +107,10 @@ int main(int argc, char** argv) {
     } else if (a == "--help" || a == "-h") {
       usage("help");
       return 0;
+    } else if (std::string why; a.rfind("--", 0) == 0 && i + 1 < argc &&
+               contour::sim::parse_learning_flag(a, argv[i + 1], opt.learning, why) != 0) {
+      if (!why.empty()) return usage(why.c_str());
+      ++i;
     } else {
       return usage(("unknown argument '" + a + "'").c_str());
     }

@@ -14,6 +14,7 @@
 // relative to its first sample and r - p is taken once per segment, so the estimate
 // keeps ~1e-7 m).
 #include <contour/contour_error.hpp>
+#include <contour/paper_cases.hpp>
 #include <support/random.hpp>
 
 #include <doctest/doctest.h>
@@ -107,20 +108,16 @@ class BruteForce {
       lower[b] = to_centre - blocks_[b].radius;
       upper = std::min(upper, to_centre + blocks_[b].radius);
     }
-    std::vector<double> d2(table_size, -1.0);  // -1: not computed
-    const auto distance2 = [&](int m) {
-      if (d2[m] < 0) d2[m] = (table_[m] - p).squaredNorm();
-      return d2[m];
-    };
     Truth best{0, V3::Zero(), 1e300};
     double best_d = 1e300;
+    std::array<double, block_size + 2> d2{};  // the block's entries and one neighbour each side
     for (int b = 0; b < block_count; ++b) {
       if (lower[b] > upper + margin) continue;
-      for (int m = b * block_size; m < (b + 1) * block_size; ++m) {
-        const double here = distance2(m);
-        const double prev = distance2((m + table_size - 1) % table_size), next = distance2((m + 1) % table_size);
-        if (!(here <= prev && here < next)) continue;
-        const double u = refine(p, m);
+      const int first = b * block_size - 1;
+      for (int i = 0; i < block_size + 2; ++i) d2[i] = (table_[(first + i + table_size) % table_size] - p).squaredNorm();
+      for (int i = 1; i <= block_size; ++i) {
+        if (!(d2[i] <= d2[i - 1] && d2[i] < d2[i + 1])) continue;
+        const double u = refine(p, first + i);
         const V3 eps = curve_.r(u) - p;
         const double d = eps.norm();
         if (d < best_d) {
@@ -476,4 +473,27 @@ TEST_CASE_TEMPLATE("performance indexes of no samples are zero", S, double, floa
   CHECK(p.dphi_rms == S(0));
   CHECK(p.dtheta_rms == S(0));
   CHECK(p.dpsi_rms == S(0));
+}
+
+TEST_CASE("a closest point exactly on a cusp knot is found") {
+  // Case 2 at 1 kHz has its cusps on the knots k = 0, 500, 1000, 1500, 2000, where
+  // r_p' = 0, so J_c' is 0 at the knot from both segments: rounded, it can be -0 at the
+  // end of one segment and +0 at the start of the next, and neither segment then sees a
+  // sign change inside it. The point below, 3.9 um from the cusp of k = 1000, is one
+  // where that happens (found by a seeded search of 3e5 points within 1e-4 m of the
+  // cusps: the scan without the knot check returned the window's start, 0.1 m away).
+  // Ground truth: the analytic curve searched densely around u = pi.
+  static SampledReference<double, 4001> ref;
+  REQUIRE(paper::sample_reference(paper::Case2Astroid<double>{}, 1000.0, ref).ok());
+  const V3 p = astroid(pi) + V3(-9.9414959087162913e-07, 6.3669975085626288e-07, 3.7289818232699723e-06);
+  double truth = 1e9;
+  for (int i = -100000; i <= 100000; ++i) truth = std::min(truth, (astroid(pi + 1e-7 * i) - p).norm());
+  CHECK(truth == doctest::Approx(3.9114e-6).epsilon(1e-4));
+  for (int k = 995; k <= 1005; ++k) {
+    CAPTURE(k);
+    ContourError<double> e;
+    REQUIRE(newton_contour_error<double>(ref, k, p, Mat3<double>::Identity(), NewtonCeeOptions<double>{}, e).ok());
+    CHECK(std::abs(e.position.norm() - truth) <= position_tolerance<double>());
+    CHECK(std::abs(ref.time(e.t_star) - 1.0) < 1e-4);
+  }
 }

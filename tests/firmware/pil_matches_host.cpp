@@ -2,7 +2,8 @@
 // (Case 2), and two on the ellipse (Case 1), run by the `pil` image in QEMU
 // (port/pil/run_pil.sh) and by the host contour_sim in float with the plant in float
 // too and the image's compact log (--precision float --plant-precision float --log
-// compact, at the image's grid rate). Every index of every pass must agree within 1 %
+// compact, at the image's grid rate, and the paper's learning law, --learning paper, which
+// the image runs). Every index of every pass must agree within 1 %
 // (relative).
 //
 //   pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>
@@ -102,7 +103,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   if (!read_summary(dir + "/pil/summary.json", target, target_rate)) return false;
   const long rate = std::lround(target_rate);
   if (run(quoted(sim) + " --case " + c.name + " --controller newton-ilc --iterations " + it +
-          " --seed 1 --precision float --plant-precision float --log compact --grid-rate " + std::to_string(rate) +
+          " --seed 1 --precision float --plant-precision float --log compact --learning paper --grid-rate " + std::to_string(rate) +
           " --no-plots --quiet --out " + quoted(dir + "/host")) != 0) {
     std::cerr << "FAIL: the host run failed\n";
     return false;

@@ -491,6 +491,7 @@ TEST_CASE_TEMPLATE("noise and disturbance: seeded, replayable, of the documented
   // correlation within 0.005. Same seed, same disturbance; another seed, another; a
   // reset does not rewind it (a new pass meets new disturbance).
   {
+    const V6<S> g0 = gravity(p, q0);
     const auto disturbance_run = [&](std::uint64_t seed, int n, bool reset_midway) {
       Plant<S> plant(p, seed);
       REQUIRE(plant.reset_at_rest(q0).ok());
@@ -501,7 +502,7 @@ TEST_CASE_TEMPLATE("noise and disturbance: seeded, replayable, of the documented
           REQUIRE(plant.reset_at_rest(q0).ok());
           REQUIRE(plant.drives().enable().ok());
         }
-        plant.drives().command(gravity(p, q0));
+        plant.drives().command(g0);
         REQUIRE(plant.advance().ok());
         d.push_back(double(plant.disturbance()[0]));
         d.push_back(double(plant.disturbance()[5]));
@@ -522,11 +523,10 @@ TEST_CASE_TEMPLATE("noise and disturbance: seeded, replayable, of the documented
     const int n = 100000;
     double s2 = 0, s11 = 0, prev = double(plant.disturbance()[0]);
     for (int k = 0; k < n; ++k) {
-      plant.drives().command(gravity(p, q0));
       // Keep the arm near q0 with a stiff PD on the link state (only the disturbance
       // matters here; the arm is free to move).
       const V6<S> err = q0 - plant.state().q;
-      plant.drives().command(gravity(p, q0) + S(2000) * err - S(40) * plant.state().qd);
+      plant.drives().command(g0 + S(2000) * err - S(40) * plant.state().qd);
       REQUIRE(plant.advance().ok());
       const double d = double(plant.disturbance()[0]);
       s2 += d * d;

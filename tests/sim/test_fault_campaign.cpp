@@ -115,7 +115,7 @@ const Contour& contour_case() {
     out->start.q = out->start.theta_m;
     contour::DynamicsData<S, kDof> dyn;
     for (int it = 0; it < 3; ++it) {
-      Vector g;
+      Vector g = Vector::Zero();
       REQUIRE(contour::gravity_torque(out->plant_parameters.arm, dyn, out->start.q, g).ok());
       out->start.q = out->start.theta_m - g.cwiseQuotient(out->plant_parameters.drive.stiffness);
     }

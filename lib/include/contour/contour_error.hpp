@@ -251,7 +251,13 @@ template <typename S>
     consider(GridPoint<S>{lo_k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
   };
   // Segment by segment, each pruned by the sphere of its Bezier hull, with sign
-  // changes of J_c' on a sub-grid refined in their bracket.
+  // changes of J_c' on a sub-grid refined in their bracket. A minimum exactly on a knot
+  // where r_p' = 0 (a cusp) has J_c' = 0 there, which roundoff in the two segments'
+  // polynomials can make -0 at the end of one and +0 at the start of the next: the
+  // sign change across the knot is checked too (end_slope, the previous segment's J_c'
+  // at tau = 1, when that segment was scanned just before).
+  std::int32_t end_segment = -2;
+  S end_slope = S(0);
   const auto scan_segments = [&](std::int32_t first, std::int32_t last) {
     for (std::int32_t k = first; k <= last; ++k) {
       const BoundingSphere<S> sb = ref.segment_bound(k);
@@ -266,6 +272,10 @@ template <typename S>
       detail::DistanceDerivatives<S> f_prev = detail::distance_derivatives(hk, ok, S(0));
       // A minimum at the window's (or the reference's) first point.
       if (k == k_lo && f_prev.j1 >= S(0)) consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
+      // A minimum on the knot between this segment and the one before.
+      if (end_segment == k - 1 && end_slope <= S(0) && f_prev.j1 >= S(0)) {
+        consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
+      }
       for (int i = 1; i <= sub; ++i) {
         const S tau = S(i) / S(sub);
         const detail::DistanceDerivatives<S> f = detail::distance_derivatives(hk, ok, tau);
@@ -280,6 +290,8 @@ template <typename S>
       }
       // A minimum at the window's (or the reference's) last point.
       if (k == k_hi && f_prev.j1 <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * f_prev.j0);
+      end_segment = k;
+      end_slope = f_prev.j1;
     }
   };
   // Two levels: super-blocks of 256 segments, then blocks of 16, each clipped to the window.
@@ -306,6 +318,13 @@ template <typename S>
     }
   }
 
+  // Every minimum of the window is bracketed above (interior sign changes of J_c', the
+  // knots between scanned segments, the window's ends), so this only guards the
+  // contract: the result is never a point that was not examined.
+  if (!(best_distance2 < huge)) {
+    const HermiteSegment<S> hs = ref.segment(start.segment);
+    consider(start, S(2) * detail::distance_derivatives(hs, Vec3<S>((hs.anchor - p) + hs.start), start.tau).j0);
+  }
   const bool at_lo = best.segment == k_lo && best.tau <= S(0);
   const bool at_hi = best.segment == k_hi && best.tau >= S(1);
   if (at_lo || at_hi) {

@@ -114,6 +114,22 @@ enum class TaskErrorEstimate : std::uint8_t {
   newton,  // C4: Newton contour error, synchronized orientation error
 };
 
+// How the filtered error enters the joint reference.
+enum class LearningForm : std::uint8_t {
+  // The paper's eq. (23): the increment is filtered, S^{j+1} = S^j + Q L e^j (task space:
+  // X_c^{j+1} = X_c^j + Q L eps^j). In lifted form e^{j+1} = (I - T Q L) e^j: wherever Q
+  // is near 0 the iteration matrix has eigenvalues near 1, so what Q lets through in
+  // small part (encoder noise, the IK's residue) accumulates over the passes and is
+  // never forgotten.
+  increment,
+  // The whole correction u = S - q_d (task space: u = X_c - X_d, rotations as
+  // so3_log(R_c R_d^T)) is filtered with the new error: u^{j+1} = Q (u^j + L e^j). The
+  // lifted iteration matrix is Q (I - L T), a contraction wherever
+  // |Q (1 - L T)| < 1, which Q's roll-off guarantees at high frequency; the price is a
+  // residual error (1 - Q) / (1 - Q + Q L T) of the pass-0 error where Q < 1.
+  accumulated,
+};
+
 template <typename S>
 struct LearningOptions {
   S gain = S(1);  // L of eq. (14); the paper's L = 1
@@ -121,6 +137,27 @@ struct LearningOptions {
   bool apply_q = true;  // false: e = L eps (for tests)
   S q_cutoff_hz = paper_q_cutoff_hz<S>;
   S q_zeta = paper_q_zeta<S>;
+  // Q's edges (q_filter.hpp): the odd reflection passes ramps; zeros make the lifted Q
+  // a contraction, which the accumulated form's convergence rests on.
+  QEdge q_edge = QEdge::reflect;
+  LearningForm form = LearningForm::increment;  // the paper's
+  // Phase lead, grid samples: the correction of sample k is learned from the error
+  // measured at sample k + lead (the last samples take the last error). A closed loop
+  // lags its reference by its group delay; a P-type law learns with the wrong phase
+  // above the frequency where that lag passes 90 degrees, and the lead moves that
+  // frequency up. 0: the paper's P-type law.
+  std::int32_t lead = 0;
+  // Task-space learning (TaskIlc) only: remove from each filtered correction its
+  // component along the reference's own motion at that sample, the time-shift direction
+  // [r_p'; omega_o] of eq. (5)'s linearization (which no contouring error can observe):
+  //     delta_t = r_p' . e_p / |r_p'|^2,   e -= [r_p'; omega_o] delta_t.
+  // Without it the part of Q's smoothing that turns normal corrections into tangential
+  // ones near a tight bend is never corrected and drifts over the passes. Where the path
+  // stands still (|r_p'| dt below the reference's own precision) nothing is removed.
+  bool normal_projection = false;
+  // C4 only: the half-width (s) of the closest-point search the learning error uses;
+  // 0: the score's own (cee.window). The score is always the closest point of cee.
+  S learning_window = S(0);
   // Filter pad, samples; 0 = three time constants of Q's poles (suggested_pad), capped
   // at the class's PadCapacity.
   std::int32_t pad = 0;
@@ -175,7 +212,9 @@ template <typename S>
                   std::isfinite(o.position_floor) && o.position_floor >= S(0) &&
                   std::isfinite(o.orientation_floor) && o.orientation_floor >= S(0) &&
                   std::isfinite(o.joint_limit_margin) && o.joint_limit_margin >= S(0) &&
-                  o.max_joint_step > S(0) && o.pad >= 0;
+                  o.max_joint_step > S(0) && o.pad >= 0 && o.lead >= 0 && o.learning_window >= S(0) &&
+                  (o.form == LearningForm::increment || o.form == LearningForm::accumulated) &&
+                  (o.q_edge == QEdge::reflect || o.q_edge == QEdge::zero);
   return ok ? Status::success() : Status(StatusCode::invalid_argument);
 }
 
@@ -284,17 +323,21 @@ class CompactWork {
 };
 
 // Pass 1 of every update: forward kinematics of each logged sample, the score (Newton
-// CEE, metric range) and, when `write`, the learning error put into the work buffer's
-// slot k (which held the log: joints(k) is read before the slot is written). The first
-// sample whose error cannot be stored is `unstored` (-1: none); the score goes on to
-// the end. q_d is read for LearnFrom::joint.
+// CEE, metric range) and, when `write`, the learning error times `gain` put into the
+// work buffer: the error of sample k into slot k - lead (the phase lead; the last `lead`
+// slots take the last sample's error). Slot k still holds the log when sample k is
+// read, since the writes so far went to slots up to k - lead. The first slot whose
+// error cannot be stored is `unstored` (-1: none); the score goes on to the end. q_d is
+// read for LearnFrom::joint.
 template <typename S, typename Work, typename Visitor>
 [[nodiscard]] inline Status measure_pass(const SerialChain<S, learning_dof>& model, ChainData<S, learning_dof>& data,
                                          const ReferenceView<S>& ref, const Work& work, bool write,
                                          const LearningSample<S>* q_d, LearnFrom from, const NewtonCeeOptions<S>& cee,
-                                         IndexAccumulator<S>& acc, Visitor& visit, std::int32_t& unstored) {
+                                         S gain, std::int32_t lead, S learning_window, IndexAccumulator<S>& acc,
+                                         Visitor& visit, std::int32_t& unstored) {
   unstored = -1;
   const std::int32_t n = ref.size();
+  LearningSample<S> e = LearningSample<S>::Zero();
   for (std::int32_t k = 0; k < n; ++k) {
     const JointVector<S, learning_dof> q = work.joints(k);
     const Status fk = forward_kinematics(model, data, q);
@@ -306,7 +349,6 @@ template <typename S, typename Work, typename Visitor>
     if (k >= ref.metric_begin() && k < ref.metric_end()) acc.add(score);
     visit(k, tcp, score);
     if (!write) continue;
-    LearningSample<S> e;
     if (from == LearnFrom::joint) {
       e = q_d[k] - q;
     } else {
@@ -316,13 +358,59 @@ template <typename S, typename Work, typename Visitor>
         s = line_contour_error(ref, k, tcp.position, tcp.rotation, line);
         if (!s.ok()) return Status(s.code(), k);
         est = &line;
+      } else if (learning_window > S(0)) {
+        NewtonCeeOptions<S> local = cee;
+        local.window = learning_window;
+        s = newton_contour_error(ref, k, tcp.position, tcp.rotation, local, line);
+        if (!s.ok()) return Status(s.code(), k);
+        est = &line;
       }
       e.template head<3>() = est->position;
       e.template tail<3>() = so3_log(est->rotation);
     }
-    if (!work.put_error(k, e) && unstored < 0) unstored = k;
+    e *= gain;
+    const std::int32_t slot = k - lead;
+    if (slot >= 0 && !work.put_error(slot, e) && unstored < 0) unstored = slot;
+  }
+  if (write) {
+    for (std::int32_t slot = std::max<std::int32_t>(0, n - lead); slot < n; ++slot) {
+      if (!work.put_error(slot, e) && unstored < 0) unstored = slot;
+    }
   }
   return Status::success();
+}
+
+// The reference's angular velocity at sample k, base frame, rad/s: the slerp segments
+// (eq. 11) on either side, averaged (one-sided at the ends).
+template <typename S>
+[[nodiscard]] inline Vec3<S> reference_angular_velocity(const ReferenceView<S>& ref, std::int32_t k) {
+  const std::int32_t n = ref.size();
+  const auto segment = [&](std::int32_t i) -> Vec3<S> {
+    return quaternion_log<S>(ref.sample_orientation(i + 1) * ref.sample_orientation(i).conjugate()) / ref.dt();
+  };
+  if (n < 2) return Vec3<S>::Zero();
+  if (k <= 0) return segment(0);
+  if (k >= n - 1) return segment(n - 2);
+  return S(0.5) * (segment(k - 1) + segment(k));
+}
+
+// LearningOptions::normal_projection: the correction w of sample k less its component
+// along the reference's time-shift direction [r_p'; omega_o],
+//     delta_t = r_p' . w_p / (|r_p'|^2 + |r_p''| |w_p|),   w -= [r_p'; omega_o] delta_t.
+// The denominator is eq. (10)'s J_c'' for a point |w_p| off the path on the side r_p''
+// bends to: far from a stop it is |r_p'|^2 and the position part is the orthogonal
+// projection onto the normal plane; where the path stops (a cusp, whose closest point
+// sees the error along the approach direction too) delta_t goes to 0 and nothing is
+// removed.
+template <typename S>
+inline void remove_time_shift(const ReferenceView<S>& ref, std::int32_t k, LearningSample<S>& w) {
+  const PathPoint<S> r = ref.evaluate(ref.at_sample(k));
+  const Vec3<S> wp = w.template head<3>();
+  const S denominator = r.velocity.squaredNorm() + r.acceleration.norm() * wp.norm();
+  if (!(denominator > S(0))) return;
+  const S delta_t = r.velocity.dot(wp) / denominator;
+  w.template head<3>() -= r.velocity * delta_t;
+  w.template tail<3>() -= reference_angular_velocity(ref, k) * delta_t;
 }
 
 template <typename S>
@@ -395,20 +483,18 @@ class IlcBase {
   IlcBase(const IlcBase&) = delete;
   IlcBase& operator=(const IlcBase&) = delete;
 
-  // Checks, pass 1 and the divergence guard, then Q on the work buffer (L is applied
-  // where the candidate is formed).
+  // Checks, pass 1 (the score, and L times the error into the work buffer, shifted by
+  // the lead) and the divergence guard; `q` is the options' filter.
   template <typename Work, typename Visitor>
-  void measure_and_filter(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work,
-                          const Sample* q_d, LearnFrom from, const LearningOptions<S>& o, Visitor& visit,
-                          LearningReport<S>& r) {
+  void measure(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work, const Sample* q_d,
+               LearnFrom from, const LearningOptions<S>& o, Visitor& visit, LearningReport<S>& r, Biquad<S>& q) {
     r.status = check_learning_options(o);
     if (!r.status.ok()) return;
     const std::int32_t n = size_;
-    if (n < 2 || !ref.finalized() || ref.size() != n || work.size() != n) {
+    if (n < 2 || !ref.finalized() || ref.size() != n || work.size() != n || o.lead >= n) {
       r.status = Status(StatusCode::invalid_argument, n);
       return;
     }
-    Biquad<S> q;
     if (o.apply_q) {
       const Result<Biquad<S>> made = make_q_filter<S>(o.q_cutoff_hz, o.q_zeta, S(1) / ref.dt());
       if (!made.ok()) {
@@ -431,7 +517,8 @@ class IlcBase {
 
     IndexAccumulator<S> acc;
     std::int32_t unstored = -1;
-    r.status = measure_pass(model, data_, ref, work, true, q_d, from, o.cee, acc, visit, unstored);
+    r.status = measure_pass(model, data_, ref, work, true, q_d, from, o.cee, o.gain, o.lead, o.learning_window, acc,
+                            visit, unstored);
     if (!r.status.ok()) return;
     r.indexes = acc.result();
     r.position_rms = r.indexes.eps_p_rms;
@@ -449,14 +536,25 @@ class IlcBase {
       r.status = Status(StatusCode::learning_diverged);
       return;
     }
-    if (unstored >= 0) {
-      r.status = Status(StatusCode::out_of_range, unstored);
-      return;
+    if (unstored >= 0) r.status = Status(StatusCode::out_of_range, unstored);
+  }
+
+  // LearningForm::accumulated: slot k += u^j[k], the correction the pass tracked
+  // (correction(k) of the derived class). out_of_range (index = k) where it does not fit.
+  template <typename Work, typename Correction>
+  [[nodiscard]] static Status add_correction(Work& work, std::int32_t n, Correction&& correction) {
+    for (std::int32_t k = 0; k < n; ++k) {
+      const Result<Sample> u = correction(k);
+      if (!u.ok()) return Status(u.status().code(), k);
+      if (!work.set(k, Sample(work.get(k) + u.value()))) return Status(StatusCode::out_of_range, k);
     }
-    if (o.apply_q) {
-      r.status = zero_phase_filter_store<S, learning_dof>(q, work, scratch_.span(r.pad));
-      if (!r.status.ok()) return;
-    }
+    return Status::success();
+  }
+
+  // Q on the work buffer, zero phase.
+  template <typename Work>
+  void filter(const Biquad<S>& q, const LearningOptions<S>& o, Work& work, LearningReport<S>& r) {
+    if (o.apply_q) r.status = zero_phase_filter_store<S, learning_dof>(q, work, scratch_.span(r.pad), o.q_edge);
   }
 
   std::array<Sample, static_cast<std::size_t>(Capacity)> reference_{};
@@ -513,7 +611,7 @@ template <typename S, typename Work, typename Visitor>
   IndexAccumulator<S> acc;
   std::int32_t unstored = -1;
   CONTOUR_TRY(measure_pass(model, data, ref, work, false, static_cast<const LearningSample<S>*>(nullptr),
-                           LearnFrom::newton, cee, acc, visit, unstored));
+                           LearnFrom::newton, cee, S(1), 0, S(0), acc, visit, unstored));
   return acc.result();
 }
 }  // namespace detail
@@ -601,13 +699,25 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
       r.status = Status(StatusCode::invalid_argument);
       return r;
     }
-    this->measure_and_filter(model, ref, work, q_d.data(), detail::LearnFrom::joint, options, visit, r);
+    Biquad<S> q;
+    this->measure(model, ref, work, q_d.data(), detail::LearnFrom::joint, options, visit, r, q);
     if (!r.status.ok()) return r;
-    // Candidate S^{j+1} over the filtered error, sample by sample; then commit.
+    const bool accumulated = options.form == LearningForm::accumulated;
+    if (accumulated) {
+      // u^j = S^j - q_d.
+      r.status = Base::add_correction(work, this->size_, [&](std::int32_t k) -> Result<Sample> {
+        return Sample(this->reference_[static_cast<std::size_t>(k)] - q_d[k]);
+      });
+      if (!r.status.ok()) return r;
+    }
+    this->filter(q, options, work, r);
+    if (!r.status.ok()) return r;
+    // Candidate S^{j+1} over the filtered buffer, sample by sample; then commit:
+    // S^j + Q L e (increment) or q_d + Q (u^j + L e) (accumulated).
     for (std::int32_t k = 0; k < this->size_; ++k) {
       const Sample& current = this->reference_[static_cast<std::size_t>(k)];
-      const Sample e = options.gain * work.get(k);
-      if (!work.put_candidate(k, Sample(current + e), current)) {
+      const Sample base = accumulated ? Sample(q_d[k]) : current;
+      if (!work.put_candidate(k, Sample(base + work.get(k)), current)) {
         r.status = Status(StatusCode::out_of_range, k);
         return r;
       }
@@ -679,21 +789,47 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
     }
     const detail::LearnFrom from =
         estimate_ == TaskErrorEstimate::line ? detail::LearnFrom::line : detail::LearnFrom::newton;
-    this->measure_and_filter(model, ref, work, static_cast<const Sample*>(nullptr), from, options, visit, r);
+    Biquad<S> q;
+    this->measure(model, ref, work, static_cast<const Sample*>(nullptr), from, options, visit, r, q);
     if (!r.status.ok()) return r;
     ChainData<S, learning_dof>& data = this->data_;
+    const bool accumulated = options.form == LearningForm::accumulated;
+    if (accumulated) {
+      // u^j = X_c^j - X_d: F(S^j[k]) against the reference sample, the rotation as
+      // so3_log(R_c R_d^T) (base frame, as the orientation error).
+      r.status = Base::add_correction(work, this->size_, [&](std::int32_t k) -> Result<Sample> {
+        CONTOUR_TRY(forward_kinematics(model, data, this->reference_[static_cast<std::size_t>(k)]));
+        Sample u;
+        u.template head<3>() = data.tcp.position - ref.sample_position(k);
+        u.template tail<3>() =
+            so3_log<S>(Mat3<S>(data.tcp.rotation * ref.sample_orientation(k).toRotationMatrix().transpose()));
+        return u;
+      });
+      if (!r.status.ok()) return r;
+    }
+    this->filter(q, options, work, r);
+    if (!r.status.ok()) return r;
     for (std::int32_t k = 0; k < this->size_; ++k) {
       const Sample& current = this->reference_[static_cast<std::size_t>(k)];
-      // X_c^{j+1} = X_c^j + e: position added, orientation composed on the left.
-      const Status fk = forward_kinematics(model, data, current);
-      if (!fk.ok()) {
-        r.status = Status(fk.code(), k);
-        return r;
+      // The new task reference: X_c^j + e (increment) or X_d + e (accumulated), the
+      // position added, the orientation composed on the left.
+      Pose<S> base;
+      if (accumulated) {
+        base.position = ref.sample_position(k);
+        base.rotation = ref.sample_orientation(k).toRotationMatrix();
+      } else {
+        const Status fk = forward_kinematics(model, data, current);
+        if (!fk.ok()) {
+          r.status = Status(fk.code(), k);
+          return r;
+        }
+        base = data.tcp;
       }
-      const Sample e = options.gain * work.get(k);
+      Sample e = work.get(k);
+      if (options.normal_projection) detail::remove_time_shift(ref, k, e);
       Pose<S> target;
-      target.position = data.tcp.position + e.template head<3>();
-      target.rotation.noalias() = so3_exp<S>(e.template tail<3>()) * data.tcp.rotation;
+      target.position = base.position + e.template head<3>();
+      target.rotation.noalias() = so3_exp<S>(e.template tail<3>()) * base.rotation;
       JointVector<S, learning_dof> seed = current;
       if (k > 0) {
         const Sample& before = this->reference_[static_cast<std::size_t>(k) - 1];

@@ -54,6 +54,17 @@
 // raw right-hand pad, which the forward pass then overwrites with its output; nothing else
 // is stored (the left pad is formed on the fly).
 //
+// Edges, the alternative (QEdge::zero): the signal is extended by zeros and both passes
+// start at rest, the forward pass running on into the right pad's P samples, so the
+// result is R H_b H_f x with H_f, H_b the causal and anti-causal Toeplitz sections of
+// the biquad on N + P samples and R the restriction to the data: its 2-norm is at most
+// max |Q_d(e^{jw})|^2 (1 for zeta >= 1/sqrt 2, 1.0004 at the paper's 0.7), as a filter
+// in a contraction argument needs (eq. 24's A = Q (I - L T) is then below 1 wherever
+// the bracket is). The reflection above passes the chord through the end samples
+// unchanged: the lifted filter then carries a unit end sample into the whole pass, a
+// 2-norm of 2.5 for the paper's Q at 1 kHz. The price of zeros is that a signal is pulled
+// towards 0 within a few time constants of each end.
+//
 // Errors (data untouched, all checked before any write): empty_input (index = the
 // number of samples needed, P + 1), invalid_argument (P < 1), non_finite_input and
 // out_of_range (index = the sample; out_of_range for a magnitude above max/16, where the
@@ -149,6 +160,12 @@ template <typename S>
   return pad;
 }
 
+// How the zero-phase filter extends the signal at its ends (the top of the file).
+enum class QEdge : std::uint8_t {
+  reflect,  // odd reflection about the end samples: ramps pass unchanged
+  zero,     // zeros, both passes from rest: the lifted filter's 2-norm is <= max |Q|^2
+};
+
 namespace detail {
 
 // One direction of the biquad on C channels, in the DC-gain form above.
@@ -191,7 +208,8 @@ struct BiquadState {
 // a store that quantizes rounds twice. The Span overload below is the plain case.
 template <typename S, int C, typename Data>
 [[nodiscard]] inline Status zero_phase_filter_store(const Biquad<S>& q, Data& data,
-                                                    Span<Eigen::Matrix<S, C, 1>> scratch) {
+                                                    Span<Eigen::Matrix<S, C, 1>> scratch,
+                                                    QEdge edge = QEdge::reflect) {
   using Sample = Eigen::Matrix<S, C, 1>;
   const std::int32_t n = data.size();
   const std::int32_t pad = scratch.size();
@@ -204,6 +222,20 @@ template <typename S, int C, typename Data>
     const Sample& x = data.get(k);  // a reference, or a temporary kept alive
     if (!all_finite(x)) return Status(StatusCode::non_finite_input, k);
     if (!(x.cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
+  }
+  if (edge == QEdge::zero) {
+    detail::BiquadState<S, C> st;
+    st.start_on_ramp(q, Sample::Zero(), Sample::Zero());
+    for (std::int32_t k = 0; k < n; ++k) {
+      if (!data.set(k, st.step(q, Sample(data.get(k))))) return Status(StatusCode::out_of_range, k);
+    }
+    for (std::int32_t i = 0; i < pad; ++i) scratch[i] = st.step(q, Sample::Zero());
+    st.start_on_ramp(q, Sample::Zero(), Sample::Zero());
+    for (std::int32_t i = pad - 1; i >= 0; --i) st.step(q, scratch[i]);
+    for (std::int32_t k = n - 1; k >= 0; --k) {
+      if (!data.set(k, st.step(q, Sample(data.get(k))))) return Status(StatusCode::out_of_range, k);
+    }
+    return Status::success();
   }
   // Filter the residual from the chord line through the end samples and add the line
   // back: the same result in exact arithmetic (lines pass unchanged), but the recursion
@@ -256,9 +288,9 @@ struct SpanStore {
 // Zero-phase Q in place on a plain buffer of samples (zero_phase_filter_store).
 template <typename S, int C>
 [[nodiscard]] inline Status zero_phase_filter(const Biquad<S>& q, Span<Eigen::Matrix<S, C, 1>> data,
-                                              Span<Eigen::Matrix<S, C, 1>> scratch) {
+                                              Span<Eigen::Matrix<S, C, 1>> scratch, QEdge edge = QEdge::reflect) {
   detail::SpanStore<S, C> store{data};
-  return zero_phase_filter_store<S, C>(q, store, scratch);
+  return zero_phase_filter_store<S, C>(q, store, scratch, edge);
 }
 
 // A pad buffer of capacity P for C channels, for zero_phase_filter(q, data, ws.span(pad)).

@@ -27,6 +27,8 @@
 #include "contour/sim/report.hpp"
 
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -65,10 +67,135 @@ inline bool parse_controller(const std::string& s, Controller& out) {
   return false;
 }
 
+// The learning law of C2, C3 and C4: one set for all three (learning.hpp's
+// LearningOptions, scalar-free). paper_learning() is Section IV-B's: P-type, L = 1, Q a
+// zero-phase 15 Hz / zeta 0.7 low-pass on the increment.
+struct LearningDesign {
+  double gain = 1;          // L
+  double q_cutoff_hz = 15;  // Q
+  double q_zeta = 0.7;
+  bool accumulated = false;        // LearningForm::accumulated (else increment, eq. 23)
+  bool q_zero_edges = false;       // QEdge::zero (else the odd reflection)
+  double lead_s = 0;               // phase lead, s (rounded to grid samples)
+  bool normal_projection = false;  // task space: the time-shift direction removed
+  double learning_window_s = 0;    // C4: the learning error's closest-point window (0: the score's)
+  // The guard: an update is refused after a pass whose error exceeds the best so far by
+  // this factor (LearningOptions::growth_bound).
+  double growth_bound = 1.5;
+};
+
+inline LearningDesign paper_learning() { return LearningDesign{}; }
+
+// The project's design (README, "The learning design"): what the analysis of
+// ./run analyze showed the paper's law needs on this plant. Q on the accumulated
+// correction makes the iteration a contraction in the band the paper's increment form
+// leaves at 1 (the along-path direction, what Q only partly passes); the lead of 8 ms,
+// about the closed loop's delay at its bandwidth, keeps |1 - L e^{jwp} T| below 1 up to
+// Q's band, which can then be 20 Hz; L = 0.5 halves what one pass's non-repeating error
+// adds to the next reference. Zero edges on Q keep the lifted filter a contraction (its
+// reflected edges have a 2-norm of 2.2 at 20 Hz). The guard's bound is 2: with the
+// reference frozen, the pass-to-pass scatter of the seeded disturbance alone reaches
+// 1.47 (max / min over 20 passes of Case 2), so 1.5 would refuse sound updates.
+inline LearningDesign default_learning() {
+  LearningDesign d;
+  d.growth_bound = 2;
+  d.gain = 0.5;
+  d.q_cutoff_hz = 20;
+  d.accumulated = true;
+  d.q_zero_edges = true;
+  d.lead_s = 0.008;
+  return d;
+}
+
+// "paper" or "default" (default_learning()).
+inline bool parse_learning(const std::string& s, LearningDesign& out) {
+  if (s == "paper") {
+    out = paper_learning();
+    return true;
+  }
+  if (s == "default") {
+    out = default_learning();
+    return true;
+  }
+  return false;
+}
+
+// One line naming the design, for logs and summary.json.
+inline std::string describe(const LearningDesign& d) {
+  char buf[320];
+  std::snprintf(buf, sizeof buf, "L %.3g, Q %.3g Hz zeta %.3g on the %s (%s edges), lead %.3g ms, normal projection %s, guard %.3g",
+                d.gain, d.q_cutoff_hz, d.q_zeta, d.accumulated ? "accumulated correction" : "increment",
+                d.q_zero_edges ? "zero" : "reflected", d.lead_s * 1e3,
+                d.normal_projection ? "on" : "off", d.growth_bound);
+  return buf;
+}
+
+// One learning flag of the tools (contour_sim, contour_analyze) and its value:
+//   --learning paper|default   --gain L   --q-cutoff HZ   --q-zeta Z
+//   --form increment|accumulated   --q-edge reflect|zero   --lead SECONDS
+//   --normal-projection on|off
+//   --learning-window SECONDS   --growth-bound F
+// Returns 1 when `flag` is one of them (applied to d), 0 when it is not, -1 when its
+// value is bad (`error` says why).
+inline int parse_learning_flag(const std::string& flag, const std::string& value, LearningDesign& d,
+                               std::string& error) {
+  const auto number = [&](double lo, double hi, double& out) {
+    char* end = nullptr;
+    const double x = std::strtod(value.c_str(), &end);
+    if (value.empty() || end == nullptr || *end != '\0' || !(x >= lo) || !(x <= hi)) {
+      error = flag + " needs a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+      return -1;
+    }
+    out = x;
+    return 1;
+  };
+  if (flag == "--learning") {
+    if (parse_learning(value, d)) return 1;
+    error = "--learning is paper or default";
+    return -1;
+  }
+  if (flag == "--gain") return number(1e-6, 1000, d.gain);
+  if (flag == "--q-cutoff") return number(1e-3, 1e5, d.q_cutoff_hz);
+  if (flag == "--q-zeta") return number(1e-3, 1000, d.q_zeta);
+  if (flag == "--lead") return number(0, 1, d.lead_s);
+  if (flag == "--learning-window") return number(0, 1000, d.learning_window_s);
+  if (flag == "--growth-bound") return number(1, 1e6, d.growth_bound);
+  if (flag == "--form") {
+    if (value != "increment" && value != "accumulated") {
+      error = "--form is increment or accumulated";
+      return -1;
+    }
+    d.accumulated = value == "accumulated";
+    return 1;
+  }
+  if (flag == "--q-edge") {
+    if (value != "reflect" && value != "zero") {
+      error = "--q-edge is reflect or zero";
+      return -1;
+    }
+    d.q_zero_edges = value == "zero";
+    return 1;
+  }
+  if (flag == "--normal-projection") {
+    if (value != "on" && value != "off") {
+      error = "--normal-projection is on or off";
+      return -1;
+    }
+    d.normal_projection = value == "on";
+    return 1;
+  }
+  return 0;
+}
+
 struct ExperimentOptions {
   std::string case_name = "ellipse";  // ellipse | astroid | a CSV file
   Controller controller = Controller::newton_ilc;
   int iterations = 10;  // learning iterations: passes 0 .. iterations
+  LearningDesign learning = default_learning();
+  // Learning updates after passes 0 .. learning_passes - 1 only (-1: after every pass but
+  // the last): the later passes repeat the last joint reference, so their spread is the
+  // pass-to-pass scatter of the non-repeating error alone. For studies.
+  int learning_passes = -1;
   std::uint64_t seed = 1;
   bool use_float = false;
   bool plant_float = false;  // the plant in float too (as on the PIL target)

@@ -37,6 +37,7 @@ struct SummaryHeader {
   unsigned long long seed = 0;
   double grid_rate_hz = 0;
   double tick_rate_hz = 0;
+  std::string learning;  // the learning design (describe(LearningDesign))
 };
 
 inline std::string json_escape(const std::string& s) {
@@ -81,6 +82,9 @@ inline bool write_summary_json(const std::string& path, const SummaryHeader& h,
   std::fprintf(f, "{\n  \"case\": \"%s\",\n  \"controller\": \"%s\",\n  \"precision\": \"%s\",\n  \"seed\": %llu,\n",
                json_escape(h.case_name).c_str(), json_escape(h.controller).c_str(), json_escape(h.precision).c_str(),
                h.seed);
+  int refused = 0;
+  for (const IterationFigures& p : passes) refused += p.accepted ? 0 : 1;
+  std::fprintf(f, "  \"learning\": \"%s\",\n  \"updates_refused\": %d,\n", json_escape(h.learning).c_str(), refused);
   std::fprintf(f, "  \"grid_rate_hz\": %s,\n  \"tick_rate_hz\": %s,\n  \"iterations\": [\n",
                json_number(h.grid_rate_hz).c_str(), json_number(h.tick_rate_hz).c_str());
   for (std::size_t i = 0; i < passes.size(); ++i) {
