@@ -151,7 +151,7 @@ endif()
 # the cortex-m4f build's, which `./run test` builds first) -----------------------------
 if(NOT CONTOUR_SANITIZE)
   add_test(NAME static_analysis COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/static/run_static.sh)
-  set_tests_properties(static_analysis PROPERTIES LABELS static PROCESSORS 2 TIMEOUT 900
+  set_tests_properties(static_analysis PROPERTIES LABELS static PROCESSORS 2 TIMEOUT 900 COST 85
     ENVIRONMENT "CONTOUR_PIL_GENERATED=${CONTOUR_FIRMWARE_DIR}/port/firmware/pil_generated")
 endif()
 

@@ -50,7 +50,7 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
   add_test(NAME firmware_pil_matches_host
     COMMAND pil_matches_host ${contour_SOURCE_DIR}/port/pil/run_pil.sh ${images}/pil.elf
             $<TARGET_FILE:contour_sim> ${CMAKE_CURRENT_BINARY_DIR}/pil_compare)
-  set_tests_properties(firmware_pil_matches_host PROPERTIES TIMEOUT 600 LABELS firmware)
+  set_tests_properties(firmware_pil_matches_host PROPERTIES TIMEOUT 600 LABELS firmware COST 36)
 
   # The port: start-up, FPU, Eigen, and the console's exact formatting.
   contour_expect_test(NAME firmware_port_smoke EXIT 0

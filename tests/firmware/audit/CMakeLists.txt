@@ -49,7 +49,8 @@ add_test(NAME firmware_audit COMMAND ${CONTOUR_PYTHON3} ${audit_tool}
   --build ${CONTOUR_FIRMWARE_DIR} --source ${contour_SOURCE_DIR} --probe-build ${probe_build}
   --heap-probe ${CMAKE_CURRENT_SOURCE_DIR}/heap_probe.cpp --out ${CMAKE_CURRENT_BINARY_DIR}/out --check)
 # It builds a copy of the pil image twice, and the probes: allow for a slow machine.
-set_tests_properties(firmware_audit PROPERTIES LABELS firmware TIMEOUT 1800
+# COST (seconds measured on 2 cores): ctest starts the costliest tests first.
+set_tests_properties(firmware_audit PROPERTIES LABELS firmware TIMEOUT 1800 COST 110
   FIXTURES_SETUP firmware_audit RESOURCE_LOCK firmware_audit_build)
 add_test(NAME firmware_audit_heap_scan_finds_heap COMMAND ${CONTOUR_PYTHON3} ${audit_tool}
   --heap-scan ${probe_build}/CMakeFiles/audit_heap_probe.dir)
