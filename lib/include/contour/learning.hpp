@@ -151,9 +151,10 @@ struct LearningOptions {
   // component along the reference's own motion at that sample, the time-shift direction
   // [r_p'; omega_o] of eq. (5)'s linearization (which no contouring error can observe):
   //     delta_t = r_p' . e_p / |r_p'|^2,   e -= [r_p'; omega_o] delta_t.
-  // Without it the part of Q's smoothing that turns normal corrections into tangential
-  // ones near a tight bend is never corrected and drifts over the passes. Where the path
-  // stands still (|r_p'| dt below the reference's own precision) nothing is removed.
+  // The along-path part of a correction is what the contouring error cannot see (the
+  // lifted iteration has eigenvalue |Q| ~ 1 there); this removes what each update puts
+  // into it. Where the path stands still nothing is removed. On the paper's cases it
+  // raises C4's error (README, "The learning design"): an option for study, off.
   bool normal_projection = false;
   // C4 only: the half-width (s) of the closest-point search the learning error uses;
   // 0: the score's own (cee.window). The score is always the closest point of cee.
