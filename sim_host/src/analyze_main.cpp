@@ -208,12 +208,14 @@ int main(int argc, char** argv) {
   for (int k = 0; k < taper; ++k) u_fit.col(k) *= 0.5 * (1 - std::cos(contour::pi_v<double> * k / taper));
   const Signal y_fit = response(u_fit);
   if (!pass_error.empty()) return fail(pass_error);
-  const double fit_pct = analysis::fit_error_pct(tv, u_fit, y_fit);
+  // The model's prediction of the pass it was not fitted on, once: the fit errors
+  // (overall, per joint) and fit.csv come from it.
+  const Signal y_model = tv.apply(u_fit);
+  const double fit_pct = y_fit.norm() > 0 ? 100.0 * (y_fit - y_model).norm() / y_fit.norm() : 0.0;
   const double lti_fit_pct = analysis::fit_error_pct(t, u_fit, y_fit);
   std::vector<double> joint_fit_pct(dof);
-  {
-    const Signal y_model = tv.apply(u_fit);
-    for (int j = 0; j < dof; ++j) joint_fit_pct[static_cast<std::size_t>(j)] = 100.0 * (y_fit.row(j) - y_model.row(j)).norm() / y_fit.row(j).norm();
+  for (int j = 0; j < dof; ++j) {
+    joint_fit_pct[static_cast<std::size_t>(j)] = 100.0 * (y_fit.row(j) - y_model.row(j)).norm() / y_fit.row(j).norm();
   }
 
   // The learning law, lifted.
@@ -329,7 +331,6 @@ int main(int argc, char** argv) {
 
   FILE* fit = std::fopen((out_dir + "/fit.csv").c_str(), "w");
   if (fit == nullptr) return fail("cannot write " + out_dir + "/fit.csv");
-  const Signal y_model = tv.apply(u_fit);
   std::fprintf(fit, "t");
   for (int j = 0; j < dof; ++j) std::fprintf(fit, ",du%d,dq%d,model%d", j + 1, j + 1, j + 1);
   std::fprintf(fit, "\n");
