@@ -398,8 +398,14 @@ TEST_CASE_TEMPLATE("contouring error estimators: every option and every estimato
   const S nan = std::numeric_limits<S>::quiet_NaN();
   const S inf = std::numeric_limits<S>::infinity();
   const NewtonCeeOptions<S> options;
-  for (int which = 0; which < 7; ++which) {
+  for (int which = 0; which < 13; ++which) {
     NewtonCeeOptions<S> bad = options;
+    if (which == 7) bad.arc_min = S(-1e-3);
+    if (which == 8) bad.arc_min = nan;
+    if (which == 9) bad.arc_min = inf;
+    if (which == 10) bad.arc_factor = S(-1);
+    if (which == 11) bad.arc_factor = nan;
+    if (which == 12) bad.arc_factor = inf;
     if (which == 0) bad.step_size = S(0);
     if (which == 1) bad.step_size = nan;
     if (which == 2) bad.tolerance = S(-1e-9);
@@ -495,5 +501,180 @@ TEST_CASE("a closest point exactly on a cusp knot is found") {
     REQUIRE(newton_contour_error<double>(ref, k, p, Mat3<double>::Identity(), NewtonCeeOptions<double>{}, e).ok());
     CHECK(std::abs(e.position.norm() - truth) <= position_tolerance<double>());
     CHECK(std::abs(ref.time(e.t_star) - 1.0) < 1e-4);
+  }
+}
+
+namespace {
+
+// The closest point of the analytic curve r over u in [lo, hi] by a dense scan and
+// golden-section refinement of every local minimum of the scan (independent of the
+// reference, its grid and its blocks).
+double restricted_closest(V3 (*r)(double), const V3& p, double lo, double hi) {
+  constexpr int count = 20000;
+  const double du = (hi - lo) / count;
+  double best = (r(lo) - p).norm();
+  best = std::min(best, (r(hi) - p).norm());
+  double d_prev = best, d = (r(lo + du) - p).norm();
+  for (int i = 1; i < count; ++i) {
+    const double d_next = (r(lo + (i + 1) * du) - p).norm();
+    if (d <= d_prev && d <= d_next) {
+      double a = lo + (i - 1) * du, b = lo + (i + 1) * du;
+      const double g = 0.5 * (std::sqrt(5.0) - 1);
+      double x1 = b - g * (b - a), x2 = a + g * (b - a);
+      double f1 = (r(x1) - p).norm(), f2 = (r(x2) - p).norm();
+      while (b - a > 1e-13) {
+        if (f1 < f2) {
+          b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = (r(x1) - p).norm();
+        } else {
+          a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = (r(x2) - p).norm();
+        }
+      }
+      best = std::min(best, (r(0.5 * (a + b)) - p).norm());
+    }
+    d_prev = d;
+    d = d_next;
+  }
+  return best;
+}
+
+// A figure eight (Gerono's lemniscate) lifted out of its plane: it crosses itself at
+// u = 0 and u = pi, where its two branches meet at 90 degrees.
+V3 figure_eight(double u) {
+  const double s = std::sin(u);
+  return V3(0.5 + 0.05 * s, 0.05 * s * std::cos(u), 0.3 + 0.01 * s * s);
+}
+V3 figure_eight_u(double u) {
+  const double s = std::sin(u), c = std::cos(u);
+  return V3(0.05 * c, 0.05 * (c * c - s * s), 0.02 * s * c);
+}
+
+struct LagStats {
+  double worst = 0;
+  int samples = 0, ambiguous = 0, beyond = 0, window_only_wrong = 0;
+  double window_only_worst = 0;
+};
+
+}  // namespace
+
+// A pass-0 arm lags its reference and cuts the corners: p(t_j) = r(t_j - lag) + offset.
+// Where the lag is near or beyond the time window and the path turns back (the
+// ellipse ends, the cusps), the nearest contour point lies beyond the window on the
+// other branch; the arc-length extension must find it. Ground truth: the analytic
+// curves searched by brute force over the whole loop (BruteForce above); the lead-in
+// and lead-out of Case 1 retrace the loop, so its nearest point is the same. The
+// window-only search (arc extension off) is run beside it to show what the extension
+// changes.
+TEST_CASE_TEMPLATE("the closest point beyond the time window: lags of 10-60 ms, offsets up to 2 mm", S, double, float) {
+  test::Rng rng(47);  // stream id of this test
+  constexpr int stride = 2;  // every other sample within 0.1 s of each extreme point
+  CONTOUR_RANDOM_INFO(rng, stride);
+  NewtonCeeOptions<S> window_only;
+  window_only.arc_min = S(0);
+  window_only.arc_factor = S(0);
+  const auto run = [&](const char* label, const ReferenceView<S>& ref, auto position_at, const double* extremes,
+                       int extreme_count, auto truth_of) {
+    LagStats st;
+    for (int e = 0; e < extreme_count; ++e) {
+      for (int j = 0; j < ref.size(); j += stride) {
+        const double t = double(ref.time(ref.at_sample(j)));
+        if (std::abs(t - extremes[e]) > 0.1) continue;
+        const double lag = rng.uniform(0.01, 0.06);
+        const V3 offset = rng.unit_vector() * rng.uniform(0.0, 2e-3);
+        const V3 p = (position_at(t - lag) + offset).template cast<S>().template cast<double>();
+        double runner_up = 1e300;
+        const double truth = truth_of(p, t, runner_up);
+        ContourError<S> est, local;
+        REQUIRE(newton_contour_error<S>(ref, j, p.template cast<S>(), Mat3<S>::Identity(), NewtonCeeOptions<S>{}, est).ok());
+        REQUIRE(newton_contour_error<S>(ref, j, p.template cast<S>(), Mat3<S>::Identity(), window_only, local).ok());
+        const double err = std::abs(double(est.position.norm()) - truth);
+        const double err_local = std::abs(double(local.position.norm()) - truth);
+        ++st.samples;
+        st.beyond += est.outcome == CeeOutcome::beyond_window ? 1 : 0;
+        st.ambiguous += runner_up - truth < 2 * position_tolerance<S>() ? 1 : 0;
+        if (err_local > position_tolerance<S>()) ++st.window_only_wrong;
+        st.window_only_worst = std::max(st.window_only_worst, err_local);
+        if (err > position_tolerance<S>()) {
+          INFO(std::string(label) << " sample " << j << " t " << t << " lag " << lag << " p " << test::str(p) << " outcome "
+                     << std::string(name(est.outcome)) << " |eps| " << est.position.norm() << " truth " << truth << " t* "
+                     << ref.time(est.t_star) << " window-only |eps| " << local.position.norm());
+          CHECK(err <= position_tolerance<S>());
+        }
+        st.worst = std::max(st.worst, err);
+      }
+    }
+    MESSAGE(std::string(label) << " (" << std::string(sizeof(S) == 8 ? "double" : "float") << "): worst error " << st.worst
+                  << " m over " << st.samples << " samples, " << st.beyond << " found beyond the window, "
+                  << st.ambiguous << " equidistant from two branches; the window alone is wrong on "
+                  << st.window_only_wrong << " samples, by up to " << st.window_only_worst << " m");
+    return st;
+  };
+
+  SUBCASE("Case 1 ellipse ends and Case 2 cusps, 5 kHz") {
+    static SampledReference<S, 27000> ref1;
+    const paper::Case1Ellipse<double> case1;
+    REQUIRE(paper::sample_reference(paper::Case1Ellipse<S>{}, S(5000), ref1).ok());
+    const BruteForce truth1(curves[0]);
+    const double half = case1.perimeter() / case1.feed / 2;
+    const double ends[] = {case1.loop_begin(), case1.loop_begin() + half, case1.loop_end()};
+    const auto at1 = [&](double t) {
+      PathPoint<double> pp;
+      REQUIRE(case1.evaluate(t, pp).ok());
+      return V3(pp.position);
+    };
+    const auto whole1 = [&](const V3& p, double, double& runner_up) {
+      const Truth tr = truth1.closest(p);
+      runner_up = tr.runner_up;
+      return tr.eps.norm();
+    };
+    const LagStats s1 = run("Case 1, ellipse ends", ref1, at1, ends, 3, whole1);
+
+    static SampledReference<S, 10001> ref2;
+    REQUIRE(paper::sample_reference(paper::Case2Astroid<S>{}, S(5000), ref2).ok());
+    const BruteForce truth2(curves[1]);
+    // All five: the pass starts and ends at rest on the cusp u = 0, the seam of a
+    // closed reference, where the nearest point of a sample near t = 2 lies on the
+    // branch the pass began with (and the other way round).
+    REQUIRE(ref2.closed());
+    REQUIRE_FALSE(ref1.closed());
+    const double cusps[] = {0.0, 0.5, 1.0, 1.5, 2.0};
+    const auto at2 = [&](double t) { return astroid(pi * t); };
+    const auto whole2 = [&](const V3& p, double, double& runner_up) {
+      const Truth tr = truth2.closest(p);
+      runner_up = tr.runner_up;
+      return tr.eps.norm();
+    };
+    const LagStats s2 = run("Case 2, cusps", ref2, at2, cusps, 5, whole2);
+    // The test is of the extension: without it these pass-0 points get the wrong branch.
+    CHECK(s1.window_only_wrong > 0);
+    CHECK(s2.window_only_wrong > 0);
+    CHECK(s1.beyond > 0);
+    CHECK(s2.beyond > 0);
+  }
+
+  SUBCASE("a self-crossing figure eight: the other branch at the crossing stays excluded") {
+    // u = pi t, period 2 s, sampled at 5 kHz over a quarter loop before and after.
+    static SampledReference<S, 15001> ref;
+    constexpr double rate = 5000;
+    REQUIRE(ref.reset(S(-0.5), S(1 / rate)).ok());
+    for (int k = 0; k <= 15000; ++k) {
+      const double u = pi * (-0.5 + k / rate);
+      REQUIRE(ref.push_back(figure_eight(u), (pi * figure_eight_u(u)).template cast<S>(), Quat<S>::Identity()).ok());
+    }
+    REQUIRE(ref.finalize().ok());
+    // The crossings at u = 0, pi, 2 pi (t = 0, 1, 2) and the turning points between.
+    const double extremes[] = {0.0, 0.5, 1.0, 1.5, 2.0};
+    const auto at = [&](double t) { return figure_eight(pi * t); };
+    int other_branch_nearer = 0;
+    // The truth: the nearest point within a quarter loop of the sample (the branch the
+    // motion is on), and, to count where the exclusion acts, the whole loop's.
+    const auto local_truth = [&](const V3& p, double t, double& runner_up) {
+      const double near = restricted_closest(figure_eight, p, pi * t - pi / 2, pi * t + pi / 2);
+      const double whole = restricted_closest(figure_eight, p, pi * t - pi, pi * t + pi);
+      if (whole < near - 1e-6) ++other_branch_nearer;
+      runner_up = 1e300;
+      return near;
+    };
+    run("figure eight", ref, at, extremes, 5, local_truth);
+    CHECK(other_branch_nearer > 0);
   }
 }

@@ -34,6 +34,8 @@ void run(contour::fuzz::Input& in) {
     o.tolerance = S(in.real(1e-3));
     o.step_size = S(in.real(2));
     o.max_iterations = in.byte() % 40 - 5;
+    o.arc_min = S(in.real(1e-2));
+    o.arc_factor = S(in.real(16));
   }
   for (int trial = 0; trial < 4 && !in.empty(); ++trial) {
     const std::int32_t sample = static_cast<std::int32_t>(in.byte()) - 4;

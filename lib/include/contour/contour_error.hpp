@@ -28,10 +28,26 @@
 //   segment by segment, each pruned by its Bezier hull's sphere: sign changes of J_c'
 //   on a sub-grid of each surviving segment are refined by Newton steps kept inside
 //   their bracket (rtsafe).
-// The closest of all is returned. It is the closest point of the window provided no
-// two local minima of the distance lie within a quarter of one segment of an uncertified
-// block; the result says whether the plain Newton iteration already had it (outcome
-// newton) or the safeguard found it.
+// The neighbourhood follows the error, not only the clock. With d_w the distance of the
+// window's closest point, the search goes on beyond each end of the window over at
+// least
+//     l = max(arc_min, arc_factor d_w)
+// of arc length (chords of whole blocks summed until they reach l; a chord is never
+// longer than its arc), skipped when the window's end point r_e is so far from p that
+// no point within arc l of it can be closer: |p - r_e| - l >= d_w. On a closed
+// reference (ReferenceView::closed(): the last sample is the first) an extension that
+// reaches one end goes on from the other, across the seam. So a lagging arm
+// that cuts a cusp or an ellipse end, whose nearest contour point lies on the other
+// branch beyond the window, gets that point. What stays excluded is the contour beyond
+// arc l of the window: it can hold a closer point only where the contour comes back
+// within 2 d_w of itself after more than l of arc (a self-crossing, the other lobe of a
+// figure eight, a later loop or a lead-in that retraces the contour), where the nearest
+// point in space is not the one the motion is at.
+// The closest of all is returned. It is the closest point of that neighbourhood
+// provided no two local minima of the distance lie within a quarter of one segment of
+// an uncertified block; the result says whether the plain Newton iteration already had
+// it (outcome newton), the safeguard found it in the window (safeguarded) or beyond it
+// (beyond_window).
 #pragma once
 
 #include "contour/reference.hpp"
@@ -53,7 +69,12 @@ struct NewtonCeeOptions {
   // Converged when a step moves t by at most tolerance * dt.
   S tolerance = std::numeric_limits<S>::digits > 30 ? S(1e-10) : S(1e-5);
   std::int32_t max_iterations = 20;  // plain Newton iterations before the safeguard
-  S window = S(0.05);  // s, half-width of the searched neighbourhood of t_j
+  S window = S(0.05);  // s, half-width of the time window about t_j
+  // The arc-length extension beyond each end of the window (see the top of the file):
+  // max(arc_min, arc_factor d_w), d_w the distance of the window's closest point.
+  // 0 and 0: the window only (the paper's local search, eq. 9, kept in a window).
+  S arc_min = S(0.005);  // m
+  S arc_factor = S(8);
 };
 
 enum class CeeOutcome : std::uint8_t {
@@ -63,6 +84,7 @@ enum class CeeOutcome : std::uint8_t {
   window_edge,    // the closest point lies on the edge of the window: the true one may be outside
   line,           // line approximation (C3)
   tracking,       // tracking error: the reference at the sample's own time (C2 evaluation)
+  beyond_window,  // the safeguard found the closest point beyond the time window, in the arc extension
 };
 
 constexpr const char* name(CeeOutcome outcome) noexcept {
@@ -73,6 +95,7 @@ constexpr const char* name(CeeOutcome outcome) noexcept {
     case CeeOutcome::window_edge: return "window edge";
     case CeeOutcome::line: return "line";
     case CeeOutcome::tracking: return "tracking";
+    case CeeOutcome::beyond_window: return "beyond window";
   }
   return "unknown";
 }
@@ -137,7 +160,8 @@ inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_min
 }  // namespace detail
 
 // The closest point on the reference to p near `start`, searched within
-// +-options.window seconds. Writes `best` and the squared distance; returns the outcome.
+// +-options.window seconds and the arc-length extension beyond (top of the file).
+// Writes `best` and the squared distance; returns the outcome.
 // p is relative to ref.origin(), as the stored samples are.
 template <typename S>
 [[nodiscard]] inline CeeOutcome closest_point(const ReferenceView<S>& ref, const Vec3<S>& p,
@@ -197,6 +221,9 @@ template <typename S>
 
   // 2. The safeguard: every other local minimum in the window that could be closer.
   bool improved = false;
+  // The ends of the range being searched whose end points are candidates (a range
+  // that continues one already searched has no end point there: -1).
+  std::int32_t edge_lo = k_lo, edge_hi = k_hi;
   const S tol = options.tolerance;
   const S dt = ref.dt();
   S best_distance = newton_ok ? std::sqrt(best_distance2) : huge;
@@ -229,10 +256,10 @@ template <typename S>
     if (newton_ok && newton_point.segment >= first && newton_point.segment <= last) return;  // it is the Newton point
     const S s0 = knot_slope(first);
     const S s1 = knot_slope(last + 1);
-    if (first == k_lo && s0 >= S(0)) {
+    if (first == edge_lo && s0 >= S(0)) {
       consider(GridPoint<S>{first, S(0)}, (ref.relative_sample_position(first) - p).squaredNorm());
     }
-    if (last == k_hi && s1 <= S(0)) {
+    if (last == edge_hi && s1 <= S(0)) {
       consider(GridPoint<S>{last, S(1)}, (ref.relative_sample_position(last + 1) - p).squaredNorm());
     }
     if (!(s0 < S(0) && s1 > S(0))) return;
@@ -270,8 +297,8 @@ template <typename S>
       constexpr int sub = 4;
       S tau_prev = S(0);
       detail::DistanceDerivatives<S> f_prev = detail::distance_derivatives(hk, ok, S(0));
-      // A minimum at the window's (or the reference's) first point.
-      if (k == k_lo && f_prev.j1 >= S(0)) consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
+      // A minimum at the searched range's first point.
+      if (k == edge_lo && f_prev.j1 >= S(0)) consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
       // A minimum on the knot between this segment and the one before.
       if (end_segment == k - 1 && end_slope <= S(0) && f_prev.j1 >= S(0)) {
         consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
@@ -288,35 +315,116 @@ template <typename S>
         tau_prev = tau;
         f_prev = f;
       }
-      // A minimum at the window's (or the reference's) last point.
-      if (k == k_hi && f_prev.j1 <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * f_prev.j0);
+      // A minimum at the searched range's last point.
+      if (k == edge_hi && f_prev.j1 <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * f_prev.j0);
       end_segment = k;
       end_slope = f_prev.j1;
     }
   };
-  // Two levels: super-blocks of 256 segments, then blocks of 16, each clipped to the window.
-  const std::int32_t sb_lo = k_lo / reference_super_block_size;
-  const std::int32_t sb_hi = k_hi / reference_super_block_size;
-  for (std::int32_t sb = sb_lo; sb <= sb_hi; ++sb) {
-    bool convex = false;
-    if (!examine(ref.super_block_bound(sb), convex)) continue;
-    const std::int32_t sb_first = std::max(k_lo, sb * reference_super_block_size);
-    const std::int32_t sb_last = std::min(k_hi, sb * reference_super_block_size + reference_super_block_size - 1);
-    if (convex) {
-      monotone_range(sb_first, sb_last);
-      continue;
-    }
-    for (std::int32_t b = sb_first / reference_block_size; b <= sb_last / reference_block_size; ++b) {
-      if (!examine(ref.block_bound(b), convex)) continue;
-      const std::int32_t first = std::max(sb_first, b * reference_block_size);
-      const std::int32_t last = std::min(sb_last, b * reference_block_size + reference_block_size - 1);
+  // Two levels: super-blocks of 256 segments, then blocks of 16, each clipped to the range.
+  const auto search = [&](std::int32_t r_lo, std::int32_t r_hi) {
+    for (std::int32_t sb = r_lo / reference_super_block_size; sb <= r_hi / reference_super_block_size; ++sb) {
+      bool convex = false;
+      if (!examine(ref.super_block_bound(sb), convex)) continue;
+      const std::int32_t sb_first = std::max(r_lo, sb * reference_super_block_size);
+      const std::int32_t sb_last = std::min(r_hi, sb * reference_super_block_size + reference_super_block_size - 1);
       if (convex) {
-        monotone_range(first, last);
-      } else {
-        scan_segments(first, last);
+        monotone_range(sb_first, sb_last);
+        continue;
+      }
+      for (std::int32_t b = sb_first / reference_block_size; b <= sb_last / reference_block_size; ++b) {
+        if (!examine(ref.block_bound(b), convex)) continue;
+        const std::int32_t first = std::max(sb_first, b * reference_block_size);
+        const std::int32_t last = std::min(sb_last, b * reference_block_size + reference_block_size - 1);
+        if (convex) {
+          monotone_range(first, last);
+        } else {
+          scan_segments(first, last);
+        }
       }
     }
-  }
+  };
+  search(k_lo, k_hi);
+
+  // 3. Beyond the window, over at least max(arc_min, arc_factor d_w) of arc each side.
+  const S window_distance = best_distance;
+  const S arc = std::max(options.arc_min, options.arc_factor * window_distance);
+  // Knots in whole-block steps down from (up from) knot k until the chords walked
+  // since `length` reach arc or the reference ends; adds the chords to length.
+  const auto walk_down = [&](std::int32_t k, S& length) {
+    Vec3<S> at = ref.relative_sample_position(k);
+    while (k > 0 && length < arc) {
+      const std::int32_t next = ((k - 1) / reference_block_size) * reference_block_size;
+      const Vec3<S> r = ref.relative_sample_position(next);
+      length += (r - at).norm();
+      at = r;
+      k = next;
+    }
+    return k;
+  };
+  const auto walk_up = [&](std::int32_t k, S& length) {
+    Vec3<S> at = ref.relative_sample_position(k);
+    while (k <= last_segment && length < arc) {
+      const std::int32_t next = std::min(last_segment + 1, (k / reference_block_size + 1) * reference_block_size);
+      const Vec3<S> r = ref.relative_sample_position(next);
+      length += (r - at).norm();
+      at = r;
+      k = next;
+    }
+    return k;
+  };
+  // Segments [first, last] of the extension; an end flagged is the neighbourhood's
+  // own end, whose end point is a candidate (the other continues a searched range).
+  const auto search_part = [&](std::int32_t first, std::int32_t last, bool first_is_end, bool last_is_end) {
+    if (first > last) return;
+    edge_lo = first_is_end ? first : -1;
+    edge_hi = last_is_end ? last : -1;
+    end_segment = -2;
+    search(first, last);
+  };
+  // The neighbourhood's ends: its first and last segments (across the seam of a closed
+  // reference the first can be above the last).
+  std::int32_t lo_end = k_lo, hi_end = k_hi;
+  const bool closed = ref.closed() && (k_lo > 0 || k_hi < last_segment);
+  const bool beyond_improved = [&] {
+    if (!(window_distance < huge) || !(arc > S(0))) return false;
+    const bool improved_in_window = improved;
+    improved = false;
+    // A closed reference (its last sample is its first) continues across the seam: an
+    // extension that reaches one end goes on from the other, short of what the window
+    // and the other extension cover.
+    std::int32_t below_lo = k_lo;  // the lowest segment searched below the window (k_lo: none)
+    bool below_wrapped = false;
+    if ((k_lo > 0 || closed) && (ref.relative_sample_position(k_lo) - p).norm() - arc < best_distance) {
+      S length = S(0);
+      const std::int32_t k = walk_down(k_lo, length);
+      below_wrapped = closed && k == 0 && length < arc;
+      search_part(k, k_lo - 1, !below_wrapped, false);
+      lo_end = below_lo = k;
+      if (below_wrapped) {
+        const std::int32_t k2 = std::max(k_hi + 1, walk_down(last_segment + 1, length));
+        search_part(k2, last_segment, true, false);
+        lo_end = k2;
+      }
+    }
+    if ((k_hi < last_segment || closed) && (ref.relative_sample_position(k_hi + 1) - p).norm() - arc < best_distance) {
+      S length = S(0);
+      const std::int32_t knot = walk_up(k_hi + 1, length);
+      const bool wraps = closed && knot == last_segment + 1 && length < arc;
+      // What the lower extension searched across the seam is not searched again.
+      const std::int32_t top = below_wrapped ? std::min(knot - 1, lo_end - 1) : knot - 1;
+      search_part(k_hi + 1, top, false, !wraps);
+      hi_end = top;
+      if (wraps && !below_wrapped) {
+        const std::int32_t k2 = std::min(below_lo - 1, walk_up(0, length) - 1);
+        search_part(0, k2, false, true);
+        if (k2 >= 0) hi_end = k2;
+      }
+    }
+    const bool found = improved;
+    improved = improved || improved_in_window;
+    return found;
+  }();
 
   // Every minimum of the window is bracketed above (interior sign changes of J_c', the
   // knots between scanned segments, the window's ends), so this only guards the
@@ -325,12 +433,13 @@ template <typename S>
     const HermiteSegment<S> hs = ref.segment(start.segment);
     consider(start, S(2) * detail::distance_derivatives(hs, Vec3<S>((hs.anchor - p) + hs.start), start.tau).j0);
   }
-  const bool at_lo = best.segment == k_lo && best.tau <= S(0);
-  const bool at_hi = best.segment == k_hi && best.tau >= S(1);
+  const bool at_lo = best.segment == lo_end && best.tau <= S(0);
+  const bool at_hi = best.segment == hi_end && best.tau >= S(1);
   if (at_lo || at_hi) {
-    const bool reference_edge = (at_lo && k_lo == 0) || (at_hi && k_hi == last_segment);
-    return reference_edge ? CeeOutcome::reference_end : CeeOutcome::window_edge;
+    const bool reference_edge = (at_lo && lo_end == 0) || (at_hi && hi_end == last_segment);
+    return reference_edge && !closed ? CeeOutcome::reference_end : CeeOutcome::window_edge;
   }
+  if (beyond_improved) return CeeOutcome::beyond_window;
   if (newton_ok && improved) {
     // The safeguard may only have found the Newton point again, to roundoff.
     const S dtau = std::abs(S(best.segment - newton_point.segment) + best.tau - newton_point.tau);
@@ -380,7 +489,8 @@ template <typename S>
                                                  ContourError<S>& out) {
   CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
   if (!(options.step_size > S(0)) || !(options.tolerance > S(0)) || options.max_iterations < 0 ||
-      !(options.window > S(0)) || !std::isfinite(options.window)) {
+      !(options.window > S(0)) || !std::isfinite(options.window) || !(options.arc_min >= S(0)) ||
+      !std::isfinite(options.arc_min) || !(options.arc_factor >= S(0)) || !std::isfinite(options.arc_factor)) {
     return Status(StatusCode::invalid_argument);
   }
   GridPoint<S> best{};

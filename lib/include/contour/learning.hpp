@@ -156,8 +156,11 @@ struct LearningOptions {
   // into it. Where the path stands still nothing is removed. On the paper's cases it
   // raises C4's error (README, "The learning design"): an option for study, off.
   bool normal_projection = false;
-  // C4 only: the half-width (s) of the closest-point search the learning error uses;
-  // 0: the score's own (cee.window). The score is always the closest point of cee.
+  // C4 only: the half-width (s) of the time window of the closest-point search the
+  // learning error uses, without the score's arc-length extension (contour_error.hpp):
+  // the local estimate, which stays on the branch the motion is at where a lagging arm
+  // cuts a cusp and the nearest contour point lies on the other branch. 0: the score's
+  // window (cee.window). The score is always the closest point of cee, extension included.
   S learning_window = S(0);
   // Filter pad, samples; 0 = three time constants of Q's poles (suggested_pad), capped
   // at the class's PadCapacity.
@@ -359,9 +362,14 @@ template <typename S, typename Work, typename Visitor>
         s = line_contour_error(ref, k, tcp.position, tcp.rotation, line);
         if (!s.ok()) return Status(s.code(), k);
         est = &line;
-      } else if (learning_window > S(0)) {
+      } else if (learning_window > S(0) || score.outcome == CeeOutcome::beyond_window ||
+                 score.outcome == CeeOutcome::window_edge || score.outcome == CeeOutcome::reference_end) {
+        // The local estimate differs from the score only where the extension was searched
+        // to an end or improved on the window.
         NewtonCeeOptions<S> local = cee;
-        local.window = learning_window;
+        if (learning_window > S(0)) local.window = learning_window;
+        local.arc_min = S(0);
+        local.arc_factor = S(0);
         s = newton_contour_error(ref, k, tcp.position, tcp.rotation, local, line);
         if (!s.ok()) return Status(s.code(), k);
         est = &line;

@@ -123,6 +123,10 @@ class ReferenceView {
   [[nodiscard]] std::int32_t metric_end() const { return metric_end_; }
   // True once finalize() has validated the samples and built the search bounds.
   [[nodiscard]] bool finalized() const { return finalized_; }
+  // A closed contour: the last sample's position is the first's (to 64 ulps of the
+  // reference's extent), as a loop run once round. The contouring-error search then
+  // continues across the seam (contour_error.hpp). Set by finalize().
+  [[nodiscard]] bool closed() const { return closed_; }
 
   [[nodiscard]] const Vec3<S>& origin() const { return origin_; }
   // r_p(t_k) in the base frame, and relative to origin().
@@ -233,6 +237,7 @@ class ReferenceView {
   std::int32_t metric_begin_ = 0;
   std::int32_t metric_end_ = 0;
   bool finalized_ = false;
+  bool closed_ = false;
 };
 
 // A reference of at most Capacity samples in a fixed buffer. Build it with reset(),
@@ -451,6 +456,12 @@ class SampledReference : public ReferenceView<S> {
       this->metric_begin_ = 0;
       this->metric_end_ = this->size_;
     }
+    S extent = S(0);
+    for (std::int32_t sb = 0; sb * reference_super_block_blocks < block_count; ++sb) {
+      extent = std::max(extent, super_bounds_storage_[sb].centre.norm() + super_bounds_storage_[sb].radius);
+    }
+    const Vec3<S> seam = this->relative_sample_position(this->size_ - 1) - this->relative_sample_position(0);
+    this->closed_ = seam.norm() <= S(64) * std::numeric_limits<S>::epsilon() * extent;
     this->finalized_ = true;
     return Status::success();
   }
