@@ -101,6 +101,7 @@ contour_add_suite(test_core_suite NO_HEAP TESTS
   test_status test_status.cpp
   test_rotation test_rotation.cpp
   test_kinematics test_kinematics.cpp
+  test_ik_spherical test_ik_spherical.cpp
   test_no_heap test_no_heap.cpp)
 
 # --- Every public header compiles on its own --------------------------------------

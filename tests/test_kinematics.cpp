@@ -18,6 +18,7 @@
 #include "contour/racer3.hpp"
 
 #include "support/approx.hpp"
+#include "support/kinematics_checks.hpp"
 #include "support/random.hpp"
 
 #include <doctest/doctest.h>
@@ -43,6 +44,8 @@ using contour::Status;
 using contour::StatusCode;
 using contour::Vec3;
 using contour::test::eps;
+using contour::test::fk_tcp;
+using contour::test::rotation_distance;
 using contour::test::max_abs_diff;
 using contour::test::str;
 
@@ -137,28 +140,11 @@ Mat3<S> mat(double a00, double a01, double a02, double a10, double a11, double a
 }
 
 template <typename S>
-Pose<S> fk_tcp(const Model<S>& model, const Q<S>& q) {
-  Data<S> data;
-  const Status s = contour::forward_kinematics(model, data, q);
-  REQUIRE(s.ok());
-  return data.tcp;
-}
-
-template <typename S>
 Jac<S> jacobian(const Model<S>& model, const Q<S>& q) {
   Data<S> data;
   const Status s = contour::forward_kinematics_jacobian(model, data, q);
   REQUIRE(s.ok());
   return data.jacobian;
-}
-
-// Rotation angle between two rotation matrices from the Frobenius norm of their
-// difference, ||A - B||_F = 2 sqrt(2) sin(angle / 2): independent of so3_log, and
-// accurate for small angles (the difference of nearly equal entries is exact).
-template <typename S>
-S rotation_distance(const Mat3<S>& a, const Mat3<S>& b) {
-  const S f = (a - b).norm();
-  return S(2) * std::asin(std::min(S(1), f / (S(2) * std::sqrt(S(2)))));
 }
 
 // Singular values of J by Eigen's JacobiSVD in double (descending).

@@ -587,6 +587,35 @@ TEST_CASE_TEMPLATE("slerp: rotations about one fixed axis interpolate the angle"
   }
 }
 
+TEST_CASE_TEMPLATE("slerp: nearly equal quaternions (the polynomial power) about a fixed axis", S, float, double) {
+  // As above, with b - a from 1e-9 rad to 0.02 rad (log-uniform), across the half angle
+  // 6.3 mrad where slerp changes from its polynomial form to the log / exp one, and t
+  // in [-0.5, 1.5]. The expected rotation is built in double from the same rounded end
+  // angles; the error allowed is that of the two quaternion products and the
+  // normalization (8 eps), plus the rounding of the expected angle.
+  contour::test::Rng rng(117);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  double worst = 0;
+  for (int k = 0; k < n; ++k) {
+    const Vec3<S> axis = rng.unit_vector<S>();
+    const double a = static_cast<double>(rng.uniform<S>(-pi, pi));
+    const double b = static_cast<double>(S(a + (rng.uniform(0.0, 1.0) < 0.5 ? -1 : 1) * rng.log_uniform<double>(1e-9, 0.02)));
+    const Quat<S> q1 = angle_axis_quat<S>(S(a), axis);
+    const Quat<S> q2 = angle_axis_quat<S>(S(b), axis);
+    INFO("axis = ", str(axis), " a = ", a, " b = ", b);
+    for (double t : {0.0, 0.1, 0.37, 0.5, 0.9, 1.0, -0.5, 1.5}) {
+      CAPTURE(t);
+      const Quat<S> q = contour::slerp(q1, q2, S(t));
+      const Quat<S> expected = angle_axis_quat<S>(S(a + t * (b - a)), axis);
+      const S err = quat_diff_up_to_sign(q, expected);
+      CHECK(err <= S(16) * eps<S>);
+      worst = std::max(worst, double(err));
+    }
+  }
+  MESSAGE("slerp of nearly equal quaternions (", std::string(sizeof(S) == 8 ? "double" : "float"), "): worst ", worst);
+}
+
 TEST_CASE_TEMPLATE("slerp: constant angular velocity", S, float, double) {
   // Samples at equal steps of dt are separated by the same rotation exp(w / N) in the
   // base frame, w = log(q2 q1*): equal angle and equal axis between equal steps, with

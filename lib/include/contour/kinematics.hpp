@@ -233,6 +233,9 @@ struct IkOptions {
   S max_step = S(0.3);  // rad per joint per iteration, keeps a far seed on its branch
   // Below this smallest singular value of J a stall is reported as ik_singular.
   S singular_threshold = S(1e-3);
+  // solve_inverse_kinematics (ik_spherical.hpp): the closed form where the chain has a
+  // spherical wrist, else (or when false) the damped least squares of inverse_kinematics.
+  bool closed_form = true;
 };
 
 template <typename S>

@@ -87,6 +87,7 @@
 
 #include "contour/compact_log.hpp"
 #include "contour/contour_error.hpp"
+#include "contour/ik_spherical.hpp"
 #include "contour/kinematics.hpp"
 #include "contour/q_filter.hpp"
 #include "contour/reference.hpp"
@@ -595,7 +596,7 @@ template <typename S>
     target.position = ref.sample_position(k);
     target.rotation = ref.sample_orientation(k).toRotationMatrix();
     JointVector<S, learning_dof> q = previous;
-    const Status s = inverse_kinematics(model, data, target, previous, options, q, report);
+    const Status s = solve_inverse_kinematics(model, data, target, previous, options, q, report);
     if (!s.ok()) return Status(s.code(), k);
     out[k] = q;
     previous = q;
@@ -845,7 +846,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
         seed = work.candidate(k - 1, before) + (current - before);
       }
       JointVector<S, learning_dof> candidate = current;
-      const Status ik = inverse_kinematics(model, data, target, seed, options.ik, candidate, &r.ik);
+      const Status ik = solve_inverse_kinematics(model, data, target, seed, options.ik, candidate, &r.ik);
       r.ik_iterations_total += r.ik.iterations;
       r.ik_iterations_max = std::max(r.ik_iterations_max, static_cast<std::int32_t>(r.ik.iterations));
       if (!ik.ok()) {

@@ -161,11 +161,30 @@ template <typename S>
 //     Q(t*) = (Q(t2) Q(t1)^*)^dt Q(t1),   dt = (t* - t1) / (t2 - t1),
 // the constant-angular-velocity (slerp) path from q1 to q2, taken the shorter way.
 // dt outside [0, 1] extrapolates along the same great circle.
+//   Between nearly equal quaternions (the neighbouring samples of a reference: a few
+// mrad apart) the power is a polynomial. With delta = (cos h, sin h u) and x = h^2,
+//     delta^dt = (cos(dt h), sin(dt h) / sin(h) * sin(h) u),
+//     x = asin^2(sin h) = s + s^2 / 3 + 8 s^3 / 45 + O(s^4),   s = sin^2 h,
+//     cos(dt h) = 1 - a / 2 + a^2 / 24 - O(a^3),   a = dt^2 x,
+//     sin(dt h) / sin(h) = dt (1 - a / 6 + a^2 / 120 - O(a^3)) / (1 - x / 6 + x^2 / 120 - O(x^3)),
+// whose first omitted terms are below x^3 / 720: under 1e-16 for x <= 4e-5 (h <= 6.3 mrad)
+// and max(1, dt^2) x within that. Elsewhere the log / exp form.
 template <typename S>
 [[nodiscard]] inline Quat<S> slerp(const Quat<S>& q1, const Quat<S>& q2, S dt) {
   Quat<S> delta = q2 * q1.conjugate();
   if (delta.w() < S(0)) delta.coeffs() = -delta.coeffs();
-  Quat<S> out = quaternion_exp<S>(dt * quaternion_log(delta)) * q1;
+  const S s = delta.vec().squaredNorm();
+  const S x = s * (S(1) + s * (S(1) / S(3) + s * (S(8) / S(45))));
+  const S t2 = dt * dt;
+  const S a = t2 * x;
+  Quat<S> out;
+  if (x <= S(4e-5) && a <= S(4e-5)) {
+    const S k = dt * (S(1) - a / S(6) * (S(1) - a / S(20))) / (S(1) - x / S(6) * (S(1) - x / S(20)));
+    const Quat<S> power(S(1) - a / S(2) * (S(1) - a / S(12)), k * delta.x(), k * delta.y(), k * delta.z());
+    out = power * q1;
+  } else {
+    out = quaternion_exp<S>(dt * quaternion_log(delta)) * q1;
+  }
   out.normalize();
   return out;
 }

@@ -1,0 +1,239 @@
+// Closed-form inverse kinematics of 6R arms with a spherical wrist (the COMAU Racer3's
+// geometry), beside the damped least squares solver of kinematics.hpp for general chains.
+//
+// Geometry (standard DH, kinematics.hpp): |alpha_1| = |alpha_3| = |alpha_4| = pi/2,
+// alpha_2 = 0, alpha_5 = -alpha_4, alpha_6 = 0; d_2 = d_3 = d_5 = 0; a_4 = a_5 = a_6 = 0.
+// The shoulder may be offset (a_1), the elbow too (a_3), and d_1, a_2, d_4, d_6 are free.
+// Then joints 4-6 turn about axes through one point, the wrist centre
+//     W = p_flange - d_6 z_6,
+// which joints 1-3 alone place:
+// - theta_1: joints 2 and 3 turn about axes parallel to z_1, and W lies in the plane
+//   through o_1 normal to z_1: W_y cos(theta_1) - W_x sin(theta_1) = 0, so
+//   theta_1 = atan2(W_y, W_x) or that + pi (shoulder front / back);
+// - theta_2, theta_3: in frame 1's (x_1, y_1) plane,
+//     W - o_1 = a_2 (c_2, s_2) + a_3 (c_23, s_23) + e d_4 (-s_23, c_23),  e = -sin(alpha_3),
+//   a two-link arm of lengths a_2 and L = sqrt(a_3^2 + d_4^2) with the second link turned
+//   by beta = atan2(e d_4, a_3): cos(theta_3 + beta) = (|W - o_1|^2 - a_2^2 - L^2) / (2 a_2 L)
+//   (elbow up / down: the two signs of theta_3 + beta);
+// - theta_4..6: R_36 = R_03^T R_06 = Rz(theta_4) Rx(alpha_4) Rz(theta_5) Rx(-alpha_4) Rz(theta_6)
+//   = Rz(theta_4) Ry(-sin(alpha_4) theta_5) Rz(theta_6), Z-Y-Z Euler angles (wrist flip:
+//   the two signs of the middle angle).
+// Eight branches at most. Each theta is turned into the robot's q (theta = sign q + offset)
+// at the 2 pi turn nearest the seed inside the joint's limits. The seed's own branch (its
+// shoulder side, the sign of its theta_3 + beta, the sign of its sin(theta_5) term) is
+// solved first and kept when it lies inside every limit, so a path solved sample by
+// sample stays on the seed's branch at the cost of one branch; otherwise all eight are
+// solved and the one nearest the seed (largest joint difference) inside the limits is
+// kept. The result is then checked by forward kinematics against the tolerances of
+// IkOptions and, where roundoff near a boundary of the formulas (a stretched arm, acos
+// near +-1; the wrist near sin(theta_5) = 0) leaves it outside them, polished by the
+// damped least squares solver from it.
+#pragma once
+
+#include "contour/kinematics.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace contour {
+
+// Whether the chain has the geometry above (to 1e-9 in the twists and the lengths).
+template <typename S>
+[[nodiscard]] inline bool has_spherical_wrist(const SerialChain<S, 6>& model) {
+  const S tol = S(1e-6);
+  const auto right = [&](int i) { return std::abs(std::abs(model.sin_alpha[i]) - S(1)) <= tol && std::abs(model.cos_alpha[i]) <= tol; };
+  const auto zero_twist = [&](int i) { return std::abs(model.sin_alpha[i]) <= tol && model.cos_alpha[i] > S(0); };
+  const auto zero = [&](S v) { return std::abs(v) <= S(1e-9); };
+  const std::array<DhJoint<S>, 6>& j = model.joints;
+  return right(0) && zero_twist(1) && right(2) && right(3) && right(4) &&
+         std::abs(model.sin_alpha[3] + model.sin_alpha[4]) <= tol && zero_twist(5) && zero(j[1].d) && zero(j[2].d) &&
+         zero(j[4].d) && zero(j[3].a) && zero(j[4].a) && zero(j[5].a) && std::abs(j[1].a) > S(1e-6) &&
+         std::abs(std::abs(j[0].sign) - S(1)) <= tol && std::abs(std::abs(j[1].sign) - S(1)) <= tol &&
+         std::abs(std::abs(j[2].sign) - S(1)) <= tol && std::abs(std::abs(j[3].sign) - S(1)) <= tol &&
+         std::abs(std::abs(j[4].sign) - S(1)) <= tol && std::abs(std::abs(j[5].sign) - S(1)) <= tol;
+}
+
+namespace detail {
+
+// q of joint i for the DH angle theta, at the 2 pi turn nearest `near` inside the limits;
+// false when no turn is inside them.
+template <typename S>
+[[nodiscard]] inline bool joint_from_theta(const DhJoint<S>& j, S theta, S near, S& q) {
+  const S two_pi = S(2) * pi_v<S>;
+  const S raw = (theta - j.offset) * j.sign;  // sign is +-1: its own inverse
+  S best = raw + two_pi * std::round((near - raw) / two_pi);
+  if (best < j.q_min) best += two_pi;
+  if (best > j.q_max) best -= two_pi;
+  if (!(best >= j.q_min && best <= j.q_max)) return false;
+  // The other turn may be nearer the seed and also inside.
+  const S other = best + (best < near ? two_pi : -two_pi);
+  if (other >= j.q_min && other <= j.q_max && std::abs(other - near) < std::abs(best - near)) best = other;
+  q = best;
+  return true;
+}
+
+}  // namespace detail
+
+// Closed-form inverse kinematics (top of the file), the branch nearest `seed`. Same
+// contract as inverse_kinematics (on success q_out is within the tolerances and the
+// joint limits) except that data is scratch: it holds no kinematics of q_out; on failure q_out is
+// untouched and the status says why: invalid_argument (options, or a chain without this
+// geometry), non_finite_input; where no branch exists (the wrist centre out of reach,
+// every branch outside a joint limit) or the polish fails, the damped least squares
+// solver's own ik_not_converged, ik_singular or ik_joint_limit. report->iterations
+// counts the damped least squares iterations (0: the closed form met the tolerances;
+// its errors are 0, not measured, where the closed form was well conditioned).
+template <typename S>
+[[nodiscard]] inline Status spherical_wrist_inverse_kinematics(const SerialChain<S, 6>& model, ChainData<S, 6>& data,
+                                                               const Pose<S>& target, const JointVector<S, 6>& seed,
+                                                               const IkOptions<S>& options, JointVector<S, 6>& q_out,
+                                                               IkReport<S>* report = nullptr) {
+  int bad = 0;
+  if (!all_finite(target.position, &bad)) return Status(StatusCode::non_finite_input, bad);
+  if (!all_finite(target.rotation, &bad)) return Status(StatusCode::non_finite_input, 3 + bad);
+  if (!all_finite(seed, &bad)) return Status(StatusCode::non_finite_input, bad);
+  if (options.max_iterations < 1 || !(options.position_tolerance > S(0)) ||
+      !(options.orientation_tolerance > S(0)) || !(options.damping_bias >= S(0)) ||
+      !(options.max_step > S(0)) || !(options.singular_threshold >= S(0)) || !has_spherical_wrist(model)) {
+    return Status(StatusCode::invalid_argument);
+  }
+  const std::array<DhJoint<S>, 6>& j = model.joints;
+  // The flange from the TCP: R_f = R_t R_tool^T, p_f = p_t - R_f p_tool.
+  Mat3<S> flange_rotation;
+  flange_rotation.noalias() = target.rotation * model.tool.rotation.transpose();
+  const Vec3<S> flange_position = target.position - flange_rotation * model.tool.position;
+  const Vec3<S> w = flange_position - j[5].d * flange_rotation.col(2);
+
+  const S a1 = j[0].a, d1 = j[0].d, a2 = j[1].a, a3 = j[2].a, d4 = j[3].d;
+  const S e = -model.sin_alpha[2];
+  const S length = std::sqrt(a3 * a3 + d4 * d4);
+  const S beta = std::atan2(e * d4, a3);
+  const S sa1 = model.sin_alpha[0], sa4 = model.sin_alpha[3];
+  // R_36 at theta_4..6 = 0 is Rx(alpha_4 + alpha_5 + alpha_6) = I for this geometry.
+
+  // One branch: shoulder 0 / 1 (theta_1 = atan2(W_y, W_x) or + pi), elbow 0 / 1 (the sign
+  // of theta_3 + beta), wrist 0 / 1 (the sign of the middle Z-Y-Z angle). False when it
+  // does not exist (W out of its reach) or leaves a joint limit.
+  const S base_angle = std::atan2(w.y(), w.x());
+  // Where the branch's angles are well conditioned (the elbow's sin(theta_3 + beta) and
+  // the wrist's sin(b) at least 0.1: each angle then carries at most ~10 ulps of error),
+  // the closed form is exact to roundoff and q_out is returned without a forward
+  // kinematics check; elsewhere the check (and the polish) decide.
+  const S conditioned_cos = std::sqrt(S(1) - S(0.01));
+  const S conditioned_sin = S(0.1);
+  bool well_conditioned = false;
+  const auto branch = [&](int shoulder, int up, int flip, JointVector<S, 6>& q) {
+    const S theta1 = base_angle + (shoulder == 1 ? pi_v<S> : S(0));
+    const S c1 = std::cos(theta1), s1 = std::sin(theta1);
+    // Frame 1: x_1 = (c1, s1, 0), y_1 = sin(alpha_1) z_0, z_1 = -sin(alpha_1) (-s1, c1, 0).
+    const Vec3<S> x1(c1, s1, S(0));
+    const Vec3<S> y1(S(0), S(0), sa1);
+    const Vec3<S> z1 = -sa1 * Vec3<S>(-s1, c1, S(0));
+    const Vec3<S> r = w - Vec3<S>(a1 * c1, a1 * s1, d1);
+    const S px = r.dot(x1), py = r.dot(y1);
+    const S cos_elbow = (px * px + py * py - a2 * a2 - length * length) / (S(2) * a2 * length);
+    if (!(std::abs(cos_elbow) <= S(1) + S(64) * std::numeric_limits<S>::epsilon())) return false;
+    const S elbow = std::acos(std::min(S(1), std::max(S(-1), cos_elbow)));
+    well_conditioned = std::abs(cos_elbow) <= conditioned_cos;
+    const S phi = up == 0 ? elbow : -elbow;  // theta_3 + beta
+    const S theta3 = phi - beta;
+    const S theta2 = std::atan2(py, px) - std::atan2(length * std::sin(phi), a2 + length * std::cos(phi));
+    // R_03 = [x_3 y_3 z_3]: in frame 1's plane x_3 = c23 x1 + s23 y1, y'_3 = -s23 x1 + c23 y1,
+    // then alpha_3 (cos 0): y_3 = sin(alpha_3) z_1, z_3 = -sin(alpha_3) y'_3.
+    const S c23 = std::cos(theta2 + theta3), s23 = std::sin(theta2 + theta3);
+    Mat3<S> r03;
+    r03.col(0) = c23 * x1 + s23 * y1;
+    r03.col(1) = model.sin_alpha[2] * z1;
+    r03.col(2) = -model.sin_alpha[2] * (-s23 * x1 + c23 * y1);
+    Mat3<S> m;
+    m.noalias() = r03.transpose() * flange_rotation;
+    const S sin_b = std::sqrt(m(0, 2) * m(0, 2) + m(1, 2) * m(1, 2));
+    well_conditioned = well_conditioned && sin_b >= conditioned_sin;
+    const S sigma = flip == 0 ? S(1) : S(-1);
+    const S b = std::atan2(sigma * sin_b, m(2, 2));
+    S theta4, theta6;
+    if (sin_b > S(16) * std::numeric_limits<S>::epsilon()) {
+      theta4 = std::atan2(sigma * m(1, 2), sigma * m(0, 2));
+      theta6 = std::atan2(sigma * m(2, 1), -sigma * m(2, 0));
+    } else {
+      // Wrist singular: only theta_4 + theta_6 (b = 0) is defined; theta_4 stays the seed's.
+      theta4 = j[3].sign * seed[3] + j[3].offset;
+      theta6 = std::atan2(m(1, 0), m(0, 0)) - theta4;
+    }
+    const S theta[6] = {theta1, theta2, theta3, theta4, -sa4 * b, theta6};
+    for (int i = 0; i < 6; ++i) {
+      if (!detail::joint_from_theta(j[static_cast<std::size_t>(i)], theta[i], seed[i], q[i])) return false;
+    }
+    return true;
+  };
+  // The seed's own branch first: where it exists inside the limits it is the nearest
+  // (a path solved sample by sample), so the other seven are tried only otherwise.
+  const auto wrap = [](S angle) { return angle - S(2) * pi_v<S> * std::round(angle / (S(2) * pi_v<S>)); };
+  const S theta1_seed = j[0].sign * seed[0] + j[0].offset;
+  const S theta3_seed = j[2].sign * seed[2] + j[2].offset;
+  const S theta5_seed = j[4].sign * seed[4] + j[4].offset;
+  const int seed_shoulder = std::abs(wrap(theta1_seed - base_angle)) <= pi_v<S> / S(2) ? 0 : 1;
+  const int seed_up = wrap(theta3_seed + beta) >= S(0) ? 0 : 1;
+  const int seed_flip = std::sin(-sa4 * theta5_seed) >= S(0) ? 0 : 1;
+  JointVector<S, 6> best_q = seed;
+  S best_distance = std::numeric_limits<S>::max();
+  if (branch(seed_shoulder, seed_up, seed_flip, best_q)) {
+    best_distance = S(0);
+    if (well_conditioned) {
+      if (report != nullptr) *report = IkReport<S>{};
+      q_out = best_q;
+      return Status::success();
+    }
+  } else {
+    for (int shoulder = 0; shoulder < 2; ++shoulder) {
+      for (int up = 0; up < 2; ++up) {
+        for (int flip = 0; flip < 2; ++flip) {
+          JointVector<S, 6> q = seed;
+          if (!branch(shoulder, up, flip, q)) continue;
+          const S distance = (q - seed).cwiseAbs().maxCoeff();
+          if (distance < best_distance) {
+            best_distance = distance;
+            best_q = q;
+          }
+        }
+      }
+    }
+  }
+  // No branch: the wrist centre is out of reach, or every branch leaves a joint limit.
+  // The damped least squares solver from the seed then says which, as it would alone
+  // (its status and report: the iterations it spent, the pose error it stalled at).
+  if (!(best_distance < std::numeric_limits<S>::max())) {
+    return inverse_kinematics(model, data, target, seed, options, q_out, report);
+  }
+
+  // The check, and the polish where roundoff left the closed form outside the tolerances.
+  CONTOUR_TRY(forward_kinematics(model, data, best_q));
+  const Vec6<S> err = pose_error(target, data.tcp);
+  IkReport<S> local;
+  IkReport<S>& rep = report != nullptr ? *report : local;
+  rep = IkReport<S>{};
+  rep.position_error = err.template head<3>().norm();
+  rep.orientation_error = err.template tail<3>().norm();
+  if (rep.position_error <= options.position_tolerance && rep.orientation_error <= options.orientation_tolerance) {
+    q_out = best_q;
+    return Status::success();
+  }
+  return inverse_kinematics(model, data, target, best_q, options, q_out, report);
+}
+
+// The solver for `model`: the closed form where the chain has a spherical wrist of the
+// geometry above, damped least squares otherwise.
+template <typename S, int Dof>
+[[nodiscard]] inline Status solve_inverse_kinematics(const SerialChain<S, Dof>& model, ChainData<S, Dof>& data,
+                                                     const Pose<S>& target, const JointVector<S, Dof>& seed,
+                                                     const IkOptions<S>& options, JointVector<S, Dof>& q_out,
+                                                     IkReport<S>* report = nullptr) {
+  if constexpr (Dof == 6) {
+    if (options.closed_form && has_spherical_wrist(model)) {
+      return spherical_wrist_inverse_kinematics(model, data, target, seed, options, q_out, report);
+    }
+  }
+  return inverse_kinematics(model, data, target, seed, options, q_out, report);
+}
+
+}  // namespace contour
