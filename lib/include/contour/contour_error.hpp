@@ -32,8 +32,8 @@
 // window's closest point, the search goes on beyond each end of the window over at
 // least
 //     l = max(arc_min, arc_factor d_w)
-// of arc length (chords of whole blocks summed until they reach l; a chord is never
-// longer than its arc), skipped when the window's end point r_e is so far from p that
+// of arc length (chords of whole super-blocks summed until they reach l; a chord is
+// never longer than its arc), skipped when the window's end point r_e is so far from p that
 // no point within arc l of it can be closer: |p - r_e| - l >= d_w. On a closed
 // reference (ReferenceView::closed(): the last sample is the first) an extension that
 // reaches one end goes on from the other, across the seam. So a lagging arm
@@ -349,12 +349,14 @@ template <typename S>
   // 3. Beyond the window, over at least max(arc_min, arc_factor d_w) of arc each side.
   const S window_distance = best_distance;
   const S arc = std::max(options.arc_min, options.arc_factor * window_distance);
-  // Knots in whole-block steps down from (up from) knot k until the chords walked
-  // since `length` reach arc or the reference ends; adds the chords to length.
+  // Knots in whole-super-block steps down from (up from) knot k until the chords
+  // walked since `length` reach arc or the reference ends; adds the chords to length.
+  // (Coarse steps: a slow stretch, as near a cusp, is a few steps, not hundreds; what
+  // they cover beyond arc is searched too, pruned by the super-blocks' spheres.)
   const auto walk_down = [&](std::int32_t k, S& length) {
     Vec3<S> at = ref.relative_sample_position(k);
     while (k > 0 && length < arc) {
-      const std::int32_t next = ((k - 1) / reference_block_size) * reference_block_size;
+      const std::int32_t next = ((k - 1) / reference_super_block_size) * reference_super_block_size;
       const Vec3<S> r = ref.relative_sample_position(next);
       length += (r - at).norm();
       at = r;
@@ -365,7 +367,8 @@ template <typename S>
   const auto walk_up = [&](std::int32_t k, S& length) {
     Vec3<S> at = ref.relative_sample_position(k);
     while (k <= last_segment && length < arc) {
-      const std::int32_t next = std::min(last_segment + 1, (k / reference_block_size + 1) * reference_block_size);
+      const std::int32_t next =
+          std::min(last_segment + 1, (k / reference_super_block_size + 1) * reference_super_block_size);
       const Vec3<S> r = ref.relative_sample_position(next);
       length += (r - at).norm();
       at = r;
