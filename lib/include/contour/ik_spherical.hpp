@@ -72,29 +72,20 @@ template <typename S>
   return true;
 }
 
-}  // namespace detail
 
-// Closed-form inverse kinematics (top of the file), the branch nearest `seed`. Same
-// contract as inverse_kinematics (on success q_out is within the tolerances and the
-// joint limits) except that data is scratch: it holds no kinematics of q_out; on failure q_out is
-// untouched and the status says why: invalid_argument (options, or a chain without this
-// geometry), non_finite_input; where no branch exists (the wrist centre out of reach,
-// every branch outside a joint limit) or the polish fails, the damped least squares
-// solver's own ik_not_converged, ik_singular or ik_joint_limit. report->iterations
-// counts the damped least squares iterations (0: the closed form met the tolerances;
-// its errors are 0, not measured, where the closed form was well conditioned).
+// The solver itself, for a chain whose geometry the caller has checked.
 template <typename S>
-[[nodiscard]] inline Status spherical_wrist_inverse_kinematics(const SerialChain<S, 6>& model, ChainData<S, 6>& data,
-                                                               const Pose<S>& target, const JointVector<S, 6>& seed,
-                                                               const IkOptions<S>& options, JointVector<S, 6>& q_out,
-                                                               IkReport<S>* report = nullptr) {
+[[nodiscard]] inline Status spherical_wrist_solve(const SerialChain<S, 6>& model, ChainData<S, 6>& data,
+                                                  const Pose<S>& target, const JointVector<S, 6>& seed,
+                                                  const IkOptions<S>& options, JointVector<S, 6>& q_out,
+                                                  IkReport<S>* report) {
   int bad = 0;
   if (!all_finite(target.position, &bad)) return Status(StatusCode::non_finite_input, bad);
   if (!all_finite(target.rotation, &bad)) return Status(StatusCode::non_finite_input, 3 + bad);
   if (!all_finite(seed, &bad)) return Status(StatusCode::non_finite_input, bad);
   if (options.max_iterations < 1 || !(options.position_tolerance > S(0)) ||
       !(options.orientation_tolerance > S(0)) || !(options.damping_bias >= S(0)) ||
-      !(options.max_step > S(0)) || !(options.singular_threshold >= S(0)) || !has_spherical_wrist(model)) {
+      !(options.max_step > S(0)) || !(options.singular_threshold >= S(0))) {
     return Status(StatusCode::invalid_argument);
   }
   const std::array<DhJoint<S>, 6>& j = model.joints;
@@ -221,6 +212,26 @@ template <typename S>
   return inverse_kinematics(model, data, target, best_q, options, q_out, report);
 }
 
+}  // namespace detail
+
+// Closed-form inverse kinematics (top of the file), the branch nearest `seed`. Same
+// contract as inverse_kinematics (on success q_out is within the tolerances and the
+// joint limits) except that data is scratch: it holds no kinematics of q_out; on failure q_out is
+// untouched and the status says why: invalid_argument (options, or a chain without this
+// geometry), non_finite_input; where no branch exists (the wrist centre out of reach,
+// every branch outside a joint limit) or the polish fails, the damped least squares
+// solver's own ik_not_converged, ik_singular or ik_joint_limit. report->iterations
+// counts the damped least squares iterations (0: the closed form met the tolerances;
+// its errors are 0, not measured, where the closed form was well conditioned).
+template <typename S>
+[[nodiscard]] inline Status spherical_wrist_inverse_kinematics(const SerialChain<S, 6>& model, ChainData<S, 6>& data,
+                                                               const Pose<S>& target, const JointVector<S, 6>& seed,
+                                                               const IkOptions<S>& options, JointVector<S, 6>& q_out,
+                                                               IkReport<S>* report = nullptr) {
+  if (!has_spherical_wrist(model)) return Status(StatusCode::invalid_argument);
+  return detail::spherical_wrist_solve(model, data, target, seed, options, q_out, report);
+}
+
 // The solver for `model`: the closed form where the chain has a spherical wrist of the
 // geometry above, damped least squares otherwise.
 template <typename S, int Dof>
@@ -230,7 +241,7 @@ template <typename S, int Dof>
                                                      IkReport<S>* report = nullptr) {
   if constexpr (Dof == 6) {
     if (options.closed_form && has_spherical_wrist(model)) {
-      return spherical_wrist_inverse_kinematics(model, data, target, seed, options, q_out, report);
+      return detail::spherical_wrist_solve(model, data, target, seed, options, q_out, report);
     }
   }
   return inverse_kinematics(model, data, target, seed, options, q_out, report);
