@@ -90,11 +90,12 @@ int main(int argc, char** argv) {
   std::string out_dir;
   double markov_s = 0.4;
   double spacing_s = 0;  // > 0: the time-varying model, a pulse position every spacing_s
-  // rad, ~0.1 mm at the TCP: the closed loop is linear only in the small (the pulse's
-  // reference rate and acceleration reach the torque limits at 1e-3 rad, and below
-  // 1e-5 rad the friction's sign changes dominate the response), so the model fit is
-  // best near here (README, "Analysis").
-  double amplitude = 1e-4;
+  // rad, ~10 um at the TCP, the size of one pass's learning increment near convergence:
+  // the closed loop is linear only in the small. The model's fit on the pass it was not
+  // fitted on is best from 1e-5 to 3e-5 rad on both cases (README, "Analysis": larger
+  // pulses move the drives' Coulomb friction through its saturation differently at each
+  // speed reversal, smaller ones are a few encoder counts).
+  double amplitude = 2e-5;
   int steps = 60;
   std::uint64_t seed = 1;
   bool plots = true, have_controller = false;
@@ -238,6 +239,9 @@ int main(int argc, char** argv) {
     const analysis::Matrix6 pi = analysis::learning_projection(r.velocity, omega, newton);
     maps.forward.push_back(pi * data.jacobian);
     maps.inverse.push_back(data.jacobian.inverse());
+    if (lo.time_shift_removal > 0) {
+      maps.removal.push_back(analysis::Matrix6::Identity() - lo.time_shift_removal * (analysis::Matrix6::Identity() - pi));
+    }
     const double v = r.velocity.norm();
     tangent[static_cast<std::size_t>(k)] = v > 1e-9 ? Eigen::Vector3d(r.velocity / v) : Eigen::Vector3d::UnitX();
     Eigen::Vector3d a = r.acceleration - tangent[static_cast<std::size_t>(k)] * tangent[static_cast<std::size_t>(k)].dot(r.acceleration);
@@ -253,7 +257,6 @@ int main(int argc, char** argv) {
   op.accumulated = lo.form == LearningForm::accumulated;
   const analysis::SpectralEstimate rho = analysis::spectral_radius(op, dof, n, steps, seed);
   const double sigma = analysis::max_singular_value(op, dof, n, steps, seed);
-
   // The frequency view, 0.1 Hz to Nyquist, log spaced.
   std::vector<double> hz;
   for (double f = 0.1; f < rate / 2; f *= 1.02) hz.push_back(f);
@@ -296,7 +299,9 @@ int main(int argc, char** argv) {
         if (i < 3) d[i].head<3>() = axes[i]; else d[i].tail<3>() = axes[i];
         const std::complex<double> gd = (d[i].cast<std::complex<double>>().transpose() * g * d[i].cast<std::complex<double>>())(0);
         const int slot = i < 3 ? i : 3;
-        worst[slot] = std::max(worst[slot], analysis::learning_gain(gd, qw, lo.gain, lo.lead, w, op.accumulated));
+        // The time-shift removal scales the direction's Q by d^T (I - beta (I - Pi)) d.
+        const double kept = maps.removal.empty() ? 1.0 : d[i].dot(maps.removal[kk] * d[i]);
+        worst[slot] = std::max(worst[slot], analysis::learning_gain(gd, qw * kept, lo.gain, lo.lead, w, op.accumulated));
       }
     }
     for (int i = 0; i < 4; ++i) curves[static_cast<std::size_t>(dof + 1 + i)].value.push_back(worst[i]);

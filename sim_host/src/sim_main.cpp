@@ -10,7 +10,7 @@
 //   from it (lib/include/contour/compact_log.hpp); needs --precision float
 //   the learning law of C2-C4 (default: the project's design; --learning paper, Section IV-B):
 //   [--learning paper|default] [--gain L] [--q-cutoff HZ] [--q-zeta Z] [--form increment|accumulated]
-//   [--lead SECONDS] [--normal-projection on|off] [--learning-window SECONDS] [--learning-passes N]
+//   [--lead SECONDS] [--time-shift-removal F] [--normal-projection on|off] [--learning-window SECONDS] [--learning-passes N]
 //   studies (not the parameter set): [--pid-bandwidth HZ] [--disturbance-scale F] [--noise-scale F]
 // Exit status: 0 done, 1 the experiment could not run (message on stderr), 2 usage.
 #include <contour/sim/experiment.hpp>

@@ -498,3 +498,43 @@ TEST_CASE_TEMPLATE("Learning: bad input is refused before anything is written", 
           " bytes (joint reference) + the pass log of ", sizeof(V6<S>), " bytes consumed as work; sizeof(TaskIlc<S, ",
           capacity, ">) = ", sizeof(TaskIlc<S, capacity>), " bytes");
 }
+
+TEST_CASE_TEMPLATE("Time-shift removal: the fraction beta of a correction's time shift, hand-derived on a line", S, float,
+                   double) {
+  // A straight line at constant speed v along u, turning about z at a constant rate w:
+  // r' = v u and r'' = 0, so delta_t = beta u . w_p / v and the correction loses
+  // beta (u . w_p) u of its position and beta w (u . w_p) / v z of its orientation.
+  const double v = 0.2, rate = 1000, w = 0.5;
+  const Vec3<S> u = Vec3<S>(S(0.6), S(0), S(0.8));
+  SampledReference<S, 64> line;
+  REQUIRE(line.reset(S(0), S(1 / rate)).ok());
+  for (int k = 0; k < 20; ++k) {
+    const double t = k / rate;
+    const Quat<S> o(Eigen::AngleAxis<S>(S(w * t), Vec3<S>::UnitZ()));
+    REQUIRE(line.push_back(Vec3<S>(Vec3<S>(S(0.4), S(0.1), S(0.3)) + S(v * t) * u), S(v) * u, o).ok());
+  }
+  REQUIRE(line.finalize().ok());
+  const Vec3<S> normal(S(0), S(1), S(0));  // perpendicular to u
+  const double along = 3e-4, across = 1e-4;
+  LearningSample<S> e;
+  e.template head<3>() = S(along) * u + S(across) * normal;
+  e.template tail<3>() = Vec3<S>(S(1e-4), S(-2e-4), S(3e-4));
+  // Float, relative to what is removed: the samples' rounding (3e-8 m at 0.4 m) twice
+  // differentiated over 1 ms gives the Hermite an r'' of ~0.03 m/s^2, which enters the
+  // denominator (|r''| |w_p| / |r'|^2 ~ 3e-4), and the turn rate comes from the log of a
+  // 0.5 mrad quaternion step (1e-4). Double: 1e-13 m or rad.
+  const double rel = is_double<S> ? 0.0 : 2e-3;
+  for (const double beta : {0.0, 0.002, 0.25, 1.0}) {
+    for (const bool orientation : {true, false}) {
+      CAPTURE(beta);
+      CAPTURE(orientation);
+      LearningSample<S> x = e;
+      detail::remove_time_shift<S>(line, 7, S(beta), orientation, x);
+      const Vec3<S> p_expected = S((1 - beta) * along) * u + S(across) * normal;
+      Vec3<S> o_expected = e.template tail<3>();
+      if (orientation) o_expected.z() -= S(beta * w * along / v);
+      CHECK(static_cast<double>((x.template head<3>() - p_expected).norm()) <= 1e-13 + rel * beta * along);
+      CHECK(static_cast<double>((x.template tail<3>() - o_expected).norm()) <= 1e-13 + rel * beta * w * along / v);
+    }
+  }
+}

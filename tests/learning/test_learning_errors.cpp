@@ -92,7 +92,7 @@ std::unique_ptr<SampledReference<S, capacity>> copy_reference(const ReferenceVie
   return r;
 }
 
-enum class Field { gain, growth_bound, position_floor, orientation_floor, joint_limit_margin, max_joint_step };
+enum class Field { gain, growth_bound, position_floor, orientation_floor, joint_limit_margin, max_joint_step, time_shift_removal };
 
 const char* field_name(Field f) {
   switch (f) {
@@ -102,6 +102,7 @@ const char* field_name(Field f) {
     case Field::orientation_floor: return "orientation_floor";
     case Field::joint_limit_margin: return "joint_limit_margin";
     case Field::max_joint_step: return "max_joint_step";
+    case Field::time_shift_removal: return "time_shift_removal";
   }
   return "?";
 }
@@ -115,6 +116,7 @@ void set_field(LearningOptions<S>& o, Field f, S v) {
     case Field::orientation_floor: o.orientation_floor = v; break;
     case Field::joint_limit_margin: o.joint_limit_margin = v; break;
     case Field::max_joint_step: o.max_joint_step = v; break;
+    case Field::time_shift_removal: o.time_shift_removal = v; break;
   }
 }
 
@@ -181,6 +183,9 @@ TEST_CASE_TEMPLATE("Learning options: each invalid field refuses the update befo
       {Field::max_joint_step, S(0)},
       {Field::max_joint_step, S(-0.1)},
       {Field::max_joint_step, nan},
+      {Field::time_shift_removal, S(-1e-3)},
+      {Field::time_shift_removal, std::nextafter(S(1), S(2))},  // just above 1
+      {Field::time_shift_removal, nan},
   };
   auto refused_untouched = [&](const LearningOptions<S>& options) {
     std::vector<V6<S>> log = pass;

@@ -40,3 +40,11 @@ if(TARGET test_analysis)
 set_property(SOURCE ${CMAKE_CURRENT_BINARY_DIR}/test_analysis_suites.cpp APPEND PROPERTY COMPILE_OPTIONS
   $<$<CXX_COMPILER_ID:GNU>:-Wno-null-dereference> $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overread>)
 endif()
+
+# The analysis tool on the host plant: Theorem 1's condition for the default design
+# (tests/sim/analysis_claims.cmake), six runs of contour_analyze.
+if(TARGET contour_analyze)
+  add_test(NAME analysis_claims COMMAND ${CMAKE_COMMAND} -DANALYZE=$<TARGET_FILE:contour_analyze>
+           -DOUT=${CMAKE_CURRENT_BINARY_DIR}/analysis_claims -P ${CMAKE_CURRENT_SOURCE_DIR}/analysis_claims.cmake)
+  set_tests_properties(analysis_claims PROPERTIES LABELS sim COST 40)
+endif()

@@ -148,15 +148,17 @@ struct LearningOptions {
   // above the frequency where that lag passes 90 degrees, and the lead moves that
   // frequency up. 0: the paper's P-type law.
   std::int32_t lead = 0;
-  // Task-space learning (TaskIlc) only: remove from each filtered correction its
-  // component along the reference's own motion at that sample, the time-shift direction
-  // [r_p'; omega_o] of eq. (5)'s linearization (which no contouring error can observe):
-  //     delta_t = r_p' . e_p / |r_p'|^2,   e -= [r_p'; omega_o] delta_t.
-  // The along-path part of a correction is what the contouring error cannot see (the
-  // lifted iteration has eigenvalue |Q| ~ 1 there); this removes what each update puts
-  // into it. Where the path stands still nothing is removed. On the paper's cases it
-  // raises C4's error (README, "The learning design"): an option for study, off.
-  bool normal_projection = false;
+  // Task-space learning (TaskIlc) only: the fraction of each filtered correction's
+  // component along the reference's own motion at that sample that is removed, the
+  // time-shift direction that the estimate's linearization cannot observe, [r_p'; omega_o]
+  // for C4 (eq. 5 at the closest point) and [r_p'; 0] for C3 (detail::remove_time_shift):
+  //     delta_t = r_p' . e_p / |r_p'|^2,   e -= time_shift_removal [r_p'; omega_o] delta_t.
+  // In the accumulated form the filtered correction is the whole correction X_c - X_d,
+  // so a fraction beta keeps (1 - beta) of its time shift at every pass: the lifted
+  // iteration's eigenvalue there is (1 - beta) |Q| instead of |Q| ~ 1. 1 removes it all
+  // at every update (the projection onto the normal plane); where the path stands
+  // still nothing is removed. 0: the paper's law.
+  S time_shift_removal = S(0);
   // C4 only: the half-width (s) of the time window of the closest-point search the
   // learning error uses, without the score's arc-length extension (contour_error.hpp):
   // the local estimate, which stays on the branch the motion is at where a lagging arm
@@ -218,6 +220,7 @@ template <typename S>
                   std::isfinite(o.orientation_floor) && o.orientation_floor >= S(0) &&
                   std::isfinite(o.joint_limit_margin) && o.joint_limit_margin >= S(0) &&
                   o.max_joint_step > S(0) && o.pad >= 0 && o.lead >= 0 && o.learning_window >= S(0) &&
+                  o.time_shift_removal >= S(0) && o.time_shift_removal <= S(1) &&
                   (o.form == LearningForm::increment || o.form == LearningForm::accumulated) &&
                   (o.q_edge == QEdge::reflect || o.q_edge == QEdge::zero);
   return ok ? Status::success() : Status(StatusCode::invalid_argument);
@@ -404,23 +407,25 @@ template <typename S>
   return S(0.5) * (segment(k - 1) + segment(k));
 }
 
-// LearningOptions::normal_projection: the correction w of sample k less its component
-// along the reference's time-shift direction [r_p'; omega_o],
-//     delta_t = r_p' . w_p / (|r_p'|^2 + |r_p''| |w_p|),   w -= [r_p'; omega_o] delta_t.
+// LearningOptions::time_shift_removal: the correction w of sample k less the fraction
+// `beta` of its component along the reference's time-shift direction [r_p'; omega_o],
+//     delta_t = r_p' . w_p / (|r_p'|^2 + |r_p''| |w_p|),   w -= beta [r_p'; omega_o] delta_t.
 // The denominator is eq. (10)'s J_c'' for a point |w_p| off the path on the side r_p''
-// bends to: far from a stop it is |r_p'|^2 and the position part is the orthogonal
-// projection onto the normal plane; where the path stops (a cusp, whose closest point
-// sees the error along the approach direction too) delta_t goes to 0 and nothing is
-// removed.
+// bends to: far from a stop it is |r_p'|^2 and, at beta = 1, the position part is the
+// orthogonal projection onto the normal plane; where the path stops (a cusp, whose
+// closest point sees the error along the approach direction too) delta_t goes to 0 and
+// nothing is removed. `orientation` false (C3's line approximation, which compares the
+// orientation at the same time): the position part only, the line's own null direction.
 template <typename S>
-inline void remove_time_shift(const ReferenceView<S>& ref, std::int32_t k, LearningSample<S>& w) {
+inline void remove_time_shift(const ReferenceView<S>& ref, std::int32_t k, S beta, bool orientation,
+                              LearningSample<S>& w) {
   const PathPoint<S> r = ref.evaluate(ref.at_sample(k));
   const Vec3<S> wp = w.template head<3>();
   const S denominator = r.velocity.squaredNorm() + r.acceleration.norm() * wp.norm();
   if (!(denominator > S(0))) return;
-  const S delta_t = r.velocity.dot(wp) / denominator;
+  const S delta_t = beta * r.velocity.dot(wp) / denominator;
   w.template head<3>() -= r.velocity * delta_t;
-  w.template tail<3>() -= reference_angular_velocity(ref, k) * delta_t;
+  if (orientation) w.template tail<3>() -= reference_angular_velocity(ref, k) * delta_t;
 }
 
 template <typename S>
@@ -836,7 +841,9 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
         base = data.tcp;
       }
       Sample e = work.get(k);
-      if (options.normal_projection) detail::remove_time_shift(ref, k, e);
+      if (options.time_shift_removal > S(0)) {
+        detail::remove_time_shift(ref, k, options.time_shift_removal, from == detail::LearnFrom::newton, e);
+      }
       Pose<S> target;
       target.position = base.position + e.template head<3>();
       target.rotation.noalias() = so3_exp<S>(e.template tail<3>()) * base.rotation;

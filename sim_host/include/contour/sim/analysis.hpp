@@ -254,9 +254,13 @@ inline double q_response(const Eigen::SparseMatrix<double>& q, double w) {
 
 // Per sample, the task-space maps of C3/C4 (the header's comment): inverse = J_k^{-1},
 // forward = Pi_k J_k.
+// `removal` (empty: none) is I - beta (I - Pi_k), LearningOptions::time_shift_removal's
+// linearization: the fraction beta of the correction's unobserved time shift removed
+// after Q.
 struct TaskMaps {
   std::vector<Matrix6> forward;
   std::vector<Matrix6> inverse;
+  std::vector<Matrix6> removal;
 };
 
 // Pi of the header's comment at one sample: velocity r' (m/s), angular velocity omega
@@ -305,8 +309,21 @@ struct IterationOperator {
     }
     return x;
   }
-  [[nodiscard]] Signal filter(const Signal& x) const { return q == nullptr ? x : Signal(x * q->transpose()); }
-  [[nodiscard]] Signal filter_transpose(const Signal& x) const { return q == nullptr ? x : Signal(x * *q); }
+  [[nodiscard]] Signal filter(const Signal& x) const {
+    Signal y = q == nullptr ? x : Signal(x * q->transpose());
+    if (task == nullptr || task->removal.empty()) return y;
+    for (Eigen::Index k = 0; k < y.cols(); ++k) y.col(k) = task->removal[static_cast<std::size_t>(k)] * y.col(k);
+    return y;
+  }
+  [[nodiscard]] Signal filter_transpose(const Signal& x) const {
+    Signal y = x;
+    if (task != nullptr && !task->removal.empty()) {
+      for (Eigen::Index k = 0; k < y.cols(); ++k) {
+        y.col(k) = task->removal[static_cast<std::size_t>(k)].transpose() * x.col(k);
+      }
+    }
+    return q == nullptr ? y : Signal(y * *q);
+  }
   [[nodiscard]] Signal shift(const Signal& e) const {
     const Eigen::Index n = e.cols();
     Signal z(e.rows(), n);

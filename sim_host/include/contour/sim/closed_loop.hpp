@@ -66,7 +66,7 @@ LearningOptions<S> learning_options(const LearningDesign& d, double rate_hz) {
   o.q_edge = d.q_zero_edges ? QEdge::zero : QEdge::reflect;
   o.growth_bound = S(d.growth_bound);
   o.lead = static_cast<std::int32_t>(std::lround(d.lead_s * rate_hz));
-  o.normal_projection = d.normal_projection;
+  o.time_shift_removal = S(d.time_shift_removal);
   o.learning_window = S(d.learning_window_s);
   return o;
 }

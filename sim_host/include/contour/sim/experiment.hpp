@@ -77,7 +77,7 @@ struct LearningDesign {
   bool accumulated = false;        // LearningForm::accumulated (else increment, eq. 23)
   bool q_zero_edges = false;       // QEdge::zero (else the odd reflection)
   double lead_s = 0;               // phase lead, s (rounded to grid samples)
-  bool normal_projection = false;  // task space: the time-shift direction removed
+  double time_shift_removal = 0;   // task space: the fraction of the time shift removed per update
   double learning_window_s = 0;    // C4: the learning error's closest-point window (0: the score's)
   // The guard: an update is refused after a pass whose error exceeds the best so far by
   // this factor (LearningOptions::growth_bound).
@@ -95,7 +95,10 @@ inline LearningDesign paper_learning() { return LearningDesign{}; }
 // adds to the next reference. Zero edges on Q keep the lifted filter a contraction (its
 // reflected edges have a 2-norm of 2.2 at 20 Hz). The guard's bound is 2: with the
 // reference frozen, the pass-to-pass scatter of the seeded disturbance alone reaches
-// 1.47 (max / min over 20 passes of Case 2), so 1.5 would refuse sound updates.
+// 1.47 (max / min over 20 passes of Case 2), so 1.5 would refuse sound updates. C3 and
+// C4 remove 0.2 % of their correction's time shift at every pass: no contouring error
+// observes it, so the lifted iteration's eigenvalue there is Q's gain, 1.0004 at zeta
+// 0.7, and (1 - 0.002) 1.0004 < 1 with the removal.
 inline LearningDesign default_learning() {
   LearningDesign d;
   d.growth_bound = 2;
@@ -104,6 +107,7 @@ inline LearningDesign default_learning() {
   d.accumulated = true;
   d.q_zero_edges = true;
   d.lead_s = 0.008;
+  d.time_shift_removal = 0.002;
   return d;
 }
 
@@ -123,17 +127,17 @@ inline bool parse_learning(const std::string& s, LearningDesign& out) {
 // One line naming the design, for logs and summary.json.
 inline std::string describe(const LearningDesign& d) {
   char buf[320];
-  std::snprintf(buf, sizeof buf, "L %.3g, Q %.3g Hz zeta %.3g on the %s (%s edges), lead %.3g ms, normal projection %s, guard %.3g",
+  std::snprintf(buf, sizeof buf, "L %.3g, Q %.3g Hz zeta %.3g on the %s (%s edges), lead %.3g ms, time-shift removal %.3g, guard %.3g",
                 d.gain, d.q_cutoff_hz, d.q_zeta, d.accumulated ? "accumulated correction" : "increment",
                 d.q_zero_edges ? "zero" : "reflected", d.lead_s * 1e3,
-                d.normal_projection ? "on" : "off", d.growth_bound);
+                d.time_shift_removal, d.growth_bound);
   return buf;
 }
 
 // One learning flag of the tools (contour_sim, contour_analyze) and its value:
 //   --learning paper|default   --gain L   --q-cutoff HZ   --q-zeta Z
 //   --form increment|accumulated   --q-edge reflect|zero   --lead SECONDS
-//   --normal-projection on|off
+//   --time-shift-removal F   --normal-projection on|off (= --time-shift-removal 1|0)
 //   --learning-window SECONDS   --growth-bound F
 // Returns 1 when `flag` is one of them (applied to d), 0 when it is not, -1 when its
 // value is bad (`error` says why).
@@ -160,6 +164,7 @@ inline int parse_learning_flag(const std::string& flag, const std::string& value
   if (flag == "--lead") return number(0, 1, d.lead_s);
   if (flag == "--learning-window") return number(0, 1000, d.learning_window_s);
   if (flag == "--growth-bound") return number(1, 1e6, d.growth_bound);
+  if (flag == "--time-shift-removal") return number(0, 1, d.time_shift_removal);
   if (flag == "--form") {
     if (value != "increment" && value != "accumulated") {
       error = "--form is increment or accumulated";
@@ -181,7 +186,7 @@ inline int parse_learning_flag(const std::string& flag, const std::string& value
       error = "--normal-projection is on or off";
       return -1;
     }
-    d.normal_projection = value == "on";
+    d.time_shift_removal = value == "on" ? 1 : 0;
     return 1;
   }
   return 0;
