@@ -227,7 +227,7 @@ TEST_CASE_TEMPLATE("Newton CEE equals the brute-force global closest point, offs
         worst_line_extreme = std::max(worst_line_extreme, err_line);
       }
     }
-    MESSAGE(std::string(c.name) << " (" << (sizeof(S) == 8 ? "double" : "float") << "): Newton CEE worst error " << worst
+    MESSAGE(std::string(c.name) << " (" << std::string(sizeof(S) == 8 ? "double" : "float") << "): Newton CEE worst error " << worst
                    << " m over " << loop_samples << " samples; outcomes newton " << outcomes[0] << ", safeguarded "
                    << outcomes[1] << ", window edge " << outcomes[3] << "; " << ambiguous_count
                    << " samples equidistant from two branches. Line approximation: worst " << worst_line
