@@ -2,14 +2,16 @@
 //   contour_analyze --case ellipse|astroid|FILE.csv --controller joint-ilc|ccilc|newton-ilc
 //                   --out DIR [learning flags of contour_sim] [--markov-length SECONDS]
 //                   [--pulse-spacing SECONDS] [--pulse-amplitude RAD] [--steps N] [--seed S]
-//                   [--no-plots]
+//                   [--orientation-weight M] [--no-plots]
 // 1. Identifies the closed loop (servo + plant, noise and disturbance off) around the
 //    contour: the Markov parameters of dS -> dq from +-pulses of the joint reference
 //    (central differences about q_d), and how well they predict a seeded smooth
 //    excitation they were not fitted on (model_fit_error_pct).
 // 2. Lifts the controller's learning law on that model (eq. 24: joint space for C2, the
 //    task-space maps of C3/C4 along the contour) and reports the spectral radius
-//    (Arnoldi) and the largest singular value (Lanczos on A^T A), matrix-free.
+//    (Arnoldi) and the largest singular value (Lanczos on A^T A), matrix-free, with
+//    where its singular vector and that vector's image peak (task space: in the norm
+//    that weighs a rotation as --orientation-weight metres per radian, default 1).
 // 3. The frequency view per joint and, for C3/C4, per task direction (normal, binormal,
 //    along-path, orientation): |Q (1 - L e^{jwp} T)| (accumulated form) or
 //    |1 - L Q e^{jwp} T| (increment form), the worst value and its frequency, and the
@@ -39,7 +41,8 @@ int usage(const std::string& why) {
                "contour_analyze: %s\nusage: contour_analyze --case ellipse|astroid|FILE.csv --controller "
                "joint-ilc|ccilc|newton-ilc --out DIR [--learning paper|default] [--gain L] [--q-cutoff HZ] "
                "[--q-zeta Z] [--form increment|accumulated] [--q-edge reflect|zero] [--lead SECONDS] [--markov-length SECONDS] "
-               "[--pulse-spacing SECONDS] [--pulse-amplitude RAD] [--steps N] [--seed S] [--no-plots]\n",
+               "[--pulse-spacing SECONDS] [--pulse-amplitude RAD] [--steps N] [--seed S] [--orientation-weight M] "
+               "[--no-plots]\n",
                why.c_str());
   return 2;
 }
@@ -98,6 +101,7 @@ int main(int argc, char** argv) {
   double amplitude = 2e-5;
   int steps = 60;
   std::uint64_t seed = 1;
+  double orientation_weight = 1;  // m per rad: the task-space norm of the singular values
   bool plots = true, have_controller = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -124,6 +128,9 @@ int main(int argc, char** argv) {
     } else if (a == "--steps" && has_value) {
       steps = std::atoi(argv[++i]);
       if (steps < 2 || steps > 1000) return usage("--steps is 2..1000");
+    } else if (a == "--orientation-weight" && has_value) {
+      orientation_weight = std::strtod(argv[++i], nullptr);
+      if (!(orientation_weight > 0 && orientation_weight <= 1e3)) return usage("--orientation-weight is (0, 1000] m/rad");
     } else if (a == "--seed" && has_value) {
       seed = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--no-plots") {
@@ -256,7 +263,22 @@ int main(int argc, char** argv) {
   op.lead = lo.lead;
   op.accumulated = lo.form == LearningForm::accumulated;
   const analysis::SpectralEstimate rho = analysis::spectral_radius(op, dof, n, steps, seed);
-  const double sigma = analysis::max_singular_value(op, dof, n, steps, seed);
+  // The singular values in the norm |W x|: task space weighs a rotation as
+  // orientation_weight metres per radian (1: SI units as they are); the spectrum is A's.
+  analysis::WeightedOperator<analysis::IterationOperator<analysis::VaryingModel>> weighted{
+      &op, Eigen::VectorXd::Ones(dof)};
+  if (task) weighted.weight.tail(3).setConstant(orientation_weight);
+  const analysis::SingularPair top = analysis::top_singular_pair(weighted, dof, n, steps, seed);
+  const double sigma = top.value;
+  // Where it comes from: the sample the singular vector peaks at, and where its image does.
+  Eigen::Index in_peak = 0, out_peak = 0;
+  top.input.colwise().norm().maxCoeff(&in_peak);
+  top.output.colwise().norm().maxCoeff(&out_peak);
+  const auto components = [](const Signal& x, Eigen::Index k) {
+    std::string list;
+    for (Eigen::Index r = 0; r < x.rows(); ++r) list += (r ? ", " : "") + std::to_string(x(r, k));
+    return "[" + list + "]";
+  };
   // The frequency view, 0.1 Hz to Nyquist, log spaced.
   std::vector<double> hz;
   for (double f = 0.1; f < rate / 2; f *= 1.02) hz.push_back(f);
@@ -358,12 +380,19 @@ int main(int argc, char** argv) {
   std::fprintf(js, "  \"model_fit_error_pct_per_joint\": [");
   for (int j = 0; j < dof; ++j) std::fprintf(js, "%s%.4g", j ? ", " : "", joint_fit_pct[static_cast<std::size_t>(j)]);
   std::fprintf(js, "],\n  \"time_invariant_fit_error_pct\": %.4g,\n", lti_fit_pct);
-  std::fprintf(js, "  \"operator\": \"%s\",\n", op.accumulated ? "A = Q (I - L Z_p G), on the correction"
-                                                               : "A = I - G Q L Z_p, on the error (eq. 24)");
+  std::fprintf(js, "  \"operator\": \"%s\",\n", op.accumulated ? "A = R Q (I - L Z_p G), on the correction"
+                                                               : "A = I - G R Q L Z_p, on the error (eq. 24)");
+  std::fprintf(js, "  \"time_shift_removal\": %.6g,\n  \"orientation_weight_m_per_rad\": %.6g,\n",
+               task ? static_cast<double>(lo.time_shift_removal) : 0.0, task ? orientation_weight : 1.0);
   std::fprintf(js, "  \"spectral_radius\": %.6g,\n  \"spectral_radius_ritz_residual\": %.3g,\n  \"krylov_steps\": %d,\n",
                rho.radius, rho.residual, rho.steps);
-  std::fprintf(js, "  \"max_singular_value\": %.6g,\n  \"seed\": %llu,\n  \"frequency\": [\n", sigma,
-               static_cast<unsigned long long>(seed));
+  std::fprintf(js, "  \"max_singular_value\": %.6g,\n", sigma);
+  std::fprintf(js,
+               "  \"max_singular_vector\": {\"input_peak_s\": %.4f, \"input_peak\": %s, \"output_peak_s\": %.4f, "
+               "\"output_peak\": %s},\n",
+               static_cast<double>(in_peak) / rate, components(top.input, in_peak).c_str(),
+               static_cast<double>(out_peak) / rate, components(top.output, out_peak).c_str());
+  std::fprintf(js, "  \"seed\": %llu,\n  \"frequency\": [\n", static_cast<unsigned long long>(seed));
   for (std::size_t i = 0; i < curves.size(); ++i) {
     const Worst w = worst_of(curves[i], hz);
     std::fprintf(js, "    {\"name\": \"%s\", \"worst_value\": %.5g, \"worst_hz\": %.4g, \"bands_above_1_hz\": %s}%s\n",
@@ -408,6 +437,10 @@ int main(int argc, char** argv) {
               opt.case_name.c_str(), controller_label(opt.controller), describe(opt.learning).c_str(), fit_pct,
               lti_fit_pct, passes,
               t.length(), rho.radius, rho.residual, rho.steps, sigma);
+  std::printf("  its singular vector peaks at t = %.3f s %s, its image at t = %.3f s %s%s\n",
+              static_cast<double>(in_peak) / rate, components(top.input, in_peak).c_str(),
+              static_cast<double>(out_peak) / rate, components(top.output, out_peak).c_str(),
+              task ? " ([m, m, m, rad, rad, rad], orientation weighted)" : " (rad, joints 1-6)");
   for (const Curve& c : curves) {
     const Worst w = worst_of(c, hz);
     std::printf("  %-12s worst %.4f at %.3g Hz, above 1 in %s\n", c.name.c_str(), w.value, w.hz, json_bands(w).c_str());

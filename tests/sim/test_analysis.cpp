@@ -63,6 +63,18 @@ Eigen::MatrixXd dense(const IterationOperator& op, int dof, int n) {
   return m;
 }
 
+// A joint-space law on `m`: gain L, lead in samples, Q `q` (lifted).
+IterationOperator law(const MarkovModel& m, const Eigen::SparseMatrix<double>& q, bool accumulated, double gain = 0.8,
+                      int lead = 2) {
+  IterationOperator op;
+  op.plant = &m;
+  op.q = &q;
+  op.gain = gain;
+  op.lead = lead;
+  op.accumulated = accumulated;
+  return op;
+}
+
 }  // namespace
 
 TEST_CASE("identify_markov recovers a first-order plant's Markov parameters") {
@@ -120,12 +132,7 @@ TEST_CASE("matrix-free spectral radius and largest singular value equal the dens
     for (const bool accumulated : {false, true}) {
       CAPTURE(accumulated);
       CAPTURE(static_cast<int>(edge));
-      IterationOperator op;
-      op.plant = &m;
-      op.q = &ql;
-      op.gain = 0.8;
-      op.lead = 2;
-      op.accumulated = accumulated;
+      const IterationOperator op = law(m, ql, accumulated);
       // Adjoint: <A x, y> = <x, A^T y>.
       const Signal x = an::smooth_excitation(dof, n, 1, 3, q), y = an::smooth_excitation(dof, n, 1, 4, q);
       REQUIRE(x.cols() == n);
@@ -191,12 +198,7 @@ TEST_CASE("on a long pass the largest singular value approaches the symbol's max
   const contour::Biquad<double> q = q20();
   const int n = 3000;
   const Eigen::SparseMatrix<double> qz = an::lifted_q(q, n, contour::suggested_pad(q, 3.0, 256), contour::QEdge::zero);
-  IterationOperator op;
-  op.plant = &m;
-  op.q = &qz;
-  op.gain = 0.7;
-  op.lead = 1;
-  op.accumulated = true;
+  const IterationOperator op = law(m, qz, true, 0.7, 1);
   double symbol = 0;
   for (int i = 0; i <= 20000; ++i) {
     const double w = contour::pi_v<double> * i / 20000;
@@ -239,4 +241,71 @@ TEST_CASE("a time-varying plant identified with a pulse at every sample is predi
   const Signal y = an::smooth_excitation(1, n, 1.0, 12, q20());
   const double lhs = (v.apply(u).array() * y.array()).sum(), rhs = (u.array() * v.apply_transpose(y).array()).sum();
   CHECK(lhs == doctest::Approx(rhs).epsilon(1e-12));
+}
+
+TEST_CASE("task space: the time-shift removal gives the unobserved direction the eigenvalue 1 - beta") {
+  // T = I (h_0 = I), J = I, no Q, L = 0.5, Pi of C4 constant along the pass: A = R (I - L Pi)
+  // with R = I - beta (I - Pi). Pi is a projection along w = [r'; omega] (Pi w = 0) onto
+  // the vectors with r' . x_p = 0, where R = I: so A = (1 - beta) on w, (1 - L) on the
+  // rest, rho = max(1 - beta, 1 - L).
+  const int dof = 6, n = 12;
+  MarkovModel m;
+  m.h.push_back(Eigen::MatrixXd::Identity(dof, dof));
+  const Eigen::Vector3d velocity(0.12, -0.05, 0.03), omega(0.2, 0.1, -0.4);
+  const an::Matrix6 pi = an::learning_projection(velocity, omega, true);
+  for (const double beta : {0.0, 0.1, 0.7}) {
+    CAPTURE(beta);
+    an::TaskMaps maps;
+    for (int k = 0; k < n; ++k) {
+      maps.forward.push_back(pi);
+      maps.inverse.push_back(an::Matrix6::Identity());
+      if (beta > 0) maps.removal.push_back(an::Matrix6::Identity() - beta * (an::Matrix6::Identity() - pi));
+    }
+    IterationOperator op;
+    op.plant = &m;
+    op.task = &maps;
+    op.gain = 0.5;
+    op.accumulated = true;
+    const Eigen::MatrixXd a = dense(op, dof, n);
+    // Adjoint of the matrix-free transpose.
+    for (int c = 0; c < dof * n; c += 7) {
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(dof * n);
+      e(c) = 1;
+      const Signal y = op.apply_transpose(Eigen::Map<const Signal>(e.data(), dof, n));
+      CHECK((Eigen::Map<const Eigen::VectorXd>(y.data(), dof * n) - a.row(c).transpose()).norm() <= 1e-14);
+    }
+    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(a).eigenvalues();
+    int unobserved = 0, observed = 0;
+    for (Eigen::Index i = 0; i < ev.size(); ++i) {
+      if (std::abs(ev(i) - std::complex<double>(1 - beta, 0)) <= 1e-10) ++unobserved;
+      if (std::abs(ev(i) - std::complex<double>(0.5, 0)) <= 1e-10) ++observed;
+    }
+    CHECK(unobserved == n);
+    CHECK(observed == 5 * n);
+    const an::SpectralEstimate e = an::spectral_radius(op, dof, n, dof * n, 3);
+    CHECK(e.radius == doctest::Approx(std::max(1 - beta, 0.5)).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("a weighted norm's largest singular value and its singular vector equal the dense SVD's") {
+  const FirstOrder p;
+  MarkovModel m;
+  for (int i = 0; i < 30; ++i) m.h.push_back(p.h(i));
+  const int n = 40, dof = 2;
+  const Eigen::SparseMatrix<double> ql = an::lifted_q(q20(), n, 20, contour::QEdge::zero);
+  const IterationOperator op = law(m, ql, true);
+  an::WeightedOperator<IterationOperator> w{&op, Eigen::Vector2d(1.0, 0.05)};
+  // W A W^-1 densely: W = diag(weight) on every sample's rows (column-major dof x n).
+  Eigen::VectorXd diag(dof * n);
+  for (int k = 0; k < n; ++k) diag.segment(dof * k, dof) = w.weight;
+  const Eigen::MatrixXd a = diag.asDiagonal() * dense(op, dof, n) * diag.cwiseInverse().asDiagonal();
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
+  const an::SingularPair top = an::top_singular_pair(w, dof, n, dof * n, 4);
+  CHECK(top.value == doctest::Approx(svd.singularValues()(0)).epsilon(1e-8));
+  const Eigen::Map<const Eigen::VectorXd> v(top.input.data(), dof * n);
+  CHECK(std::abs(v.dot(svd.matrixV().col(0))) == doctest::Approx(1.0).epsilon(1e-6));
+  // The weighting changes the singular values, not the spectrum.
+  CHECK(std::abs(top.value - Eigen::JacobiSVD<Eigen::MatrixXd>(dense(op, dof, n)).singularValues()(0)) > 1e-3);
+  CHECK(an::spectral_radius(w, dof, n, dof * n, 5).radius ==
+        doctest::Approx(an::spectral_radius(op, dof, n, dof * n, 5).radius).epsilon(1e-8));
 }

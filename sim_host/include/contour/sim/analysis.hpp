@@ -359,10 +359,32 @@ inline Eigen::VectorXd random_start(Eigen::Index size, std::uint64_t seed) {
   return v.normalized();
 }
 
+// `op` in a weighted norm: W A W^{-1}, W = diag(weight) on every sample's rows (the
+// spectrum is A's; the singular values are those of the norm |W x|). In task space a
+// weight l on the orientation rows measures a rotation as l metres per radian.
+template <typename Operator>
+struct WeightedOperator {
+  const Operator* op = nullptr;
+  Eigen::VectorXd weight;  // one per row (dof)
+
+  [[nodiscard]] Signal scaled(const Signal& x, bool inverse) const {
+    Signal y = x;
+    for (Eigen::Index r = 0; r < y.rows(); ++r) y.row(r) *= inverse ? 1.0 / weight(r) : weight(r);
+    return y;
+  }
+  [[nodiscard]] Signal apply(const Signal& x) const { return scaled(op->apply(scaled(x, true)), false); }
+  [[nodiscard]] Signal apply_transpose(const Signal& x) const {
+    return scaled(op->apply_transpose(scaled(x, false)), true);
+  }
+};
+
 // The largest singular value of `op` (apply, apply_transpose on dof x n signals):
 // Lanczos on A^T A with full reorthogonalization, `steps` steps from a seeded start.
+// With `vector` the Ritz vector of that value (unit norm), the right singular vector
+// it approximates.
 template <typename Operator>
-double max_singular_value(const Operator& op, int dof, int n, int steps, std::uint64_t seed) {
+double max_singular_value(const Operator& op, int dof, int n, int steps, std::uint64_t seed,
+                          Eigen::VectorXd* vector = nullptr) {
   const Eigen::Index size = static_cast<Eigen::Index>(dof) * n;
   steps = static_cast<int>(std::min<Eigen::Index>(steps, size));
   Eigen::MatrixXd basis(size, steps);
@@ -388,8 +410,31 @@ double max_singular_value(const Operator& op, int dof, int n, int steps, std::ui
     t(i, i) = alpha(i);
     if (i + 1 < m) t(i, i + 1) = t(i + 1, i) = beta(i);
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(t, Eigen::EigenvaluesOnly);
-  return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(t, vector != nullptr ? Eigen::ComputeEigenvectors
+                                                                                : Eigen::EigenvaluesOnly);
+  Eigen::Index top = 0;
+  const double largest = es.eigenvalues().maxCoeff(&top);
+  if (vector != nullptr) *vector = (basis.leftCols(m) * es.eigenvectors().col(top)).normalized();
+  return std::sqrt(std::max(0.0, largest));
+}
+
+// Where a largest singular value comes from: its right singular vector v (unit input)
+// and the image A v, from max_singular_value's Ritz vector.
+struct SingularPair {
+  double value = 0;  // |A v|
+  Signal input;      // v
+  Signal output;     // A v
+};
+
+template <typename Operator>
+SingularPair top_singular_pair(const Operator& op, int dof, int n, int steps, std::uint64_t seed) {
+  Eigen::VectorXd v;
+  max_singular_value(op, dof, n, steps, seed, &v);
+  SingularPair out;
+  out.input = Eigen::Map<const Signal>(v.data(), dof, n);
+  out.output = op.apply(out.input);
+  out.value = out.output.norm();
+  return out;
 }
 
 struct SpectralEstimate {
