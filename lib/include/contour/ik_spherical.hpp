@@ -32,12 +32,14 @@
 
 #include "contour/kinematics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
 namespace contour {
 
-// Whether the chain has the geometry above (to 1e-9 in the twists and the lengths).
+// Whether the chain has the geometry above (to 1e-6 in the twists' sines and cosines and
+// the joint signs, 1e-9 m in the lengths).
 template <typename S>
 [[nodiscard]] inline bool has_spherical_wrist(const SerialChain<S, 6>& model) {
   const S tol = S(1e-6);
@@ -48,9 +50,8 @@ template <typename S>
   return right(0) && zero_twist(1) && right(2) && right(3) && right(4) &&
          std::abs(model.sin_alpha[3] + model.sin_alpha[4]) <= tol && zero_twist(5) && zero(j[1].d) && zero(j[2].d) &&
          zero(j[4].d) && zero(j[3].a) && zero(j[4].a) && zero(j[5].a) && std::abs(j[1].a) > S(1e-6) &&
-         std::abs(std::abs(j[0].sign) - S(1)) <= tol && std::abs(std::abs(j[1].sign) - S(1)) <= tol &&
-         std::abs(std::abs(j[2].sign) - S(1)) <= tol && std::abs(std::abs(j[3].sign) - S(1)) <= tol &&
-         std::abs(std::abs(j[4].sign) - S(1)) <= tol && std::abs(std::abs(j[5].sign) - S(1)) <= tol;
+         std::all_of(j.begin(), j.end(),
+                     [&](const DhJoint<S>& joint) { return std::abs(std::abs(joint.sign) - S(1)) <= tol; });
 }
 
 namespace detail {
@@ -83,11 +84,7 @@ template <typename S>
   if (!all_finite(target.position, &bad)) return Status(StatusCode::non_finite_input, bad);
   if (!all_finite(target.rotation, &bad)) return Status(StatusCode::non_finite_input, 3 + bad);
   if (!all_finite(seed, &bad)) return Status(StatusCode::non_finite_input, bad);
-  if (options.max_iterations < 1 || !(options.position_tolerance > S(0)) ||
-      !(options.orientation_tolerance > S(0)) || !(options.damping_bias >= S(0)) ||
-      !(options.max_step > S(0)) || !(options.singular_threshold >= S(0))) {
-    return Status(StatusCode::invalid_argument);
-  }
+  if (!valid(options)) return Status(StatusCode::invalid_argument);
   const std::array<DhJoint<S>, 6>& j = model.joints;
   // The flange from the TCP: R_f = R_t R_tool^T, p_f = p_t - R_f p_tool.
   Mat3<S> flange_rotation;

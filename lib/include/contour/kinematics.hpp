@@ -238,6 +238,13 @@ struct IkOptions {
   bool closed_form = true;
 };
 
+// Whether every field of `o` is usable (NaN fails every comparison).
+template <typename S>
+[[nodiscard]] inline bool valid(const IkOptions<S>& o) {
+  return o.max_iterations >= 1 && o.position_tolerance > S(0) && o.orientation_tolerance > S(0) &&
+         o.damping_bias >= S(0) && o.max_step > S(0) && o.singular_threshold >= S(0);
+}
+
 template <typename S>
 struct IkReport {
   int iterations = 0;
@@ -262,11 +269,7 @@ template <typename S, int Dof>
   int bad = 0;
   if (!all_finite(target.position, &bad)) return Status(StatusCode::non_finite_input, bad);
   if (!all_finite(target.rotation, &bad)) return Status(StatusCode::non_finite_input, 3 + bad);
-  if (options.max_iterations < 1 || !(options.position_tolerance > S(0)) ||
-      !(options.orientation_tolerance > S(0)) || !(options.damping_bias >= S(0)) ||
-      !(options.max_step > S(0)) || !(options.singular_threshold >= S(0))) {
-    return Status(StatusCode::invalid_argument);
-  }
+  if (!valid(options)) return Status(StatusCode::invalid_argument);
   JointVector<S, Dof> q = seed;
   CONTOUR_TRY(forward_kinematics_jacobian(model, data, q));
   IkReport<S> local;
