@@ -200,6 +200,54 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: random round trips", S, float, dou
   }
 }
 
+TEST_CASE_TEMPLATE("atan2_small: the series where |y| <= x / 16, the library elsewhere", S, float, double) {
+  contour::test::Rng rng(131);
+  const int n = contour::test::cases(4000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  using contour::detail::atan2_small;
+  // Against atan2 in long double (an independent evaluation). The series: z = y / x
+  // rounded once, the polynomial's roundings (~1.5 ulp of the result): 4 eps relative.
+  for (int k = 0; k < n; ++k) {
+    const S x = rng.log_uniform<S>(1e-6, 1e3);
+    const S y = x * rng.uniform<S>(-1.0 / 16, 1.0 / 16);
+    INFO("y = " << y << " x = " << x);
+    const long double truth = std::atan2(static_cast<long double>(y), static_cast<long double>(x));
+    CHECK(std::abs(static_cast<long double>(atan2_small(y, x)) - truth) <=
+          4.0L * static_cast<long double>(eps<S>) * std::abs(truth));
+  }
+  // The edge of the series, |y| = x / 16 (atan(1/16) = 0.0624188...), and just past it.
+  const S edge = S(1) / S(16);
+  CHECK(std::abs(atan2_small(edge, S(1)) - std::atan2(edge, S(1))) <= S(2) * eps<S> * edge);
+  CHECK(atan2_small(-edge, S(1)) == -atan2_small(edge, S(1)));
+  const S past = std::nextafter(edge, S(1));
+  CHECK(atan2_small(past, S(1)) == std::atan2(past, S(1)));
+  // Zeros keep their sign; x <= 0, NaN and infinities go to the library unchanged.
+  CHECK(std::signbit(atan2_small(S(-0.0), S(1))));
+  CHECK(atan2_small(S(0), S(1)) == S(0));
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  CHECK(atan2_small(S(1e-3), S(-1)) == std::atan2(S(1e-3), S(-1)));
+  CHECK(atan2_small(S(1e-3), S(0)) == std::atan2(S(1e-3), S(0)));
+  CHECK(atan2_small(S(0), inf) == S(0));
+  CHECK(atan2_small(S(1), inf) == std::atan2(S(1), inf));
+  CHECK(std::isnan(atan2_small(nan, S(1))));
+  CHECK(std::isnan(atan2_small(S(0), nan)));
+}
+
+TEST_CASE_TEMPLATE("xyz_angles_from_rotation: small rotations (the contouring error's) round trip", S, float, double) {
+  contour::test::Rng rng(137);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // Angles up to 0.05 rad, where every atan2 of the extraction takes the series: the
+  // entries' own roundoff (a few eps absolute) dominates, 8 eps absolute.
+  for (int k = 0; k < n; ++k) {
+    const Vec3<S> a(rng.uniform<S>(-0.05, 0.05), rng.uniform<S>(-0.05, 0.05), rng.uniform<S>(-0.05, 0.05));
+    INFO("angles = ", str(a));
+    const Vec3<S> b = contour::xyz_angles_from_rotation(contour::rotation_from_xyz_angles(a));
+    INFO("returned = ", str(b));
+    CHECK((b - a).cwiseAbs().maxCoeff() <= S(8) * eps<S>);
+  }
+}
+
 TEST_CASE_TEMPLATE("xyz_angles_from_rotation: exactly at the gimbal lock", S, float, double) {
   // theta = +pi/2 (st = 1, ct = 0), d = psi - phi:
   //   R = [0 -sin d  cos d; 0 cos d  sin d; -1 0 0].

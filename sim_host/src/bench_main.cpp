@@ -88,10 +88,16 @@ void bench_kinematics(const char* suffix, int batches, std::vector<sim::BenchFig
 // ellipse: its ends are the hard part of the search), with an actual path offset from
 // the reference by a smooth 0.3 mm error and the time lag of a real servo (2 ms). Each
 // batch is one whole pass; the figure is the batch time over its sample count.
+// cee_newton runs the pass as the learning update does, each Newton search started
+// from the previous sample's t* (next_guess); cee_newton_cold starts each from the
+// sample's own time. The reference is sampled from the curve in double for both
+// precisions, as the simulation and the firmware tables sample theirs: a curve
+// evaluated in float puts its own rounding (~4e-9 m) into the samples, a wiggle whose
+// acceleration is far above the ellipse's and defeats the search's convexity bounds.
 template <typename S>
 void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchFigure>& out) {
   static SampledReference<S, 40000> ref;
-  const paper::Case1Ellipse<S> ellipse;
+  const paper::Case1Ellipse<double> ellipse;
   if (!paper::sample_reference(ellipse, S(5000), ref).ok()) {
     std::fprintf(stderr, "contour_bench: cannot sample Case 1\n");
     return;
@@ -104,12 +110,21 @@ void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchF
     const Vec3<S> offset(S(3e-4 * std::sin(phase)), S(3e-4 * std::cos(1.3 * phase)), S(1e-4 * std::sin(0.7 * phase)));
     actual[static_cast<std::size_t>(k)] = ref.sample_position(lagged) + offset;
   }
-  const Mat3<S> rotation = ellipse.rotation(S(0));
+  const Mat3<S> rotation = ellipse.rotation(0.0).template cast<S>();
   const NewtonCeeOptions<S> options;
   volatile S sink = S(0);
   const int samples = end - begin;
   ContourError<S> e;
   sim::BenchFigure newton = sim::time_per_call(std::string("cee_newton_") + suffix, passes, 1, [&](long) {
+    GridPoint<S> guess = ref.at_sample(begin);
+    for (std::int32_t k = begin; k < end; ++k) {
+      if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e, &guess).ok()) {
+        sink = sink + e.position.x();
+        guess = next_guess<S>(ref, e.t_star);
+      }
+    }
+  });
+  sim::BenchFigure cold = sim::time_per_call(std::string("cee_newton_cold_") + suffix, passes, 1, [&](long) {
     for (std::int32_t k = begin; k < end; ++k) {
       if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e).ok()) sink = sink + e.position.x();
     }
@@ -119,7 +134,7 @@ void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchF
       if (line_contour_error(ref, k, actual[std::size_t(k)], rotation, e).ok()) sink = sink + e.position.x();
     }
   });
-  for (sim::BenchFigure* f : {&newton, &line}) {
+  for (sim::BenchFigure* f : {&newton, &cold, &line}) {
     f->median_ns /= samples;
     f->max_ns /= samples;
     f->unit = "sample (Case 1 at 5 kHz)";

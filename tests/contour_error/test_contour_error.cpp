@@ -341,6 +341,13 @@ TEST_CASE_TEMPLATE("contouring error estimators reject bad input without writing
   bad = options;
   bad.tolerance = nan;
   CHECK(newton_contour_error<S>(ref, 5, good, Mat3<S>::Identity(), bad, e).code() == StatusCode::invalid_argument);
+  // A Newton start off the reference: segments [0, segments()), tau in [0, 1].
+  const GridPoint<S> off_reference[] = {{-1, S(0)}, {ref.segments(), S(0)}, {3, nan}, {3, S(-1e-3)}, {3, S(1.5)}, {3, inf}};
+  for (const GridPoint<S>& guess : off_reference) {
+    INFO("guess segment " << guess.segment << " tau " << guess.tau);
+    CHECK(newton_contour_error<S>(ref, 5, good, Mat3<S>::Identity(), options, e, &guess) ==
+          Status(StatusCode::invalid_argument, 5));
+  }
   // A reference that was changed after finalize() must be finalized again.
   static SampledReference<S, 4> unfinished;
   REQUIRE(unfinished.reset(S(0), S(1)).ok());
@@ -583,9 +590,22 @@ TEST_CASE_TEMPLATE("the closest point beyond the time window: lags of 10-60 ms, 
         const V3 p = (position_at(t - lag) + offset).template cast<S>().template cast<double>();
         double runner_up = 1e300;
         const double truth = truth_of(p, t, runner_up);
-        ContourError<S> est, local;
+        ContourError<S> est, local, started;
         REQUIRE(newton_contour_error<S>(ref, j, p.template cast<S>(), Mat3<S>::Identity(), NewtonCeeOptions<S>{}, est).ok());
         REQUIRE(newton_contour_error<S>(ref, j, p.template cast<S>(), Mat3<S>::Identity(), window_only, local).ok());
+        // The same search from another Newton start, anywhere within 0.06 s (inside the
+        // window or just beyond it, where it is ignored): the same closest point.
+        const GridPoint<S> guess{std::clamp(j + rng.integer(-300, 300), 0, ref.segments() - 1),
+                                 S(rng.uniform(0.0, 1.0))};
+        REQUIRE(newton_contour_error<S>(ref, j, p.template cast<S>(), Mat3<S>::Identity(), NewtonCeeOptions<S>{},
+                                        started, &guess)
+                    .ok());
+        const double err_started = std::abs(double(started.position.norm()) - truth);
+        if (err_started > position_tolerance<S>()) {
+          INFO(std::string(label) << " sample " << j << " guess " << guess.segment << " + " << guess.tau << " |eps| "
+                     << started.position.norm() << " truth " << truth << " outcome " << std::string(name(started.outcome)));
+          CHECK(err_started <= position_tolerance<S>());
+        }
         const double err = std::abs(double(est.position.norm()) - truth);
         const double err_local = std::abs(double(local.position.norm()) - truth);
         ++st.samples;

@@ -367,7 +367,9 @@ TEST_CASE_TEMPLATE("Block and super-block bounds hold the reference's points, sp
                   .ok());
       // Roundoff of evaluating the polynomial in S, relative to the extent and to the speeds.
       const S slack = S(8) * std::numeric_limits<S>::epsilon();
-      double worst_sphere = -1e300, worst_speed = -1e300, worst_accel = -1e300;
+      double worst_sphere = -1e300, worst_speed = -1e300, worst_accel = -1e300, worst_box = -1e300;
+      S worst_on_box2 = S(0);
+      std::int32_t boxes_apart = 0;
       std::int32_t convex_blocks = 0;
       for (std::int32_t b = 0; b < ref->blocks(); ++b) {
         const contour::BlockBound<S>& bb = ref->block_bound(b);
@@ -380,6 +382,17 @@ TEST_CASE_TEMPLATE("Block and super-block bounds hold the reference's points, sp
         const std::int32_t last = std::min(ref->segments(), first + contour::reference_block_size);
         for (std::int32_t k = first; k < last; ++k) {
           const contour::HermiteSegment<S> h = ref->segment(k);
+          // The segment's box distance is a lower bound on the distance to any of its
+          // points: from a point 0.2 mm off its middle in a direction that turns with
+          // k, and from one of its own points (box distance 0 up to roundoff).
+          const S mid = S(0.5);
+          const Vec3<S> off = S(2e-4) * Vec3<S>(std::cos(S(k)), std::sin(S(k)), S(0.5)).normalized();
+          const Vec3<S> x = h.anchor + (h.start + mid * (h.a + mid * (h.b + mid * h.c))) + off;
+          const S box2 = ref->segment_box_distance2(k, x);
+          if (box2 > S(0)) ++boxes_apart;
+          const S q = S(0.25);
+          const Vec3<S> on = h.anchor + (h.start + q * (h.a + q * (h.b + q * h.c)));
+          worst_on_box2 = std::max(worst_on_box2, ref->segment_box_distance2(k, on));
           for (int i = 0; i <= 32; ++i) {
             const S tau = S(i) / S(32);
             const Vec3<S> r = h.anchor + (h.start + tau * (h.a + tau * (h.b + tau * h.c)));
@@ -387,6 +400,7 @@ TEST_CASE_TEMPLATE("Block and super-block bounds hold the reference's points, sp
             const Vec3<S> r2 = S(2) * h.b + S(6) * tau * h.c;
             const S scale = r.norm() + S(1e-3);
             worst_sphere = std::max(worst_sphere, double((r - bb.centre).norm() - bb.radius) / double(scale));
+            worst_box = std::max(worst_box, (double(std::sqrt(box2)) - double((r - x).norm())) / double(scale));
             worst_speed = std::max(worst_speed, double(bb.speed_min - r1.norm()) / double(r1.norm() + S(1e-30)));
             worst_accel = std::max(worst_accel, double(r2.norm() - bb.accel_max) / double(bb.accel_max + S(1e-30)));
           }
@@ -394,8 +408,13 @@ TEST_CASE_TEMPLATE("Block and super-block bounds hold the reference's points, sp
       }
       MESSAGE(which, " at ", rate, " Hz: ", ref->blocks(), " blocks, ", convex_blocks,
               " with a positive speed bound; worst (|r - c| - R)/|r| = ", worst_sphere,
-              ", (speed_min - |r'|)/|r'| = ", worst_speed, ", (|r''| - accel_max)/accel_max = ", worst_accel);
+              ", (speed_min - |r'|)/|r'| = ", worst_speed, ", (|r''| - accel_max)/accel_max = ", worst_accel,
+              ", box distance above the true one by (relative to |r|) at most ", worst_box);
       CHECK(worst_sphere <= double(slack));
+      CHECK(worst_box <= double(slack));
+      CHECK(worst_on_box2 == S(0));
+      // Nor is the box's: 0.2 mm off a segment at most 0.15 mm long is outside its box.
+      CHECK(boxes_apart == ref->segments());
       CHECK(worst_speed <= double(slack));
       CHECK(worst_accel <= double(slack));
       // The bounds are not vacuous: away from the astroid's cusps nearly every block has a speed bound.

@@ -25,7 +25,7 @@
 //   from - to +: it is the Newton point if that lies in the block, else it is found by
 //   bisecting the knots' J_c' and refining in that segment;
 // - any other block (near the ellipse ends, the cusps, the window's edges) is searched
-//   segment by segment, each pruned by its Bezier hull's sphere: sign changes of J_c'
+//   segment by segment, each pruned by its Bezier hull's box: sign changes of J_c'
 //   on a sub-grid of each surviving segment are refined by Newton steps kept inside
 //   their bracket (rtsafe).
 // The neighbourhood follows the error, not only the clock. With d_w the distance of the
@@ -163,10 +163,15 @@ inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_min
 // +-options.window seconds and the arc-length extension beyond (top of the file).
 // Writes `best` and the squared distance; returns the outcome.
 // p is relative to ref.origin(), as the stored samples are.
+// The Newton iteration starts at `guess` where one is given inside the window (the
+// recursion of Section III-B: the previous sample's t* one grid step on), else at
+// `start`; the window is about `start` either way, so the result is the same to the
+// Newton tolerance and only the number of iterations changes.
 template <typename S>
 [[nodiscard]] inline CeeOutcome closest_point(const ReferenceView<S>& ref, const Vec3<S>& p,
                                               const GridPoint<S>& start, const NewtonCeeOptions<S>& options,
-                                              GridPoint<S>& best, S& best_distance2, std::uint8_t& iterations) {
+                                              GridPoint<S>& best, S& best_distance2, std::uint8_t& iterations,
+                                              const GridPoint<S>* guess = nullptr) {
   const std::int32_t last_segment = ref.segments() - 1;
   // The window in segments, at most the whole reference (window / dt may overflow an int).
   const S window_segments = std::ceil(options.window / ref.dt());
@@ -180,6 +185,7 @@ template <typename S>
   // 1. The plain Newton iteration of eq. (9) from the initial guess.
   bool newton_ok = false;
   GridPoint<S> g = start;
+  if (guess != nullptr && guess->segment >= k_lo && guess->segment <= k_hi) g = *guess;
   iterations = 0;
   HermiteSegment<S> h = ref.segment(g.segment);
   Vec3<S> o = (h.anchor - p) + h.start;
@@ -277,7 +283,7 @@ template <typename S>
     const S t_min = detail::refine_in_bracket(hk, ok, S(0), S(1), tol);
     consider(GridPoint<S>{lo_k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
   };
-  // Segment by segment, each pruned by the sphere of its Bezier hull, with sign
+  // Segment by segment, each pruned by the box of its Bezier hull, with sign
   // changes of J_c' on a sub-grid refined in their bracket. A minimum exactly on a knot
   // where r_p' = 0 (a cusp) has J_c' = 0 there, which roundoff in the two segments'
   // polynomials can make -0 at the end of one and +0 at the start of the next: the
@@ -287,11 +293,7 @@ template <typename S>
   S end_slope = S(0);
   const auto scan_segments = [&](std::int32_t first, std::int32_t last) {
     for (std::int32_t k = first; k <= last; ++k) {
-      const BoundingSphere<S> sb = ref.segment_bound(k);
-      if (best_distance < huge) {
-        const S reach = sb.radius + best_distance;
-        if ((p - sb.centre).squaredNorm() >= reach * reach) continue;
-      }
+      if (best_distance < huge && ref.segment_box_distance2(k, p) >= best_distance2) continue;
       const HermiteSegment<S> hk = ref.segment(k);
       const Vec3<S> ok = (hk.anchor - p) + hk.start;
       constexpr int sub = 4;
@@ -486,11 +488,19 @@ inline void fill_orientation(const ReferenceView<S>& ref, const GridPoint<S>& at
 // The 6-DOF synchronized contouring error of sample `sample` (eqs. 4-11): eps_p from
 // the closest point r_p(t*), and the orientation error against the reference
 // orientation at that same t* (eq. 11). On error `out` is not written.
+// `guess`, if given, is where the Newton iteration starts (closest_point): a pass
+// estimated sample by sample passes the previous sample's t* one grid step on
+// (next_guess). invalid_argument for a guess off the reference (a segment outside
+// [0, segments), tau outside [0, 1] or NaN).
 template <typename S>
 [[nodiscard]] inline Status newton_contour_error(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
                                                  const Mat3<S>& actual_rotation, const NewtonCeeOptions<S>& options,
-                                                 ContourError<S>& out) {
+                                                 ContourError<S>& out, const GridPoint<S>* guess = nullptr) {
   CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
+  if (guess != nullptr &&
+      (guess->segment < 0 || guess->segment >= ref.segments() || !(guess->tau >= S(0) && guess->tau <= S(1)))) {
+    return Status(StatusCode::invalid_argument, sample);
+  }
   if (!(options.step_size > S(0)) || !(options.tolerance > S(0)) || options.max_iterations < 0 ||
       !(options.window > S(0)) || !std::isfinite(options.window) || !(options.arc_min >= S(0)) ||
       !std::isfinite(options.arc_min) || !(options.arc_factor >= S(0)) || !std::isfinite(options.arc_factor)) {
@@ -502,7 +512,8 @@ template <typename S>
   // Relative to the origin, where a float keeps the digits of the contour's extent;
   // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
   const Vec3<S> p_relative = p - ref.origin();
-  const CeeOutcome outcome = closest_point(ref, p_relative, ref.at_sample(sample), options, best, d2, iterations);
+  const CeeOutcome outcome =
+      closest_point(ref, p_relative, ref.at_sample(sample), options, best, d2, iterations, guess);
   ContourError<S> result;
   result.position = ref.segment(best.segment).offset_from(p_relative, best.tau);
   result.t_star = best;
@@ -510,6 +521,14 @@ template <typename S>
   result.iterations = iterations;
   fill_orientation(ref, best, actual_rotation, result);
   return commit_result(result, sample, out);
+}
+
+// The Newton start for the sample after one whose closest point is `t_star`: one grid
+// step on (the arm moves one sample of its reference a sample), held at the end.
+template <typename S>
+[[nodiscard]] inline GridPoint<S> next_guess(const ReferenceView<S>& ref, const GridPoint<S>& t_star) {
+  if (t_star.segment + 1 >= ref.segments()) return GridPoint<S>{ref.segments() - 1, S(1)};
+  return GridPoint<S>{t_star.segment + 1, t_star.tau};
 }
 
 // The line-approximation contouring error of the paper's C3: the part of the tracking

@@ -346,14 +346,19 @@ template <typename S, typename Work, typename Visitor>
   unstored = -1;
   const std::int32_t n = ref.size();
   LearningSample<S> e = LearningSample<S>::Zero();
+  // The Newton search of each sample starts from the previous sample's t* one step on
+  // (the first from its own time): same closest points, fewer iterations.
+  GridPoint<S> guess = ref.at_sample(0);
   for (std::int32_t k = 0; k < n; ++k) {
     const JointVector<S, learning_dof> q = work.joints(k);
     const Status fk = forward_kinematics(model, data, q);
     if (!fk.ok()) return Status(fk.code(), k);
     const Pose<S> tcp = data.tcp;
     ContourError<S> score;
-    Status s = newton_contour_error(ref, k, tcp.position, tcp.rotation, cee, score);
+    const GridPoint<S> newton_start = guess;
+    Status s = newton_contour_error(ref, k, tcp.position, tcp.rotation, cee, score, &newton_start);
     if (!s.ok()) return Status(s.code(), k);
+    guess = next_guess(ref, score.t_star);
     if (k >= ref.metric_begin() && k < ref.metric_end()) acc.add(score);
     visit(k, tcp, score);
     if (!write) continue;
@@ -374,7 +379,7 @@ template <typename S, typename Work, typename Visitor>
         if (learning_window > S(0)) local.window = learning_window;
         local.arc_min = S(0);
         local.arc_factor = S(0);
-        s = newton_contour_error(ref, k, tcp.position, tcp.rotation, local, line);
+        s = newton_contour_error(ref, k, tcp.position, tcp.rotation, local, line, &newton_start);
         if (!s.ok()) return Status(s.code(), k);
         est = &line;
       }

@@ -72,12 +72,6 @@ struct HermiteSegment {
   }
 };
 
-template <typename S>
-struct BoundingSphere {
-  Vec3<S> centre = Vec3<S>::Zero();
-  S radius = S(0);
-};
-
 // What the contouring-error search knows of a block of reference_block_size segments
 // without visiting them: a sphere holding the block, and bounds on the path's speed
 // and acceleration over it in the segment parameter tau (dr/dtau = dt dr/dt):
@@ -199,22 +193,22 @@ class ReferenceView {
   }
   [[nodiscard]] const BlockBound<S>& super_block_bound(std::int32_t s) const { return super_bounds_[s]; }
 
-  // Bounding sphere (relative to origin()) of the convex hull of segment k's Bezier control points
-  // r_k, r_k + dt v_k / 3, r_k+1 - dt v_k+1 / 3, r_k+1, which contains the segment.
-  [[nodiscard]] BoundingSphere<S> segment_bound(std::int32_t k) const {
+  // The squared distance from x (relative to origin()) to the axis-aligned box of
+  // segment k's Bezier control points r_k, r_k + dt v_k / 3, r_k+1 - dt v_k+1 / 3,
+  // r_k+1: a lower bound on x's squared distance to the segment (the box holds their
+  // convex hull, which holds the segment), without a square root. The box is grown by
+  // the roundoff of forming the control points from anchors and offsets.
+  [[nodiscard]] S segment_box_distance2(std::int32_t k, const Vec3<S>& x) const {
     const S third = dt_ / S(3);
     const Vec3<S> p0 = relative_sample_position(k);
     const Vec3<S> p1 = relative_sample_position(k + 1);
     const Vec3<S> c1 = p0 + third * samples_[k].velocity;
     const Vec3<S> c2 = p1 - third * samples_[k + 1].velocity;
-    BoundingSphere<S> b;
-    b.centre = S(0.25) * (p0 + c1 + c2 + p1);
-    const S r2 = std::max(std::max((p0 - b.centre).squaredNorm(), (c1 - b.centre).squaredNorm()),
-                          std::max((c2 - b.centre).squaredNorm(), (p1 - b.centre).squaredNorm()));
-    // Inflated by the roundoff of forming the control points from anchors and offsets.
-    b.radius = std::sqrt(r2) * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
-               S(64) * std::numeric_limits<S>::epsilon() * b.centre.norm();
-    return b;
+    const S grow =
+        S(64) * std::numeric_limits<S>::epsilon() * (p0.cwiseAbs().maxCoeff() + p1.cwiseAbs().maxCoeff());
+    const Vec3<S> lo = p0.cwiseMin(c1).cwiseMin(c2).cwiseMin(p1).array() - grow;
+    const Vec3<S> hi = p0.cwiseMax(c1).cwiseMax(c2).cwiseMax(p1).array() + grow;
+    return (lo - x).cwiseMax(x - hi).cwiseMax(S(0)).squaredNorm();
   }
 
  protected:

@@ -62,6 +62,26 @@ template <typename S>
   return r;
 }
 
+namespace detail {
+
+// atan2(y, x). Where x > 0 and |y| <= x / 16, as for every angle of a small rotation,
+// by the series of atan(z), z = y / x, to z^13 / 13: an alternating series whose error
+// is below its first omitted term, |z|^15 / 15 <= 1e-18 |z|, under an ulp in float and
+// double; a division and a polynomial instead of the library call (which newlib's
+// atan2f makes costly on the Cortex-M4F). Elsewhere (and for NaN) std::atan2.
+template <typename S>
+[[nodiscard]] inline S atan2_small(S y, S x) {
+  if (x > S(0) && S(16) * std::abs(y) <= x) {
+    const S z = y / x;
+    const S z2 = z * z;
+    const S tail = S(1) / S(9) - z2 * (S(1) / S(11) - z2 * (S(1) / S(13)));
+    return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7) - z2 * tail))));
+  }
+  return std::atan2(y, x);
+}
+
+}  // namespace detail
+
 // The inverse of rotation_from_xyz_angles. psi and theta come from the first column;
 // phi is then taken from Rz(psi)^T R = Ry(theta) Rx(phi), whose second row is
 // [0, cos phi, -sin phi], a combination of O(1) entries. So near the gimbal lock, where
@@ -73,14 +93,14 @@ template <typename S>
 template <typename S>
 [[nodiscard]] inline Vec3<S> xyz_angles_from_rotation(const Mat3<S>& r) {
   const S cos_theta = std::sqrt(r(0, 0) * r(0, 0) + r(1, 0) * r(1, 0));
-  const S theta = std::atan2(-r(2, 0), cos_theta);
+  const S theta = detail::atan2_small(-r(2, 0), cos_theta);
   if (cos_theta <= S(16) * std::numeric_limits<S>::epsilon()) {
     return Vec3<S>(S(0), theta, std::atan2(-r(0, 1), r(1, 1)));
   }
-  const S psi = std::atan2(r(1, 0), r(0, 0));
+  const S psi = detail::atan2_small(r(1, 0), r(0, 0));
   // cos psi and sin psi from the first column itself: no trigonometry.
   const S cp = r(0, 0) / cos_theta, sp = r(1, 0) / cos_theta;
-  const S phi = std::atan2(sp * r(0, 2) - cp * r(1, 2), cp * r(1, 1) - sp * r(0, 1));
+  const S phi = detail::atan2_small(sp * r(0, 2) - cp * r(1, 2), cp * r(1, 1) - sp * r(0, 1));
   return Vec3<S>(phi, theta, psi);
 }
 
