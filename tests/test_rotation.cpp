@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <vector>
 
 using contour::Mat3;
@@ -198,6 +199,62 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: random round trips", S, float, dou
     CHECK(std::abs(c.y()) <= spi / S(2));
     CHECK(std::abs(c.z()) <= spi);
   }
+}
+
+TEST_CASE("sin_cos: float by its own reduction and polynomials, double by the standard library") {
+  contour::test::Rng rng(139);
+  const int n = contour::test::cases(20000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // Against sin and cos in long double. |x| <= 4 (every joint angle of the chains here):
+  // 2 ulp of the value; to |x| = 8192 (the reduction's range, k < 2^13): 2 ulp of 1
+  // absolute (the reduction's own error, ~k 2^-48, is far below).
+  const auto ulp = [](long double v) {
+    int e = 0;
+    std::frexp(v, &e);
+    return std::ldexp(1.0L, e - 24);
+  };
+  double worst_near = 0, worst_far = 0;
+  for (int k = 0; k < n; ++k) {
+    const bool near = k % 2 == 0;
+    const float x = near ? rng.uniform<float>(-4, 4) : rng.uniform<float>(-8192, 8192);
+    float s = 0, c = 0;
+    contour::sin_cos(x, s, c);
+    const long double ts = std::sin(static_cast<long double>(x)), tc = std::cos(static_cast<long double>(x));
+    const long double es = std::abs(s - ts), ec = std::abs(c - tc);
+    INFO("x = " << x << " sin " << s << " cos " << c);
+    if (near) {
+      const double e = double(std::max(es / ulp(ts), ec / ulp(tc)));
+      worst_near = std::max(worst_near, e);
+      CHECK(e <= 2.0);
+    } else {
+      const double e = double(std::max(es, ec) / std::ldexp(1.0L, -24));
+      worst_far = std::max(worst_far, e);
+      CHECK(e <= 2.0);
+    }
+  }
+  MESSAGE("sin_cos<float>: worst " << worst_near << " ulp for |x| <= 4, " << worst_far
+                                   << " ulp of 1 for |x| <= 8192");
+  // The quadrants' exact values and signs, zeros, and what goes to the library.
+  float s = 0, c = 0;
+  contour::sin_cos(0.0f, s, c);
+  CHECK((s == 0.0f && !std::signbit(s) && c == 1.0f));
+  contour::sin_cos(-0.0f, s, c);
+  CHECK((s == 0.0f && std::signbit(s) && c == 1.0f));
+  const float half_pi = contour::pi_v<float> / 2;
+  for (int q = -4; q <= 4; ++q) {
+    contour::sin_cos(float(q) * half_pi, s, c);
+    INFO("quadrant " << q);
+    CHECK(std::abs(s - float(std::sin(q * 1.5707963267948966))) <= 2e-7f);
+    CHECK(std::abs(c - float(std::cos(q * 1.5707963267948966))) <= 2e-7f);
+  }
+  for (const float x : {8193.0f, -1e6f, std::numeric_limits<float>::infinity(), std::numeric_limits<float>::quiet_NaN()}) {
+    contour::sin_cos(x, s, c);
+    INFO("x = " << x);
+    CHECK(((s == std::sin(x) && c == std::cos(x)) || (std::isnan(s) && std::isnan(std::sin(x)) && std::isnan(c))));
+  }
+  double sd = 0, cd = 0;
+  contour::sin_cos(0.7, sd, cd);
+  CHECK((sd == std::sin(0.7) && cd == std::cos(0.7)));
 }
 
 TEST_CASE_TEMPLATE("atan2_small: the series where |y| <= x / 16, the library elsewhere", S, float, double) {

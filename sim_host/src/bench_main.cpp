@@ -3,7 +3,9 @@
 // Prints median and worst-case nanoseconds per call and writes DIR/bench.json.
 // Build it from the host-release preset (-O3, NDEBUG) for meaningful figures.
 #include <contour/contour_error.hpp>
+#include <contour/ik_spherical.hpp>
 #include <contour/paper_cases.hpp>
+#include <contour/q_filter.hpp>
 #include <contour/racer3.hpp>
 #include <contour/sim/bench.hpp>
 #include <contour/dynamics.hpp>
@@ -250,6 +252,63 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
   });
   f.unit = "update (10,001 samples, C4)";
   out.push_back(f);
+
+  // Where the update's time goes: each stage over the same pass in a loop of its own,
+  // per sample (the update runs forward kinematics twice: the measured joints and the
+  // joint reference the correction is added to).
+  std::vector<Pose<S>> tcp(static_cast<std::size_t>(n)), target(static_cast<std::size_t>(n));
+  std::vector<ContourError<S>> error(static_cast<std::size_t>(n));
+  for (std::int32_t k = 0; k < n; ++k) {
+    Vec6<S> offset;
+    for (int i = 0; i < 6; ++i) offset[i] = S(1e-4) * S(std::sin(0.003 * k + i));
+    log[std::size_t(k)] = q_d[std::size_t(k)] + offset;
+  }
+  const NewtonCeeOptions<S> cee;
+  const auto stage = [&](const char* name, auto&& body) {
+    sim::BenchFigure g = sim::time_per_call(std::string("learning_stage_") + name + "_" + suffix, passes, 1, [&](long) {
+      for (std::int32_t k = 0; k < n; ++k) body(std::size_t(k));
+    });
+    g.median_ns /= n;
+    g.max_ns /= n;
+    g.unit = "sample (the update's pass)";
+    out.push_back(g);
+  };
+  stage("fk", [&](std::size_t k) {
+    if (forward_kinematics(model, data, log[k]).ok()) tcp[k] = data.tcp;
+  });
+  GridPoint<S> guess = ref.at_sample(0);
+  stage("cee", [&](std::size_t k) {
+    if (k == 0) guess = ref.at_sample(0);
+    const std::int32_t i = static_cast<std::int32_t>(k);
+    if (newton_contour_error(ref, i, tcp[k].position, tcp[k].rotation, cee, error[k], &guess).ok()) {
+      guess = next_guess<S>(ref, error[k].t_star);
+    }
+  });
+  stage("so3", [&](std::size_t k) {
+    const Vec3<S> w = so3_log(error[k].rotation);
+    target[k].position = tcp[k].position + error[k].position;
+    target[k].rotation.noalias() = so3_exp<S>(w) * tcp[k].rotation;
+  });
+  JointVector<S, 6> solution;
+  stage("ik", [&](std::size_t k) {
+    if (solve_inverse_kinematics(model, data, target[k], log[k], IkOptions<S>{}, solution).ok()) {
+      sink = sink + solution[0];
+    }
+  });
+  const Result<Biquad<S>> q = make_paper_q_filter<S>(S(5000));
+  static ZeroPhaseScratch<S, 6, 256> scratch;
+  const std::int32_t pad = q.ok() ? suggested_pad(q.value(), S(3), 256) : 1;
+  std::vector<Vec6<S>> channels(static_cast<std::size_t>(n));
+  sim::BenchFigure filter = sim::time_per_call(std::string("learning_stage_q_") + suffix, passes, 1, [&](long) {
+    channels = log;
+    if (q.ok() && zero_phase_filter<S, 6>(q.value(), Span<Vec6<S>>(channels.data(), n), scratch.span(pad)).ok()) {
+      sink = sink + channels[0][0];
+    }
+  });
+  filter.median_ns /= n;
+  filter.max_ns /= n;
+  filter.unit = "sample (6 channels, zero phase, with a copy of the pass)";
+  out.push_back(filter);
 }
 
 }  // namespace

@@ -110,7 +110,8 @@ inline void sweep(const RigidBodyModel<S, Dof>& model, DynamicsData<S, Dof>& dat
     const std::size_t k = static_cast<std::size_t>(i);
     data.axis[k] = z;
     const S theta = j.sign * q[i] + j.offset;
-    const S c = std::cos(theta), s = std::sin(theta);
+    S s, c;
+    sin_cos(theta, s, c);
     const S ca = model.chain.cos_alpha[k], sa = model.chain.sin_alpha[k];
     const Vec3<S> x_new = c * x + s * y;
     const Vec3<S> y_rot = c * y - s * x;

@@ -112,7 +112,8 @@ template <typename S>
   bool well_conditioned = false;
   const auto branch = [&](int shoulder, int up, int flip, JointVector<S, 6>& q) {
     const S theta1 = base_angle + (shoulder == 1 ? pi_v<S> : S(0));
-    const S c1 = std::cos(theta1), s1 = std::sin(theta1);
+    S s1, c1;
+    sin_cos(theta1, s1, c1);
     // Frame 1: x_1 = (c1, s1, 0), y_1 = sin(alpha_1) z_0, z_1 = -sin(alpha_1) (-s1, c1, 0).
     const Vec3<S> x1(c1, s1, S(0));
     const Vec3<S> y1(S(0), S(0), sa1);
@@ -125,10 +126,13 @@ template <typename S>
     well_conditioned = std::abs(cos_elbow) <= conditioned_cos;
     const S phi = up == 0 ? elbow : -elbow;  // theta_3 + beta
     const S theta3 = phi - beta;
-    const S theta2 = std::atan2(py, px) - std::atan2(length * std::sin(phi), a2 + length * std::cos(phi));
+    S s_phi, c_phi;
+    sin_cos(phi, s_phi, c_phi);
+    const S theta2 = std::atan2(py, px) - std::atan2(length * s_phi, a2 + length * c_phi);
     // R_03 = [x_3 y_3 z_3]: in frame 1's plane x_3 = c23 x1 + s23 y1, y'_3 = -s23 x1 + c23 y1,
     // then alpha_3 (cos 0): y_3 = sin(alpha_3) z_1, z_3 = -sin(alpha_3) y'_3.
-    const S c23 = std::cos(theta2 + theta3), s23 = std::sin(theta2 + theta3);
+    S s23, c23;
+    sin_cos(theta2 + theta3, s23, c23);
     Mat3<S> r03;
     r03.col(0) = c23 * x1 + s23 * y1;
     r03.col(1) = model.sin_alpha[2] * z1;

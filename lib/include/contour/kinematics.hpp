@@ -112,7 +112,8 @@ template <typename S, int Dof>
     data.axis[i] = z;
     data.origin[i] = o;
     const S theta = j.sign * q[i] + j.offset;
-    const S c = std::cos(theta), s = std::sin(theta);
+    S s, c;
+    sin_cos(theta, s, c);
     const S ca = model.cos_alpha[i], sa = model.sin_alpha[i];
     const Vec3<S> x_new = c * x + s * y;
     const Vec3<S> y_rot = c * y - s * x;

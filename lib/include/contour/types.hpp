@@ -91,4 +91,46 @@ inline void split_to(const Vec3<P>& x, Vec3<S>& hi, Vec3<P>& lo) {
 
 template <typename S> constexpr S pi_v = S(3.14159265358979323846264338327950288);
 
+// sin x and cos x of one angle (rad), as the kinematics and dynamics need them per joint.
+// double: the standard library's (compilers fuse the pair into one sincos).
+template <typename S>
+inline void sin_cos(S x, S& s, S& c) {
+  s = std::sin(x);
+  c = std::cos(x);
+}
+
+// float, the Cortex-M4F's type, where newlib's sinf and cosf each reduce the argument
+// again and cost several times the rest of a kinematics step: x = k pi/2 + r with
+// |r| <= pi/4 (Cody-Waite: pi/2 in three parts, the first two with 8 and 11 significant
+// bits so that k times each is exact for |k| < 2^13, |x| <= 8192), then the minimax
+// polynomials of Cephes' sinf and cosf on [-pi/4, pi/4] (~1 ulp), and the quadrant
+// k mod 4. Within 2 ulp of sin and cos there (tests/test_rotation.cpp); beyond
+// |x| = 8192, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0.
+template <>
+inline void sin_cos<float>(float x, float& s, float& c) {
+  if (!(std::abs(x) <= 8192.0f)) {
+    s = std::sin(x);
+    c = std::cos(x);
+    return;
+  }
+  if (x == 0.0f) {
+    s = x;
+    c = 1.0f;
+    return;
+  }
+  const std::int32_t k = static_cast<std::int32_t>(x * 0.636619772f + (x >= 0.0f ? 0.5f : -0.5f));
+  const float kf = static_cast<float>(k);
+  const float r = ((x - kf * 1.5703125f) - kf * 4.837512969970703125e-4f) - kf * 7.549790126404332e-8f;
+  const float r2 = r * r;
+  const float sr = r + r * r2 * (-1.6666654611e-1f + r2 * (8.3321608736e-3f + r2 * -1.9515295891e-4f));
+  const float cr = 1.0f - 0.5f * r2 +
+                   r2 * r2 * (4.166664568298827e-2f + r2 * (-1.388731625493765e-3f + r2 * 2.443315711809948e-5f));
+  switch (static_cast<std::uint32_t>(k) & 3u) {
+    case 0u: s = sr; c = cr; break;
+    case 1u: s = cr; c = -sr; break;
+    case 2u: s = -sr; c = -cr; break;
+    default: s = -cr; c = sr; break;
+  }
+}
+
 }  // namespace contour
