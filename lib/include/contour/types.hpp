@@ -100,11 +100,11 @@ inline void sin_cos(S x, S& s, S& c) {
 }
 
 // float, the Cortex-M4F's type, where newlib's sinf and cosf each reduce the argument
-// again and cost several times the rest of a kinematics step: x = k pi/2 + r with
-// |r| <= pi/4 (Cody-Waite: pi/2 in three parts, the first two with 8 and 11 significant
-// bits so that k times each is exact for |k| < 2^13, |x| <= 8192), then the minimax
-// polynomials of Cephes' sinf and cosf on [-pi/4, pi/4] (~1 ulp), and the quadrant
-// k mod 4. Within 2 ulp of sin and cos there (tests/test_rotation.cpp); beyond
+// on their own: one reduction x = k pi/2 + r, |r| <= pi/4 (Cody-Waite: pi/2 in three
+// parts, the first two with 8 and 11 significant bits so that k times each is exact for
+// |k| < 2^13, |x| <= 8192), the minimax polynomials of Cephes' sinf and cosf on
+// [-pi/4, pi/4], and the quadrant k mod 4. Within 2 ulp of the value for |x| <= 4 and
+// 2 ulp of 1 for |x| <= 8192 (tests/test_rotation.cpp, against long double); beyond
 // |x| = 8192, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0.
 template <>
 inline void sin_cos<float>(float x, float& s, float& c) {
