@@ -220,7 +220,7 @@ TEST_CASE("sin_cos: float by its own reduction and polynomials, double by the st
     float s = 0, c = 0;
     contour::sin_cos(x, s, c);
     const long double ts = std::sin(static_cast<long double>(x)), tc = std::cos(static_cast<long double>(x));
-    const long double es = std::abs(s - ts), ec = std::abs(c - tc);
+    const long double es = std::abs(static_cast<long double>(s) - ts), ec = std::abs(static_cast<long double>(c) - tc);
     INFO("x = " << x << " sin " << s << " cos " << c);
     if (near) {
       const double e = double(std::max(es / ulp(ts), ec / ulp(tc)));
