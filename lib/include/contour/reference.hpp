@@ -199,16 +199,21 @@ class ReferenceView {
   // convex hull, which holds the segment), without a square root. The box is grown by
   // the roundoff of forming the control points from anchors and offsets.
   [[nodiscard]] S segment_box_distance2(std::int32_t k, const Vec3<S>& x) const {
+    const std::array<Vec3<S>, 4> c = control_points(k);
+    const S grow =
+        S(64) * std::numeric_limits<S>::epsilon() * (c[0].cwiseAbs().maxCoeff() + c[3].cwiseAbs().maxCoeff());
+    const Vec3<S> lo = c[0].cwiseMin(c[1]).cwiseMin(c[2]).cwiseMin(c[3]).array() - grow;
+    const Vec3<S> hi = c[0].cwiseMax(c[1]).cwiseMax(c[2]).cwiseMax(c[3]).array() + grow;
+    return (lo - x).cwiseMax(x - hi).cwiseMax(S(0)).squaredNorm();
+  }
+
+  // Segment k's Bezier control points relative to origin(): r_k, r_k + dt v_k / 3,
+  // r_k+1 - dt v_k+1 / 3, r_k+1. Their convex hull holds the segment.
+  [[nodiscard]] std::array<Vec3<S>, 4> control_points(std::int32_t k) const {
     const S third = dt_ / S(3);
     const Vec3<S> p0 = relative_sample_position(k);
     const Vec3<S> p1 = relative_sample_position(k + 1);
-    const Vec3<S> c1 = p0 + third * samples_[k].velocity;
-    const Vec3<S> c2 = p1 - third * samples_[k + 1].velocity;
-    const S grow =
-        S(64) * std::numeric_limits<S>::epsilon() * (p0.cwiseAbs().maxCoeff() + p1.cwiseAbs().maxCoeff());
-    const Vec3<S> lo = p0.cwiseMin(c1).cwiseMin(c2).cwiseMin(p1).array() - grow;
-    const Vec3<S> hi = p0.cwiseMax(c1).cwiseMax(c2).cwiseMax(p1).array() + grow;
-    return (lo - x).cwiseMax(x - hi).cwiseMax(S(0)).squaredNorm();
+    return {p0, Vec3<S>(p0 + third * samples_[k].velocity), Vec3<S>(p1 - third * samples_[k + 1].velocity), p1};
   }
 
  protected:
@@ -389,15 +394,12 @@ class SampledReference : public ReferenceView<S> {
       const std::int32_t first = b * reference_block_size;
       const std::int32_t last = std::min(segs, first + reference_block_size);  // exclusive
       Vec3<S> lo = this->relative_sample_position(first), hi = lo;
-      const S third = this->dt_ / S(3);
       S speed_min = std::numeric_limits<S>::max();
       S accel_max = S(0);
       for (std::int32_t k = first; k < last; ++k) {
-        const Vec3<S> p1 = this->relative_sample_position(k + 1);
-        const Vec3<S> c1 = this->relative_sample_position(k) + third * storage_[k].velocity;
-        const Vec3<S> c2 = p1 - third * storage_[k + 1].velocity;
-        lo = lo.cwiseMin(c1).cwiseMin(c2).cwiseMin(p1);
-        hi = hi.cwiseMax(c1).cwiseMax(c2).cwiseMax(p1);
+        const std::array<Vec3<S>, 4> c = this->control_points(k);
+        lo = lo.cwiseMin(c[1]).cwiseMin(c[2]).cwiseMin(c[3]);
+        hi = hi.cwiseMax(c[1]).cwiseMax(c[2]).cwiseMax(c[3]);
         // r'' = 2b + 6c tau is linear in tau, so |r''| peaks at an end. r' moves from
         // a to a + 2b + 3c at most accel tau: |r'(tau)| >= max(|r'0| - A tau, |r'1| - A (1 - tau)),
         // whose least value over tau is (|r'0| + |r'1| - A) / 2.
@@ -408,7 +410,7 @@ class SampledReference : public ReferenceView<S> {
         // Finite samples whose segment overflows (a velocity of 1e300 m/s) would make
         // every estimate on it non-finite: refused here, naming the segment's first sample.
         if (!all_finite(h.a) || !all_finite(h.b) || !all_finite(h.c) || !std::isfinite(accel) ||
-            !std::isfinite(v0) || !std::isfinite(v1) || !all_finite(c1) || !all_finite(c2)) {
+            !std::isfinite(v0) || !std::isfinite(v1) || !all_finite(c[1]) || !all_finite(c[2])) {
           return Status(StatusCode::non_finite_input, k);
         }
         accel_max = std::max(accel_max, accel);
