@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.22)
 project(contour VERSION 0.1.0 LANGUAGES CXX)
 
 # Task-space contouring error estimation and Newton-ILC for 6-axis manipulators.
-# lib/ and hal/ form one header-only library (Eigen only). On the host the project
+# lib/ (with lib/core) and hal/ form one header-only library (Eigen only). On the host the project
 # also builds the sim_host tools and the doctest suites; cross-compiled (toolchains/)
 # it builds the port/ firmware images instead.
 
@@ -24,6 +24,7 @@ include(cmake/contour_warnings.cmake)
 
 add_subdirectory(lib)
 add_subdirectory(hal)
+include(sim_host/plant.cmake)
 
 if(CMAKE_CROSSCOMPILING)
   add_subdirectory(port)
@@ -38,8 +39,8 @@ endif()
 # Export so that firmware and host projects can find_package(contour) and link contour::contour.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(DIRECTORY lib/include/ hal/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS contour contour_hal EXPORT contourTargets)
+install(DIRECTORY lib/core/include/ lib/include/ hal/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS contour contour_hal contour_core EXPORT contourTargets)
 install(EXPORT contourTargets NAMESPACE contour:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/contour)
 configure_package_config_file(cmake/contourConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/contourConfig.cmake

@@ -1,8 +1,8 @@
 # Host-side tools: they use the same lib/ code as the firmware, with the host's
 # standard library for I/O. The heap is allowed here, not in lib/, hal/ or port/.
+# The plant's target (plant.cmake) carries this folder's include path.
 add_library(contour_sim_host INTERFACE)
-target_include_directories(contour_sim_host INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(contour_sim_host INTERFACE contour::contour)
+target_link_libraries(contour_sim_host INTERFACE contour::sim_plant)
 
 # The tools and the experiment runner are the host build's; the sanitizer build (preset
 # host-asan) only needs the headers above.

@@ -105,14 +105,17 @@ contour_add_suite(test_core_suite NO_HEAP TESTS
   test_no_heap test_no_heap.cpp)
 
 # --- Every public header compiles on its own --------------------------------------
-# One generated translation unit per header under lib/include/contour/ and
-# hal/include/contour/hal/, holding only `#include <that header>` (twice: the include
+# One generated translation unit per header under lib/core/include/contour/,
+# lib/include/contour/ and hal/include/contour/hal/, holding only `#include <that header>` (twice: the include
 # guard must hold), built with the project's warning flags into test_headers, which is
 # part of the default build; its CTest test passes once it has been built. The glob is
 # CONFIGURE_DEPENDS, so a new header is picked up by the next build.
 get_filename_component(contour_source_root "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
-set(contour_header_roots "${contour_source_root}/lib/include" "${contour_source_root}/hal/include")
+set(contour_header_roots "${contour_source_root}/lib/core/include" "${contour_source_root}/lib/include"
+  "${contour_source_root}/hal/include")
 file(GLOB_RECURSE contour_public_headers CONFIGURE_DEPENDS
+  "${contour_source_root}/lib/core/include/contour/*.hpp"
+  "${contour_source_root}/lib/core/include/contour/*.h"
   "${contour_source_root}/lib/include/contour/*.hpp"
   "${contour_source_root}/lib/include/contour/*.h"
   "${contour_source_root}/hal/include/contour/hal/*.hpp"
@@ -142,6 +145,15 @@ endforeach()
 add_executable(test_headers ${header_check_sources})
 target_link_libraries(test_headers PRIVATE contour::contour contour_build_flags)
 add_test(NAME test_headers COMMAND test_headers)
+
+# --- contour::hal on contour::core alone -------------------------------------------
+# A driver-like translation unit that links contour::hal only: lib/include is not on its
+# include path, so the HAL compiling here proves it depends on nothing but the core.
+add_executable(test_hal_alone hal_alone/test_hal_alone.cpp)
+target_include_directories(test_hal_alone PRIVATE ${DOCTEST_INCLUDE_DIR})
+target_link_libraries(test_hal_alone PRIVATE contour::hal contour_build_flags)
+add_test(NAME test_hal_alone COMMAND test_hal_alone)
+set_tests_properties(test_hal_alone PROPERTIES LABELS unit FAIL_REGULAR_EXPRESSION "test cases: +0 [|]")
 
 # --- libFuzzer harnesses (clang; the sanitizer build) -------------------------------
 if(CONTOUR_FUZZ)

@@ -18,26 +18,25 @@ set(CONTOUR_PIL_GRID_RATE_HZ 500 CACHE STRING "Learning grid of the pil image, H
 # 500 Hz has 2641 samples (lead-in and lead-out included), Case 2 (astroid) 1001.
 set(CONTOUR_PIL_CAPACITY 2641 CACHE STRING "Learning samples the pil image holds")
 find_program(CONTOUR_HOST_CXX NAMES g++ c++ clang++ REQUIRED)
-get_target_property(pil_eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
 set(pil_gen ${CMAKE_CURRENT_BINARY_DIR}/pil_generated)
-file(GLOB pil_lib_headers ${contour_SOURCE_DIR}/lib/include/contour/*.hpp)
-set(pil_host_includes -I${contour_SOURCE_DIR}/lib/include -I${contour_SOURCE_DIR}/hal/include)
-foreach(dir IN LISTS pil_eigen_includes)
-  list(APPEND pil_host_includes -I${dir})
-endforeach()
-add_custom_command(
-  OUTPUT ${pil_gen}/pil_make_tables
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${pil_gen}
-  COMMAND ${CONTOUR_HOST_CXX} -std=c++17 -O2 ${pil_host_includes}
-          ${contour_SOURCE_DIR}/sim_host/tools/pil_make_tables.cpp -o ${pil_gen}/pil_make_tables
-  DEPENDS ${contour_SOURCE_DIR}/sim_host/tools/pil_make_tables.cpp ${pil_lib_headers}
-  COMMENT "Building the host table generator of the pil image"
-  VERBATIM)
+# The generator: sim_host/tools as a host project of its own (the host's compiler, the
+# project's warnings as errors), rebuilt when its sources or the library change.
+include(ExternalProject)
+set(pil_tool_dir ${CMAKE_CURRENT_BINARY_DIR}/pil_make_tables)
+ExternalProject_Add(pil_make_tables
+  SOURCE_DIR ${contour_SOURCE_DIR}/sim_host/tools
+  BINARY_DIR ${pil_tool_dir}
+  CMAKE_ARGS -DCMAKE_CXX_COMPILER=${CONTOUR_HOST_CXX} -DCMAKE_BUILD_TYPE=Release
+             -DCONTOUR_WARNINGS_AS_ERRORS=${CONTOUR_WARNINGS_AS_ERRORS}
+  BUILD_ALWAYS ON
+  INSTALL_COMMAND ""
+  BUILD_BYPRODUCTS ${pil_tool_dir}/pil_make_tables)
 add_custom_command(
   OUTPUT ${pil_gen}/pil_tables.cpp ${pil_gen}/pil_tables_size.hpp
-  COMMAND ${pil_gen}/pil_make_tables ${CONTOUR_PIL_GRID_RATE_HZ} ${pil_gen}/pil_tables.cpp
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${pil_gen}
+  COMMAND ${pil_tool_dir}/pil_make_tables ${CONTOUR_PIL_GRID_RATE_HZ} ${pil_gen}/pil_tables.cpp
           ${pil_gen}/pil_tables_size.hpp
-  DEPENDS ${pil_gen}/pil_make_tables
+  DEPENDS pil_make_tables ${pil_tool_dir}/pil_make_tables
   COMMENT "Generating the pil reference tables (${CONTOUR_PIL_GRID_RATE_HZ} Hz grid)"
   VERBATIM)
 contour_add_firmware(pil
@@ -45,6 +44,7 @@ contour_add_firmware(pil
           ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/number_text.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/systick.cpp
+  LIBRARIES contour::sim_plant
   STACK_SIZE 16384)
-target_include_directories(pil PRIVATE pil ${pil_gen} ${contour_SOURCE_DIR}/sim_host/include)
+target_include_directories(pil PRIVATE pil ${pil_gen})
 target_compile_definitions(pil PRIVATE CONTOUR_PIL_CAPACITY=${CONTOUR_PIL_CAPACITY})

@@ -2,8 +2,8 @@
 // paper cases (eqs. 29 and 30) under all four controllers, C1 PID, C2 joint-space ILC,
 // C3 cross-coupled ILC with the line approximation, C4 the task-space Newton-ILC, on
 // the Racer3-class lumped-model plant with one parameter set and seeded noise. Prints
-// Table I and Table II of the simulation beside the paper's, checks the claims the
-// issue lists, and writes summary.json, trace.csv and the plots of every run.
+// Table I and Table II of the simulation beside the paper's, checks the paper's
+// claims, and writes summary.json, trace.csv and the plots of every run.
 //   contour_demo [--out DIR] [--iterations N] [--seed S] [--precision float|double]
 //                [--learning default|paper|both] [--jobs J]
 // Defaults: out/demo, 30 iterations, seed 1, double, both learning designs (the
@@ -59,7 +59,7 @@ void print_table(const char* title, const std::vector<const Run*>& runs, const s
   }
 }
 
-// The claims of the paper that the issue asks the simulation to show; each printed as
+// The claims of the paper the simulation is to show; each printed as
 // met or not met, with the numbers.
 int check_claims(const char* case_name, const std::vector<const Run*>& runs, double paper_reduction) {
   const IterationFigures& c1 = last(*runs[0]);

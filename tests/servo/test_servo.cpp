@@ -661,7 +661,7 @@ TEST_CASE_TEMPLATE("servo faults: every encoder status on every axis", S, float,
     for (int axis = 0; axis < kDof; ++axis) {
       auto rig = still_rig<S>(make_config<S>());
       check_fault(*rig, [&](Rig<S>& r) { r.encoder.status[static_cast<std::size_t>(axis)] = st; },
-                  Status(hal::to_status_code(st), axis));
+                  Status(contour::encoder_fault_code(st), axis));
       // Clearing the cause does not resume the pass; a new pass does.
       rig->encoder.status[static_cast<std::size_t>(axis)] = AxisStatus::ok;
       CHECK(rig->step() == Status(StatusCode::pass_aborted, axis));

@@ -176,27 +176,27 @@ TEST_CASE("axis status names and status codes") {
   CHECK(std::strcmp(hal::name(AxisStatus::stale), "stale") == 0);
   CHECK(std::strcmp(hal::name(AxisStatus::comm_error), "communication error") == 0);
   CHECK(std::strcmp(hal::name(AxisStatus::fault), "fault") == 0);
-  static_assert(hal::to_status_code(AxisStatus::ok) == StatusCode::ok);
-  static_assert(hal::to_status_code(AxisStatus::stale) == StatusCode::encoder_stale);
-  static_assert(hal::to_status_code(AxisStatus::comm_error) == StatusCode::encoder_comm_error);
-  static_assert(hal::to_status_code(AxisStatus::fault) == StatusCode::encoder_fault);
-  static_assert(hal::to_drive_status_code(AxisStatus::ok) == StatusCode::ok);
-  static_assert(hal::to_drive_status_code(AxisStatus::stale) == StatusCode::drive_fault);
-  static_assert(hal::to_drive_status_code(AxisStatus::comm_error) == StatusCode::drive_fault);
-  static_assert(hal::to_drive_status_code(AxisStatus::fault) == StatusCode::drive_fault);
+  static_assert(contour::encoder_fault_code(AxisStatus::ok) == StatusCode::ok);
+  static_assert(contour::encoder_fault_code(AxisStatus::stale) == StatusCode::encoder_stale);
+  static_assert(contour::encoder_fault_code(AxisStatus::comm_error) == StatusCode::encoder_comm_error);
+  static_assert(contour::encoder_fault_code(AxisStatus::fault) == StatusCode::encoder_fault);
+  static_assert(contour::drive_fault_code(AxisStatus::ok) == StatusCode::ok);
+  static_assert(contour::drive_fault_code(AxisStatus::stale) == StatusCode::drive_fault);
+  static_assert(contour::drive_fault_code(AxisStatus::comm_error) == StatusCode::drive_fault);
+  static_assert(contour::drive_fault_code(AxisStatus::fault) == StatusCode::drive_fault);
   // The same at run time (the static_asserts above are evaluated by the compiler only).
   const AxisStatus all[] = {AxisStatus::ok, AxisStatus::stale, AxisStatus::comm_error, AxisStatus::fault};
   const StatusCode encoder_codes[] = {StatusCode::ok, StatusCode::encoder_stale, StatusCode::encoder_comm_error,
                                       StatusCode::encoder_fault};
   for (int i = 0; i < 4; ++i) {
-    CHECK(hal::to_status_code(all[i]) == encoder_codes[i]);
-    CHECK(hal::to_drive_status_code(all[i]) == (i == 0 ? StatusCode::ok : StatusCode::drive_fault));
+    CHECK(contour::encoder_fault_code(all[i]) == encoder_codes[i]);
+    CHECK(contour::drive_fault_code(all[i]) == (i == 0 ? StatusCode::ok : StatusCode::drive_fault));
   }
   // A corrupted status byte from a driver (no enumerator) is a fault, never ok.
   const auto corrupted = static_cast<AxisStatus>(0x5a);  // defined: the underlying type is uint8_t
   CHECK(std::strcmp(hal::name(corrupted), "unknown axis status") == 0);
-  CHECK(hal::to_status_code(corrupted) == StatusCode::encoder_fault);
-  CHECK(hal::to_drive_status_code(corrupted) == StatusCode::drive_fault);
+  CHECK(contour::encoder_fault_code(corrupted) == StatusCode::encoder_fault);
+  CHECK(contour::drive_fault_code(corrupted) == StatusCode::drive_fault);
 }
 
 TEST_CASE_TEMPLATE("encoder scale: counts to joint radians by hand", S, float, double) {

@@ -5,7 +5,8 @@
 #
 # What is analysed:
 #   host (x86-64, the library in double and float):
-#     - one generated TU per public header of lib/include/contour, hal/include/contour/hal
+#     - one generated TU per public header of lib/core/include/contour, lib/include/contour,
+#       hal/include/contour/hal
 #       and port/cortex_m/include/contour/port (`#include <that header>`), and
 #     - tests/static/instantiate.cpp, which explicitly instantiates the class templates
 #       for float and double (uninstantiated template code is only half checked);
@@ -21,7 +22,7 @@
 #   the no-heap/no-vararg rules the check list enforces.
 #
 # clang-tidy reads the checks from the repository's .clang-tidy (listed and argued
-# there); findings are reported only in lib/include, hal/include and port/ (Eigen and
+# there); findings are reported only in lib/core/include, lib/include, hal/include and port/ (Eigen and
 # the system headers are -isystem). cppcheck runs --enable=warning,performance,portability
 # with --inline-suppr; a suppression is a `// cppcheck-suppress id` comment at the site.
 #
@@ -45,7 +46,7 @@ mkdir -p "$work/tu"
 
 # --- the translation units ------------------------------------------------------------
 host_units=()
-for root in lib/include hal/include port/cortex_m/include; do
+for root in lib/core/include lib/include hal/include port/cortex_m/include; do
   while IFS= read -r header; do
     name=${header#"$root"/}
     unit="$work/tu/$(printf '%s' "$name" | tr '/.' '__').cpp"
@@ -67,8 +68,8 @@ else
        "(cmake --build --preset cortex-m4f --target pil)" >&2
 fi
 
-host_includes=(-I"$top/lib/include" -I"$top/hal/include" -I"$top/port/cortex_m/include")
-port_includes=(-I"$top/port/cortex_m/include" -I"$top/lib/include" -I"$top/hal/include"
+host_includes=(-I"$top/lib/core/include" -I"$top/lib/include" -I"$top/hal/include" -I"$top/port/cortex_m/include")
+port_includes=(-I"$top/port/cortex_m/include" -I"$top/lib/core/include" -I"$top/lib/include" -I"$top/hal/include"
                -I"$top/port/firmware/pil" -I"$pil_generated" -I"$top/sim_host/include")
 port_defines=(-DCONTOUR_PIL_CAPACITY=1001 -DCONTOUR_AUDIT_CAPACITY=256)
 

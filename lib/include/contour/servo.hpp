@@ -61,6 +61,25 @@
 
 namespace contour {
 
+// The status code of a fault the servo reports for an encoder axis that reads `status`
+// (ok -> ok, stale -> encoder_stale, comm_error -> encoder_comm_error, fault and any
+// value outside the enumeration -> encoder_fault): tick step 1.
+constexpr StatusCode encoder_fault_code(hal::AxisStatus status) noexcept {
+  switch (status) {
+    case hal::AxisStatus::ok: return StatusCode::ok;
+    case hal::AxisStatus::stale: return StatusCode::encoder_stale;
+    case hal::AxisStatus::comm_error: return StatusCode::encoder_comm_error;
+    case hal::AxisStatus::fault: return StatusCode::encoder_fault;
+  }
+  return StatusCode::encoder_fault;
+}
+
+// The same for a drive axis (tick step 2): every non-ok drive status is a drive_fault
+// (a drive that cannot be talked to cannot be trusted to apply the torque either).
+constexpr StatusCode drive_fault_code(hal::AxisStatus status) noexcept {
+  return status == hal::AxisStatus::ok ? StatusCode::ok : StatusCode::drive_fault;
+}
+
 // The constant description of the servo (the "model"). Gains are per axis, joint side.
 template <typename S, int Dof>
 struct ServoConfig {
@@ -400,43 +419,74 @@ class Servo {
   [[nodiscard]] const TickData& last_tick() const { return data_; }
 
  private:
+  // One tick's control, the steps of the file comment; the state is committed only for
+  // a tick that ended with a command.
   template <typename E, typename D>
   [[nodiscard]] Status compute(E& encoders, D& drives, bool in_pass) {
+    CONTOUR_TRY(read_axes(encoders, drives));        // steps 1-3
+    CONTOUR_TRY(follow_reference(in_pass));          // steps 4-5
+    measure_velocity();                              // step 6
+    Vector integral;
+    CONTOUR_TRY(feedback(integral));                 // step 7
+    limit_torque(drives.torque_limit(), in_pass);    // step 8: the clamp,
+    std::array<std::int32_t, Dof> frozen = frozen_ticks_;
+    CONTOUR_TRY(watch_stuck_encoders(frozen));       // the watchdog,
+    CONTOUR_TRY(send_command(drives));               // the command
+    integral_ = integral;
+    data_.integral = integral;
+    previous_counts_ = data_.counts;
+    frozen_ticks_ = frozen;
+    has_previous_ = true;
+    return Status::success();
+  }
+
+  // Steps 1-3: latch and read every encoder, every drive's status and enable, the joint
+  // angles from the counts.
+  template <typename E, typename D>
+  [[nodiscard]] Status read_axes(E& encoders, D& drives) {
     TickData& t = data_;
     encoders.latch();
     for (int i = 0; i < Dof; ++i) {
       std::int32_t c = 0;
       const hal::AxisStatus st = encoders.read(i, c);
-      if (st != hal::AxisStatus::ok) return Status(hal::to_status_code(st), i);
+      if (st != hal::AxisStatus::ok) return Status(encoder_fault_code(st), i);
       t.counts[static_cast<std::size_t>(i)] = c;
     }
     for (int i = 0; i < Dof; ++i) {
       const hal::AxisStatus st = drives.status(i);
-      if (st != hal::AxisStatus::ok) return Status(hal::to_drive_status_code(st), i);
+      if (st != hal::AxisStatus::ok) return Status(drive_fault_code(st), i);
     }
     if (!static_cast<bool>(drives.enabled())) return Status(StatusCode::drive_disabled);
-
     for (int i = 0; i < Dof; ++i) {
       const std::size_t a = static_cast<std::size_t>(i);
       t.q[i] = config_.encoder[a].joint_radians(t.counts[a]);
       if (!std::isfinite(t.q[i])) return Status(StatusCode::non_finite_input, i);
     }
+    return Status::success();
+  }
 
+  // Steps 4-5: the reference at this tick (held outside a pass), the following error
+  // and its limit.
+  [[nodiscard]] Status follow_reference(bool in_pass) {
+    TickData& t = data_;
     if (in_pass) {
       segment_.evaluate(S(phase_) * inv_ticks_per_sample_, inv_dt_, t.reference);
     } else {
       t.reference = hold_;
     }
-
     t.error = t.reference.q - t.q;
     for (int i = 0; i < Dof; ++i) {
       const S magnitude = std::abs(t.error[i]);
       if (in_pass && magnitude > report_.max_following_error[i]) report_.max_following_error[i] = magnitude;
       if (!(magnitude <= config_.following_error_limit[i])) return Status(StatusCode::out_of_range, i);
     }
+    return Status::success();
+  }
 
-    // Backward difference on the counts: exact in integers (modulo 2^32, so a
-    // multi-turn wrap is a small step), one rounding when scaled.
+  // Step 6: the backward difference on the counts, exact in integers (modulo 2^32, so
+  // a multi-turn wrap is a small step), one rounding when scaled; then the low-pass.
+  void measure_velocity() {
+    TickData& t = data_;
     for (int i = 0; i < Dof; ++i) {
       const std::size_t a = static_cast<std::size_t>(i);
       S raw = S(0);
@@ -447,10 +497,14 @@ class Servo {
       velocity_[i] += filter_alpha_ * (raw - velocity_[i]);
     }
     t.qd = velocity_;
+  }
 
-    const Vector integral = (integral_ + config_.ki.cwiseProduct(t.error) * config_.tick_period)
-                                .cwiseMax(-config_.integrator_limit)
-                                .cwiseMin(config_.integrator_limit);
+  // Step 7: PID with the clamped integral (returned, committed with the tick) and G(q).
+  [[nodiscard]] Status feedback(Vector& integral) {
+    TickData& t = data_;
+    integral = (integral_ + config_.ki.cwiseProduct(t.error) * config_.tick_period)
+                   .cwiseMax(-config_.integrator_limit)
+                   .cwiseMin(config_.integrator_limit);
     t.tau = config_.kp.cwiseProduct(t.error) + config_.kd.cwiseProduct(t.reference.qd - t.qd) + integral;
     if (config_.gravity_compensation) {
       CONTOUR_TRY(gravity_->gravity_torque(static_cast<const Vector&>(t.q), t.gravity));
@@ -461,8 +515,12 @@ class Servo {
     for (int i = 0; i < Dof; ++i) {
       if (!std::isfinite(t.tau[i])) return Status(StatusCode::non_finite_input, i);
     }
+    return Status::success();
+  }
 
-    const Vector& limit = drives.torque_limit();
+  // Step 8, the clamp to +-limit; a clamped axis counts a saturated tick in a pass.
+  void limit_torque(const Vector& limit, bool in_pass) {
+    TickData& t = data_;
     for (int i = 0; i < Dof; ++i) {
       const S lim = limit[i];
       S cmd = t.tau[i];
@@ -477,8 +535,12 @@ class Servo {
       t.tau_command[i] = cmd;
       if (in_pass) ++report_.saturated_ticks[static_cast<std::size_t>(i)];
     }
-    // The stuck-encoder watchdog (ServoConfig::stuck_encoder_ticks).
-    std::array<std::int32_t, Dof> frozen = frozen_ticks_;
+  }
+
+  // Step 8, the stuck-encoder watchdog (ServoConfig::stuck_encoder_ticks): `frozen`
+  // counts the ticks each axis's counts have not moved while the feedback pushed.
+  [[nodiscard]] Status watch_stuck_encoders(std::array<std::int32_t, Dof>& frozen) const {
+    const TickData& t = data_;
     for (int i = 0; i < Dof; ++i) {
       const std::size_t a = static_cast<std::size_t>(i);
       // The feedback part of the command (what is left after gravity) accelerates the axis.
@@ -489,19 +551,19 @@ class Servo {
         return Status(StatusCode::encoder_stale, i);
       }
     }
-    using CommandResult = decltype(drives.command(static_cast<const Vector&>(t.tau_command)));
-    if constexpr (std::is_same<CommandResult, Status>::value) {
-      CONTOUR_TRY(drives.command(static_cast<const Vector&>(t.tau_command)));
-    } else {
-      drives.command(static_cast<const Vector&>(t.tau_command));
-    }
+    return Status::success();
+  }
 
-    // Commit the state only for a tick that ended with a command.
-    integral_ = integral;
-    t.integral = integral;
-    previous_counts_ = t.counts;
-    frozen_ticks_ = frozen;
-    has_previous_ = true;
+  // Step 8, the command; a drive whose command() returns a Status is checked.
+  template <typename D>
+  [[nodiscard]] Status send_command(D& drives) const {
+    const Vector& command = data_.tau_command;
+    using CommandResult = decltype(drives.command(command));
+    if constexpr (std::is_same<CommandResult, Status>::value) {
+      CONTOUR_TRY(drives.command(command));
+    } else {
+      drives.command(command);
+    }
     return Status::success();
   }
 

@@ -21,6 +21,7 @@
 //    (a few microseconds at most on a target: the whole tick has 200 us).
 #pragma once
 
+// Only contour::core (lib/core): Status for the drive's enable(), JointVector, pi_v.
 #include "contour/status.hpp"
 #include "contour/types.hpp"
 
@@ -50,26 +51,6 @@ constexpr const char* name(AxisStatus status) noexcept {
     case AxisStatus::fault: return "fault";
   }
   return "unknown axis status";
-}
-
-// The status code the servo returns for an encoder axis that reads `status`
-// (ok -> ok, stale -> encoder_stale, comm_error -> encoder_comm_error,
-// fault -> encoder_fault).
-constexpr StatusCode to_status_code(AxisStatus status) noexcept {
-  switch (status) {
-    case AxisStatus::ok: return StatusCode::ok;
-    case AxisStatus::stale: return StatusCode::encoder_stale;
-    case AxisStatus::comm_error: return StatusCode::encoder_comm_error;
-    case AxisStatus::fault: return StatusCode::encoder_fault;
-  }
-  return StatusCode::encoder_fault;
-}
-
-// The status code the servo returns for a drive axis that reports `status`: every
-// non-ok drive status is a drive_fault (a drive that cannot be talked to cannot be
-// trusted to apply the torque either).
-constexpr StatusCode to_drive_status_code(AxisStatus status) noexcept {
-  return status == AxisStatus::ok ? StatusCode::ok : StatusCode::drive_fault;
 }
 
 // ---------------------------------------------------------------------------------
@@ -114,7 +95,8 @@ struct EncoderScale {
   }
 
   // The inverse, rounded to the nearest count (halves away from zero), for simulated
-  // encoders. Saturates at the int32 range; a non-finite angle gives 0.
+  // encoders. Saturates at the int32 range (an infinite angle too, by its sign);
+  // NaN gives 0.
   [[nodiscard]] std::int32_t counts(S joint_radians_value) const {
     const S c = std::round((joint_radians_value - offset) * direction * counts_per_motor_rev * gear_ratio /
                            (S(2) * pi_v<S>));

@@ -57,8 +57,8 @@
 // torque) and makes enable() fail with drive_fault naming the axis until cleared. A
 // non-finite command element faults its axis the same way.
 //
-// Rules of lib/ apply (a later issue builds this for the Cortex-M4F): templated on S,
-// fixed sizes, no heap, no exceptions, no virtual functions. In float, counts are
+// Rules of lib/ apply (the pil image runs this plant on the Cortex-M4F, in float):
+// templated on S, fixed sizes, no heap, no exceptions, no virtual functions. In float, counts are
 // exact only up to 2^24 (hal.hpp) and th is resolved to ~1e-7 rad: use double on the
 // host.
 #pragma once

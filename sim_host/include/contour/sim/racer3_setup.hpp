@@ -9,8 +9,8 @@
 // so that the closed loop J s^2 + kd s + kp (+ ki / s) has its dominant poles near w.
 // The integral is clamped to a quarter of each axis's torque limit (anti-windup). The
 // velocity is the encoders' backward difference through a 400 Hz first-order low-pass.
-// f_c = 8 Hz (16 Hz on the wrist) is the one number that was calibrated: issue 4 asks the PID
-// alone to leave a contouring error of the paper's order on both cases (0.383 mm rms on
+// f_c = 8 Hz (16 Hz on the wrist) is the one number that was calibrated: the PID alone is
+// to leave a contouring error of the paper's order on both cases (0.383 mm rms on
 // Case 1, 0.553 mm on Case 2, 0.5x to 2x accepted); the figures it gives are in the
 // README and in tests/sim. The paper does not state its gains.
 #pragma once
