@@ -4,7 +4,7 @@
 //
 //     M(q) q'' + C(q, q') q' + G(q) = tau                                   (*)
 //
-// the model the issue asks for behind the paper's C1 controller (joint PID with gravity
+// the model behind the paper's C1 controller (joint PID with gravity
 // compensation G(q)) and behind the host plant (sim_host/include/contour/sim/plant.hpp).
 //
 // References. Recursive Newton-Euler: J. Y. S. Luh, M. W. Walker, R. P. C. Paul, "On-line
@@ -97,35 +97,24 @@ template <typename S, int Dof>
 }
 
 // The kinematic sweep: frames, axes, origins and coms of every link in the base frame
-// (the same column-wise composition as forward_kinematics); with_inertia also rotates
+// (dh_step of kinematics.hpp, as forward_kinematics); with_inertia also rotates
 // each link's inertia into the base frame, I_base = R I R^T.
 template <typename S, int Dof>
 inline void sweep(const RigidBodyModel<S, Dof>& model, DynamicsData<S, Dof>& data,
                   const JointVector<S, Dof>& q, bool with_inertia) {
-  Vec3<S> x(S(1), S(0), S(0)), y(S(0), S(1), S(0)), z(S(0), S(0), S(1));
-  Vec3<S> o = Vec3<S>::Zero();
-  data.origin[0] = o;
+  LinkFrame<S> f;
+  data.origin[0] = f.o;
   for (int i = 0; i < Dof; ++i) {
-    const DhJoint<S>& j = model.chain.joints[static_cast<std::size_t>(i)];
     const std::size_t k = static_cast<std::size_t>(i);
-    data.axis[k] = z;
-    const S theta = j.sign * q[i] + j.offset;
-    S s, c;
-    sin_cos(theta, s, c);
-    const S ca = model.chain.cos_alpha[k], sa = model.chain.sin_alpha[k];
-    const Vec3<S> x_new = c * x + s * y;
-    const Vec3<S> y_rot = c * y - s * x;
-    o += j.d * z + j.a * x_new;
-    y = ca * y_rot + sa * z;
-    z = ca * z - sa * y_rot;
-    x = x_new;
-    data.origin[k + 1] = o;
+    data.axis[k] = f.z;
+    dh_step(model.chain.joints[k], q[i], model.chain.cos_alpha[k], model.chain.sin_alpha[k], f);
+    data.origin[k + 1] = f.o;
     Mat3<S>& r = data.rotation[k];
-    r.col(0) = x;
-    r.col(1) = y;
-    r.col(2) = z;
+    r.col(0) = f.x;
+    r.col(1) = f.y;
+    r.col(2) = f.z;
     const LinkInertia<S>& link = model.links[k];
-    data.com[k] = o + r * link.com;
+    data.com[k] = f.o + r * link.com;
     if (with_inertia) data.inertia[k] = r * link.inertia * r.transpose();
   }
 }

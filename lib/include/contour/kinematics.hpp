@@ -96,36 +96,51 @@ template <typename S, int Dof>
   return Status::success();
 }
 
-// Forward kinematics of flange and TCP, F(q) of eq. (2). Writes data.axis, data.origin,
-// data.flange and data.tcp. Each link is composed as columns (x, y, z) of the
-// frame rotation: x_i = c x + s y, y' = -s x + c y, y_i = ca y' + sa z, z_i = -sa y' + ca z,
+// The frame of one link in the base frame, as columns x, y, z of its rotation and its
+// origin o.
+template <typename S>
+struct LinkFrame {
+  Vec3<S> x = Vec3<S>(S(1), S(0), S(0));
+  Vec3<S> y = Vec3<S>(S(0), S(1), S(0));
+  Vec3<S> z = Vec3<S>(S(0), S(0), S(1));
+  Vec3<S> o = Vec3<S>::Zero();
+};
+
+// One DH step, the frame of link i-1 to that of link i (Rz(theta) Tz(d) Tx(a) Rx(alpha),
+// theta = sign q + offset; ca, sa the cosine and sine of alpha), composed as columns:
+// x_i = c x + s y, y' = -s x + c y, y_i = ca y' + sa z, z_i = -sa y' + ca z,
 // o_i = o_{i-1} + d z_{i-1} + a x_i; 30 multiplications a link instead of a 4x4 product.
+// The one home of the link step: forward kinematics and the dynamics' sweep use it.
+template <typename S>
+inline void dh_step(const DhJoint<S>& j, S q, S ca, S sa, LinkFrame<S>& f) {
+  const S theta = j.sign * q + j.offset;
+  S s, c;
+  sin_cos(theta, s, c);
+  const Vec3<S> x_new = c * f.x + s * f.y;
+  const Vec3<S> y_rot = c * f.y - s * f.x;
+  f.o += j.d * f.z + j.a * x_new;
+  f.y = ca * y_rot + sa * f.z;
+  f.z = ca * f.z - sa * y_rot;
+  f.x = x_new;
+}
+
+// Forward kinematics of flange and TCP, F(q) of eq. (2), by dh_step link by link.
+// Writes data.axis, data.origin, data.flange and data.tcp.
 template <typename S, int Dof>
 [[nodiscard]] inline Status forward_kinematics(const SerialChain<S, Dof>& model,
                                                ChainData<S, Dof>& data,
                                                const JointVector<S, Dof>& q) {
   CONTOUR_TRY(check_joints(q));
-  Vec3<S> x(S(1), S(0), S(0)), y(S(0), S(1), S(0)), z(S(0), S(0), S(1));
-  Vec3<S> o = Vec3<S>::Zero();
+  LinkFrame<S> f;
   for (int i = 0; i < Dof; ++i) {
-    const DhJoint<S>& j = model.joints[i];
-    data.axis[i] = z;
-    data.origin[i] = o;
-    const S theta = j.sign * q[i] + j.offset;
-    S s, c;
-    sin_cos(theta, s, c);
-    const S ca = model.cos_alpha[i], sa = model.sin_alpha[i];
-    const Vec3<S> x_new = c * x + s * y;
-    const Vec3<S> y_rot = c * y - s * x;
-    o += j.d * z + j.a * x_new;
-    y = ca * y_rot + sa * z;
-    z = ca * z - sa * y_rot;
-    x = x_new;
+    data.axis[i] = f.z;
+    data.origin[i] = f.o;
+    dh_step(model.joints[i], q[i], model.cos_alpha[i], model.sin_alpha[i], f);
   }
-  data.flange.rotation.col(0) = x;
-  data.flange.rotation.col(1) = y;
-  data.flange.rotation.col(2) = z;
-  data.flange.position = o;
+  data.flange.rotation.col(0) = f.x;
+  data.flange.rotation.col(1) = f.y;
+  data.flange.rotation.col(2) = f.z;
+  data.flange.position = f.o;
   data.tcp = data.flange.compose(model.tool);
   return Status::success();
 }

@@ -15,21 +15,15 @@
 // eps_p displaces the TCP onto the contour and exp(eps_o) rotates the actual orientation
 // onto the reference. So, with e = Q L eps (Q zero-phase, q_filter.hpp),
 //     p_c^{j+1} = p_c^j + e_p,     R_c^{j+1} = so3_exp(e_o) R_c^j,
-// and S^{j+1}[k] = IK(X_c^{j+1}[k]) by damped least squares warm-started from the
-// previous sample's new solution moved along the current reference,
+// and S^{j+1}[k] = IK(X_c^{j+1}[k]) by solve_inverse_kinematics (ik_spherical.hpp: the
+// closed form on a chain with a spherical wrist, as the Racer3's, damped least squares
+// otherwise), seeded with the previous sample's new solution moved along the current
+// reference,
 //     seed_k = S^{j+1}[k-1] + (S^j[k] - S^j[k-1])   (seed_0 = S^j[0]),
-// which is the previous sample's solution plus the path increment: it stays on that
-// solution's IK branch and starts a compensation-increment away from the answer. On
-// Case 1 at 1 kHz the IK then takes 1.8 iterations a sample on the first update and 1.0
-// on later ones in double. In float the seed is usually already within the IK tolerance
-// (2e-6 m, 4e-6 rad) and is taken as it is (0.4 and 0.02 iterations a sample): the
-// correction is carried along the path from the last sample that was re-solved, and
-// the regenerated pose is within that tolerance of X_c^{j+1}. A tighter float tolerance
-// (options.ik, 3e-7 m tested) converges too and lowers the float floor by ~20% at 2 um.
-//
-// Cost on the host (-O2, Case 1 at 1 kHz, median per sample, a shared 2-core machine):
-// C4 2.0-2.6 us in double, 1.35-1.7 us in float; C3 about the same; C2 0.75-1.0 us;
-// of which the score (FK + Newton CEE) is 0.7-0.9 us and Q on 6 channels 21 ns.
+// which is a compensation-increment away from the answer: the closed form takes the
+// branch of the seed, the iterative solver starts next to it, and the joint reference
+// stays on one IK branch along the contour. Figures of the update's cost, per stage,
+// are `./run bench`'s learning_update_* and learning_stage_*.
 //
 // What is stored. The compensated task reference is not stored: X_c^j = F(S^j), the pose
 // the joint reference commands. S^j was solved from X_c^j to the IK tolerance, so this is
@@ -577,6 +571,40 @@ class IlcBase {
     if (o.apply_q) r.status = zero_phase_filter_store<S, learning_dof>(q, work, scratch_.span(r.pad), o.q_edge);
   }
 
+  // The update of every controller after its own checks (eq. 23): pass 1 into the work
+  // buffer (measure), u^j added in the accumulated form (`correction(k)`, a
+  // Result<Sample>), Q, then sample by sample the candidate S^{j+1}[k] of the
+  // controller (`candidate(k, current, out)`, a Status), stored, checked against the
+  // joint limits and the step bound; S is committed only when every sample passed.
+  template <typename Work, typename Visitor, typename Correction, typename Candidate>
+  void learn(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work, const Sample* q_d,
+             LearnFrom from, const LearningOptions<S>& o, Visitor& visit, Correction&& correction,
+             Candidate&& candidate, LearningReport<S>& r) {
+    Biquad<S> q;
+    measure(model, ref, work, q_d, from, o, visit, r, q);
+    if (!r.status.ok()) return;
+    if (o.form == LearningForm::accumulated) {
+      r.status = add_correction(work, size_, correction);
+      if (!r.status.ok()) return;
+    }
+    filter(q, o, work, r);
+    if (!r.status.ok()) return;
+    for (std::int32_t k = 0; k < size_; ++k) {
+      const Sample& current = reference_[static_cast<std::size_t>(k)];
+      Sample next = current;
+      r.status = candidate(k, current, next);
+      if (!r.status.ok()) return;
+      if (!work.put_candidate(k, next, current)) {
+        r.status = Status(StatusCode::out_of_range, k);
+        return;
+      }
+      r.status = check_candidate(model, o, work.candidate(k, current), current, k, r.joint);
+      if (!r.status.ok()) return;
+    }
+    work.commit(reference_);
+    r.committed = true;
+  }
+
   std::array<Sample, static_cast<std::size_t>(Capacity)> reference_{};
   ZeroPhaseScratch<S, learning_dof, PadCapacity> scratch_{};
   ChainData<S, learning_dof> data_{};
@@ -719,33 +747,17 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
       r.status = Status(StatusCode::invalid_argument);
       return r;
     }
-    Biquad<S> q;
-    this->measure(model, ref, work, q_d.data(), detail::LearnFrom::joint, options, visit, r, q);
-    if (!r.status.ok()) return r;
     const bool accumulated = options.form == LearningForm::accumulated;
-    if (accumulated) {
-      // u^j = S^j - q_d.
-      r.status = Base::add_correction(work, this->size_, [&](std::int32_t k) -> Result<Sample> {
-        return Sample(this->reference_[static_cast<std::size_t>(k)] - q_d[k]);
-      });
-      if (!r.status.ok()) return r;
-    }
-    this->filter(q, options, work, r);
-    if (!r.status.ok()) return r;
-    // Candidate S^{j+1} over the filtered buffer, sample by sample; then commit:
-    // S^j + Q L e (increment) or q_d + Q (u^j + L e) (accumulated).
-    for (std::int32_t k = 0; k < this->size_; ++k) {
-      const Sample& current = this->reference_[static_cast<std::size_t>(k)];
-      const Sample base = accumulated ? Sample(q_d[k]) : current;
-      if (!work.put_candidate(k, Sample(base + work.get(k)), current)) {
-        r.status = Status(StatusCode::out_of_range, k);
-        return r;
-      }
-      r.status = detail::check_candidate(model, options, work.candidate(k, current), current, k, r.joint);
-      if (!r.status.ok()) return r;
-    }
-    work.commit(this->reference_);
-    r.committed = true;
+    // u^j = S^j - q_d; the candidate S^j + Q L e (increment) or q_d + Q (u^j + L e)
+    // (accumulated).
+    this->learn(
+        model, ref, work, q_d.data(), detail::LearnFrom::joint, options, visit,
+        [&](std::int32_t k) -> Result<Sample> { return Sample(this->reference_[static_cast<std::size_t>(k)] - q_d[k]); },
+        [&](std::int32_t k, const Sample& current, Sample& next) {
+          next = (accumulated ? Sample(q_d[k]) : current) + work.get(k);
+          return Status::success();
+        },
+        r);
     return r;
   }
 };
@@ -809,40 +821,29 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
     }
     const detail::LearnFrom from =
         estimate_ == TaskErrorEstimate::line ? detail::LearnFrom::line : detail::LearnFrom::newton;
-    Biquad<S> q;
-    this->measure(model, ref, work, static_cast<const Sample*>(nullptr), from, options, visit, r, q);
-    if (!r.status.ok()) return r;
     ChainData<S, learning_dof>& data = this->data_;
     const bool accumulated = options.form == LearningForm::accumulated;
-    if (accumulated) {
-      // u^j = X_c^j - X_d: F(S^j[k]) against the reference sample, the rotation as
-      // so3_log(R_c R_d^T) (base frame, as the orientation error).
-      r.status = Base::add_correction(work, this->size_, [&](std::int32_t k) -> Result<Sample> {
-        CONTOUR_TRY(forward_kinematics(model, data, this->reference_[static_cast<std::size_t>(k)]));
-        Sample u;
-        u.template head<3>() = data.tcp.position - ref.sample_position(k);
-        u.template tail<3>() =
-            so3_log<S>(Mat3<S>(data.tcp.rotation * ref.sample_orientation(k).toRotationMatrix().transpose()));
-        return u;
-      });
-      if (!r.status.ok()) return r;
-    }
-    this->filter(q, options, work, r);
-    if (!r.status.ok()) return r;
-    for (std::int32_t k = 0; k < this->size_; ++k) {
-      const Sample& current = this->reference_[static_cast<std::size_t>(k)];
-      // The new task reference: X_c^j + e (increment) or X_d + e (accumulated), the
-      // position added, the orientation composed on the left.
+    // u^j = X_c^j - X_d: F(S^j[k]) against the reference sample, the rotation as
+    // so3_log(R_c R_d^T) (base frame, as the orientation error).
+    const auto correction = [&](std::int32_t k) -> Result<Sample> {
+      CONTOUR_TRY(forward_kinematics(model, data, this->reference_[static_cast<std::size_t>(k)]));
+      Sample u;
+      u.template head<3>() = data.tcp.position - ref.sample_position(k);
+      u.template tail<3>() =
+          so3_log<S>(Mat3<S>(data.tcp.rotation * ref.sample_orientation(k).toRotationMatrix().transpose()));
+      return u;
+    };
+    // The new task reference: X_c^j + e (increment) or X_d + e (accumulated), the
+    // position added, the orientation composed on the left; then its IK, seeded from
+    // the previous sample's new solution moved along S^j (the top of this file).
+    const auto candidate = [&](std::int32_t k, const Sample& current, Sample& next) -> Status {
       Pose<S> base;
       if (accumulated) {
         base.position = ref.sample_position(k);
         base.rotation = ref.sample_orientation(k).toRotationMatrix();
       } else {
         const Status fk = forward_kinematics(model, data, current);
-        if (!fk.ok()) {
-          r.status = Status(fk.code(), k);
-          return r;
-        }
+        if (!fk.ok()) return Status(fk.code(), k);
         base = data.tcp;
       }
       Sample e = work.get(k);
@@ -857,24 +858,16 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
         const Sample& before = this->reference_[static_cast<std::size_t>(k) - 1];
         seed = work.candidate(k - 1, before) + (current - before);
       }
-      JointVector<S, learning_dof> candidate = current;
-      const Status ik = solve_inverse_kinematics(model, data, target, seed, options.ik, candidate, &r.ik);
+      const Status ik = solve_inverse_kinematics(model, data, target, seed, options.ik, next, &r.ik);
       r.ik_iterations_total += r.ik.iterations;
       r.ik_iterations_max = std::max(r.ik_iterations_max, static_cast<std::int32_t>(r.ik.iterations));
       if (!ik.ok()) {
         if (ik.code() == StatusCode::ik_joint_limit) r.joint = ik.index();
-        r.status = Status(ik.code(), k);
-        return r;
+        return Status(ik.code(), k);
       }
-      if (!work.put_candidate(k, candidate, current)) {
-        r.status = Status(StatusCode::out_of_range, k);
-        return r;
-      }
-      r.status = detail::check_candidate(model, options, work.candidate(k, current), current, k, r.joint);
-      if (!r.status.ok()) return r;
-    }
-    work.commit(this->reference_);
-    r.committed = true;
+      return Status::success();
+    };
+    this->learn(model, ref, work, static_cast<const Sample*>(nullptr), from, options, visit, correction, candidate, r);
     return r;
   }
 
