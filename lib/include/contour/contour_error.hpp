@@ -159,114 +159,146 @@ inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_min
 
 }  // namespace detail
 
-// The closest point on the reference to p near `start`, searched within
-// +-options.window seconds and the arc-length extension beyond (top of the file).
-// Writes `best` and the squared distance; returns the outcome.
-// p is relative to ref.origin(), as the stored samples are.
-// The Newton iteration starts at `guess` where one is given inside the window (the
-// recursion of Section III-B: the previous sample's t* one grid step on), else at
-// `start`; the window is about `start` either way, so the result is the same to the
-// Newton tolerance and only the number of iterations changes.
+// What closest_point found: where on the reference, the squared distance to it, the
+// branch that found it, and the plain Newton iterations used.
 template <typename S>
-[[nodiscard]] inline CeeOutcome closest_point(const ReferenceView<S>& ref, const Vec3<S>& p,
-                                              const GridPoint<S>& start, const NewtonCeeOptions<S>& options,
-                                              GridPoint<S>& best, S& best_distance2, std::uint8_t& iterations,
-                                              const GridPoint<S>* guess = nullptr) {
-  const std::int32_t last_segment = ref.segments() - 1;
-  // The window in segments, at most the whole reference (window / dt may overflow an int).
-  const S window_segments = std::ceil(options.window / ref.dt());
-  const std::int32_t half_window =
-      window_segments < S(last_segment + 1)
-          ? std::max<std::int32_t>(1, static_cast<std::int32_t>(window_segments))
-          : std::max<std::int32_t>(1, last_segment + 1);
-  const std::int32_t k_lo = std::max<std::int32_t>(0, start.segment - half_window);
-  const std::int32_t k_hi = std::min<std::int32_t>(last_segment, start.segment + half_window);
+struct ClosestPoint {
+  GridPoint<S> at{};
+  S distance2 = S(0);
+  CeeOutcome outcome = CeeOutcome::newton;
+  std::uint8_t iterations = 0;
+};
 
-  // 1. The plain Newton iteration of eq. (9) from the initial guess.
-  bool newton_ok = false;
-  GridPoint<S> g = start;
-  if (guess != nullptr && guess->segment >= k_lo && guess->segment <= k_hi) g = *guess;
-  iterations = 0;
-  HermiteSegment<S> h = ref.segment(g.segment);
-  Vec3<S> o = (h.anchor - p) + h.start;
-  for (std::int32_t it = 0; it < options.max_iterations; ++it) {
-    const detail::DistanceDerivatives<S> f = detail::distance_derivatives(h, o, g.tau);
-    iterations = static_cast<std::uint8_t>(it + 1);
-    // Unsafe where the distance is not locally convex or the path speed vanishes.
-    if (!(f.j2 > S(0)) || f.speed2 <= std::numeric_limits<S>::min()) break;
-    const S step = -options.step_size * f.j1 / f.j2;
-    if (!std::isfinite(step) || std::abs(step) > S(half_window)) break;
-    S tau = g.tau + step;
-    std::int32_t k = g.segment;
-    while (tau > S(1) && k < k_hi) {
-      tau -= S(1);
-      ++k;
+namespace detail {
+
+// The search of closest_point (the top of the file) as its three steps: the plain
+// Newton iteration of eq. (9), the safeguard over the time window, the arc-length
+// extension beyond it. One object a search; it holds the best point so far and what
+// the steps pass on to each other (the window, its ends, the Newton point).
+template <typename S>
+class ClosestPointSearch {
+ public:
+  ClosestPointSearch(const ReferenceView<S>& ref, const Vec3<S>& p, const GridPoint<S>& start,
+                     const NewtonCeeOptions<S>& options)
+      : ref_(ref), p_(p), start_(start), options_(options), last_segment_(ref.segments() - 1),
+        tol_(options.tolerance), dt_(ref.dt()) {
+    // The window in segments, at most the whole reference (window / dt may overflow an int).
+    const S window_segments = std::ceil(options.window / ref.dt());
+    half_window_ = window_segments < S(last_segment_ + 1)
+                       ? std::max<std::int32_t>(1, static_cast<std::int32_t>(window_segments))
+                       : std::max<std::int32_t>(1, last_segment_ + 1);
+    k_lo_ = std::max<std::int32_t>(0, start.segment - half_window_);
+    k_hi_ = std::min<std::int32_t>(last_segment_, start.segment + half_window_);
+    edge_lo_ = k_lo_;
+    edge_hi_ = k_hi_;
+    lo_end_ = k_lo_;
+    hi_end_ = k_hi_;
+    closed_ = ref.closed() && (k_lo_ > 0 || k_hi_ < last_segment_);
+  }
+
+  [[nodiscard]] ClosestPoint<S> run(const GridPoint<S>* guess) {
+    newton(guess);
+    search(k_lo_, k_hi_);
+    const bool beyond_improved = search_beyond();
+    // Every minimum of the window is bracketed by the steps (interior sign changes of
+    // J_c', the knots between scanned segments, the window's ends), so this only guards
+    // the contract: the result is never a point that was not examined.
+    if (!(best_distance2_ < huge)) {
+      const HermiteSegment<S> hs = ref_.segment(start_.segment);
+      consider(start_,
+               S(2) * distance_derivatives(hs, Vec3<S>((hs.anchor - p_) + hs.start), start_.tau).j0);
     }
-    while (tau < S(0) && k > k_lo) {
-      tau += S(1);
-      --k;
+    ClosestPoint<S> out;
+    out.at = best_;
+    out.distance2 = best_distance2_;
+    out.iterations = iterations_;
+    out.outcome = outcome(beyond_improved);
+    return out;
+  }
+
+ private:
+  static constexpr S huge = std::numeric_limits<S>::max();
+
+  // 1. The plain Newton iteration of eq. (9), from `guess` where one lies in the window
+  // (else from the sample's own time); a converged point is the first candidate.
+  void newton(const GridPoint<S>* guess) {
+    GridPoint<S> g = start_;
+    if (guess != nullptr && guess->segment >= k_lo_ && guess->segment <= k_hi_) g = *guess;
+    HermiteSegment<S> h = ref_.segment(g.segment);
+    Vec3<S> o = (h.anchor - p_) + h.start;
+    for (std::int32_t it = 0; it < options_.max_iterations; ++it) {
+      const DistanceDerivatives<S> f = distance_derivatives(h, o, g.tau);
+      iterations_ = static_cast<std::uint8_t>(it + 1);
+      // Unsafe where the distance is not locally convex or the path speed vanishes.
+      if (!(f.j2 > S(0)) || f.speed2 <= std::numeric_limits<S>::min()) break;
+      const S step = -options_.step_size * f.j1 / f.j2;
+      if (!std::isfinite(step) || std::abs(step) > S(half_window_)) break;
+      S tau = g.tau + step;
+      std::int32_t k = g.segment;
+      while (tau > S(1) && k < k_hi_) {
+        tau -= S(1);
+        ++k;
+      }
+      while (tau < S(0) && k > k_lo_) {
+        tau += S(1);
+        --k;
+      }
+      if (tau < S(0) || tau > S(1)) break;  // left the window
+      if (k != g.segment) {
+        h = ref_.segment(k);
+        o = (h.anchor - p_) + h.start;
+      }
+      g = GridPoint<S>{k, tau};
+      if (std::abs(step) <= options_.tolerance) {
+        newton_ok_ = true;
+        break;
+      }
     }
-    if (tau < S(0) || tau > S(1)) break;  // left the window
-    if (k != g.segment) {
-      h = ref.segment(k);
-      o = (h.anchor - p) + h.start;
+    if (newton_ok_) {
+      best_ = g;
+      best_distance2_ = S(2) * distance_derivatives(h, o, g.tau).j0;
+      best_distance_ = std::sqrt(best_distance2_);
     }
-    g = GridPoint<S>{k, tau};
-    if (std::abs(step) <= options.tolerance) {
-      newton_ok = true;
-      break;
+    newton_point_ = g;
+  }
+
+  void consider(const GridPoint<S>& at, S d2) {
+    if (d2 < best_distance2_) {
+      best_ = at;
+      best_distance2_ = d2;
+      best_distance_ = std::sqrt(d2);
+      improved_ = true;
     }
   }
-  const S huge = std::numeric_limits<S>::max();
-  best_distance2 = huge;
-  if (newton_ok) {
-    best = g;
-    best_distance2 = S(2) * detail::distance_derivatives(h, o, g.tau).j0;
-  }
-  const GridPoint<S> newton_point = g;
 
-  // 2. The safeguard: every other local minimum in the window that could be closer.
-  bool improved = false;
-  // The ends of the range being searched whose end points are candidates (a range
-  // that continues one already searched has no end point there: -1).
-  std::int32_t edge_lo = k_lo, edge_hi = k_hi;
-  const S tol = options.tolerance;
-  const S dt = ref.dt();
-  S best_distance = newton_ok ? std::sqrt(best_distance2) : huge;
-  const auto consider = [&](const GridPoint<S>& at, S d2) {
-    if (d2 < best_distance2) {
-      best = at;
-      best_distance2 = d2;
-      best_distance = std::sqrt(d2);
-      improved = true;
-    }
-  };
   // False for a bound that cannot hold a point closer than the best so far; else true,
   // and whether J_c'' > 0 on all of it is proven (see BlockBound).
-  const auto examine = [&](const BlockBound<S>& bound, bool& convex) {
-    const S centre_distance2 = (p - bound.centre).squaredNorm();
-    if (best_distance < huge) {
-      const S reach = bound.radius + best_distance;
+  [[nodiscard]] bool examine(const BlockBound<S>& bound, bool& convex) const {
+    const S centre_distance2 = (p_ - bound.centre).squaredNorm();
+    if (best_distance_ < huge) {
+      const S reach = bound.radius + best_distance_;
       if (centre_distance2 >= reach * reach) return false;
     }
     const S dmax = std::sqrt(centre_distance2) + bound.radius;
     convex = bound.speed_min * bound.speed_min > dmax * bound.accel_max;
     return true;
-  };
+  }
+
   // J_c' at knot k in tau units, (r_k - p) . dt v_k: continuous across knots.
-  const auto knot_slope = [&](std::int32_t k) {
-    return (ref.relative_sample_position(k) - p).dot(dt * ref.sample_velocity(k));
-  };
+  [[nodiscard]] S knot_slope(std::int32_t k) const {
+    return (ref_.relative_sample_position(k) - p_).dot(dt_ * ref_.sample_velocity(k));
+  }
+
   // Segments [first, last] on which J_c' increases hold one minimum at most.
-  const auto monotone_range = [&](std::int32_t first, std::int32_t last) {
-    if (newton_ok && newton_point.segment >= first && newton_point.segment <= last) return;  // it is the Newton point
+  void monotone_range(std::int32_t first, std::int32_t last) {
+    if (newton_ok_ && newton_point_.segment >= first && newton_point_.segment <= last) return;  // it is the Newton point
     const S s0 = knot_slope(first);
     const S s1 = knot_slope(last + 1);
-    if (first == edge_lo && s0 >= S(0)) {
-      consider(GridPoint<S>{first, S(0)}, (ref.relative_sample_position(first) - p).squaredNorm());
+    if (first == edge_lo_ && s0 >= S(0)) {
+      consider(GridPoint<S>{first, S(0)}, (ref_.relative_sample_position(first) - p_).squaredNorm());
     }
-    if (last == edge_hi && s1 <= S(0)) {
-      consider(GridPoint<S>{last, S(1)}, (ref.relative_sample_position(last + 1) - p).squaredNorm());
+    if (last == edge_hi_ && s1 <= S(0)) {
+      consider(GridPoint<S>{last, S(1)}, (ref_.relative_sample_position(last + 1) - p_).squaredNorm());
     }
     if (!(s0 < S(0) && s1 > S(0))) return;
     std::int32_t lo_k = first, hi_k = last + 1;  // J_c'(lo_k) < 0 < J_c'(hi_k)
@@ -278,56 +310,57 @@ template <typename S>
         hi_k = mid;
       }
     }
-    const HermiteSegment<S> hk = ref.segment(lo_k);
-    const Vec3<S> ok = (hk.anchor - p) + hk.start;
-    const S t_min = detail::refine_in_bracket(hk, ok, S(0), S(1), tol);
+    const HermiteSegment<S> hk = ref_.segment(lo_k);
+    const Vec3<S> ok = (hk.anchor - p_) + hk.start;
+    const S t_min = refine_in_bracket(hk, ok, S(0), S(1), tol_);
     consider(GridPoint<S>{lo_k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
-  };
+  }
+
   // Segment by segment, each pruned by the box of its Bezier hull, with sign
   // changes of J_c' on a sub-grid refined in their bracket. A minimum exactly on a knot
   // where r_p' = 0 (a cusp) has J_c' = 0 there, which roundoff in the two segments'
   // polynomials can make -0 at the end of one and +0 at the start of the next: the
-  // sign change across the knot is checked too (end_slope, the previous segment's J_c'
+  // sign change across the knot is checked too (end_slope_, the previous segment's J_c'
   // at tau = 1, when that segment was scanned just before).
-  std::int32_t end_segment = -2;
-  S end_slope = S(0);
-  const auto scan_segments = [&](std::int32_t first, std::int32_t last) {
+  void scan_segments(std::int32_t first, std::int32_t last) {
     for (std::int32_t k = first; k <= last; ++k) {
-      if (best_distance < huge && ref.segment_box_distance2(k, p) >= best_distance2) continue;
-      const HermiteSegment<S> hk = ref.segment(k);
-      const Vec3<S> ok = (hk.anchor - p) + hk.start;
+      if (best_distance_ < huge && ref_.segment_box_distance2(k, p_) >= best_distance2_) continue;
+      const HermiteSegment<S> hk = ref_.segment(k);
+      const Vec3<S> ok = (hk.anchor - p_) + hk.start;
       constexpr int sub = 4;
       S tau_prev = S(0);
-      detail::DistanceDerivatives<S> f_prev = detail::distance_derivatives(hk, ok, S(0));
+      DistanceDerivatives<S> f_prev = distance_derivatives(hk, ok, S(0));
       // A minimum at the searched range's first point.
-      if (k == edge_lo && f_prev.j1 >= S(0)) consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
+      if (k == edge_lo_ && f_prev.j1 >= S(0)) consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
       // A minimum on the knot between this segment and the one before.
-      if (end_segment == k - 1 && end_slope <= S(0) && f_prev.j1 >= S(0)) {
+      if (end_segment_ == k - 1 && end_slope_ <= S(0) && f_prev.j1 >= S(0)) {
         consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
       }
       for (int i = 1; i <= sub; ++i) {
         const S tau = S(i) / S(sub);
-        const detail::DistanceDerivatives<S> f = detail::distance_derivatives(hk, ok, tau);
+        const DistanceDerivatives<S> f = distance_derivatives(hk, ok, tau);
         // J_c' from <= 0 to >= 0 brackets a minimum; a zero exactly on a sub-grid point
         // (as at a cusp knot, where r_p' = 0) belongs to the interval on either side.
         if (f_prev.j1 <= S(0) && f.j1 >= S(0) && (f_prev.j1 < S(0) || f.j1 > S(0))) {
-          const S t_min = detail::refine_in_bracket(hk, ok, tau_prev, tau, tol);
+          const S t_min = refine_in_bracket(hk, ok, tau_prev, tau, tol_);
           consider(GridPoint<S>{k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
         }
         tau_prev = tau;
         f_prev = f;
       }
       // A minimum at the searched range's last point.
-      if (k == edge_hi && f_prev.j1 <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * f_prev.j0);
-      end_segment = k;
-      end_slope = f_prev.j1;
+      if (k == edge_hi_ && f_prev.j1 <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * f_prev.j0);
+      end_segment_ = k;
+      end_slope_ = f_prev.j1;
     }
-  };
-  // Two levels: super-blocks of 256 segments, then blocks of 16, each clipped to the range.
-  const auto search = [&](std::int32_t r_lo, std::int32_t r_hi) {
+  }
+
+  // 2. (and each part of 3.) Segments [r_lo, r_hi] in two levels: super-blocks of 256
+  // segments, then blocks of 16, each clipped to the range.
+  void search(std::int32_t r_lo, std::int32_t r_hi) {
     for (std::int32_t sb = r_lo / reference_super_block_size; sb <= r_hi / reference_super_block_size; ++sb) {
       bool convex = false;
-      if (!examine(ref.super_block_bound(sb), convex)) continue;
+      if (!examine(ref_.super_block_bound(sb), convex)) continue;
       const std::int32_t sb_first = std::max(r_lo, sb * reference_super_block_size);
       const std::int32_t sb_last = std::min(r_hi, sb * reference_super_block_size + reference_super_block_size - 1);
       if (convex) {
@@ -335,7 +368,7 @@ template <typename S>
         continue;
       }
       for (std::int32_t b = sb_first / reference_block_size; b <= sb_last / reference_block_size; ++b) {
-        if (!examine(ref.block_bound(b), convex)) continue;
+        if (!examine(ref_.block_bound(b), convex)) continue;
         const std::int32_t first = std::max(sb_first, b * reference_block_size);
         const std::int32_t last = std::min(sb_last, b * reference_block_size + reference_block_size - 1);
         if (convex) {
@@ -345,112 +378,154 @@ template <typename S>
         }
       }
     }
-  };
-  search(k_lo, k_hi);
+  }
 
-  // 3. Beyond the window, over at least max(arc_min, arc_factor d_w) of arc each side.
-  const S window_distance = best_distance;
-  const S arc = std::max(options.arc_min, options.arc_factor * window_distance);
   // Knots in whole-super-block steps down from (up from) knot k until the chords
-  // walked since `length` reach arc or the reference ends; adds the chords to length.
+  // walked since `length` reach arc_ or the reference ends; adds the chords to length.
   // (Coarse steps: a slow stretch, as near a cusp, is a few steps, not hundreds; what
-  // they cover beyond arc is searched too, pruned by the super-blocks' spheres.)
-  const auto walk_down = [&](std::int32_t k, S& length) {
-    Vec3<S> at = ref.relative_sample_position(k);
-    while (k > 0 && length < arc) {
+  // they cover beyond arc_ is searched too, pruned by the super-blocks' spheres.)
+  [[nodiscard]] std::int32_t walk_down(std::int32_t k, S& length) const {
+    Vec3<S> at = ref_.relative_sample_position(k);
+    while (k > 0 && length < arc_) {
       const std::int32_t next = ((k - 1) / reference_super_block_size) * reference_super_block_size;
-      const Vec3<S> r = ref.relative_sample_position(next);
+      const Vec3<S> r = ref_.relative_sample_position(next);
       length += (r - at).norm();
       at = r;
       k = next;
     }
     return k;
-  };
-  const auto walk_up = [&](std::int32_t k, S& length) {
-    Vec3<S> at = ref.relative_sample_position(k);
-    while (k <= last_segment && length < arc) {
+  }
+  [[nodiscard]] std::int32_t walk_up(std::int32_t k, S& length) const {
+    Vec3<S> at = ref_.relative_sample_position(k);
+    while (k <= last_segment_ && length < arc_) {
       const std::int32_t next =
-          std::min(last_segment + 1, (k / reference_super_block_size + 1) * reference_super_block_size);
-      const Vec3<S> r = ref.relative_sample_position(next);
+          std::min(last_segment_ + 1, (k / reference_super_block_size + 1) * reference_super_block_size);
+      const Vec3<S> r = ref_.relative_sample_position(next);
       length += (r - at).norm();
       at = r;
       k = next;
     }
     return k;
-  };
+  }
+
   // Segments [first, last] of the extension; an end flagged is the neighbourhood's
   // own end, whose end point is a candidate (the other continues a searched range).
-  const auto search_part = [&](std::int32_t first, std::int32_t last, bool first_is_end, bool last_is_end) {
+  void search_part(std::int32_t first, std::int32_t last, bool first_is_end, bool last_is_end) {
     if (first > last) return;
-    edge_lo = first_is_end ? first : -1;
-    edge_hi = last_is_end ? last : -1;
-    end_segment = -2;
+    edge_lo_ = first_is_end ? first : -1;
+    edge_hi_ = last_is_end ? last : -1;
+    end_segment_ = -2;
     search(first, last);
-  };
-  // The neighbourhood's ends: its first and last segments (across the seam of a closed
-  // reference the first can be above the last).
-  std::int32_t lo_end = k_lo, hi_end = k_hi;
-  const bool closed = ref.closed() && (k_lo > 0 || k_hi < last_segment);
-  const bool beyond_improved = [&] {
-    if (!(window_distance < huge) || !(arc > S(0))) return false;
-    const bool improved_in_window = improved;
-    improved = false;
+  }
+
+  // 3. Beyond the window, over at least arc_ = max(arc_min, arc_factor d_w) of arc each
+  // side; true when it found a closer point than the window. Sets the neighbourhood's
+  // ends lo_end_, hi_end_ (across the seam of a closed reference the first can be above
+  // the last).
+  [[nodiscard]] bool search_beyond() {
+    const S window_distance = best_distance_;
+    arc_ = std::max(options_.arc_min, options_.arc_factor * window_distance);
+    if (!(window_distance < huge) || !(arc_ > S(0))) return false;
+    const bool improved_in_window = improved_;
+    improved_ = false;
     // A closed reference (its last sample is its first) continues across the seam: an
     // extension that reaches one end goes on from the other, short of what the window
     // and the other extension cover.
-    std::int32_t below_lo = k_lo;  // the lowest segment searched below the window (k_lo: none)
+    std::int32_t below_lo = k_lo_;  // the lowest segment searched below the window (k_lo_: none)
     bool below_wrapped = false;
-    if ((k_lo > 0 || closed) && (ref.relative_sample_position(k_lo) - p).norm() - arc < best_distance) {
+    if ((k_lo_ > 0 || closed_) && (ref_.relative_sample_position(k_lo_) - p_).norm() - arc_ < best_distance_) {
       S length = S(0);
-      const std::int32_t k = walk_down(k_lo, length);
-      below_wrapped = closed && k == 0 && length < arc;
-      search_part(k, k_lo - 1, !below_wrapped, false);
-      lo_end = below_lo = k;
+      const std::int32_t k = walk_down(k_lo_, length);
+      below_wrapped = closed_ && k == 0 && length < arc_;
+      search_part(k, k_lo_ - 1, !below_wrapped, false);
+      lo_end_ = below_lo = k;
       if (below_wrapped) {
-        const std::int32_t k2 = std::max(k_hi + 1, walk_down(last_segment + 1, length));
-        search_part(k2, last_segment, true, false);
-        lo_end = k2;
+        const std::int32_t k2 = std::max(k_hi_ + 1, walk_down(last_segment_ + 1, length));
+        search_part(k2, last_segment_, true, false);
+        lo_end_ = k2;
       }
     }
-    if ((k_hi < last_segment || closed) && (ref.relative_sample_position(k_hi + 1) - p).norm() - arc < best_distance) {
+    if ((k_hi_ < last_segment_ || closed_) &&
+        (ref_.relative_sample_position(k_hi_ + 1) - p_).norm() - arc_ < best_distance_) {
       S length = S(0);
-      const std::int32_t knot = walk_up(k_hi + 1, length);
-      const bool wraps = closed && knot == last_segment + 1 && length < arc;
+      const std::int32_t knot = walk_up(k_hi_ + 1, length);
+      const bool wraps = closed_ && knot == last_segment_ + 1 && length < arc_;
       // What the lower extension searched across the seam is not searched again.
-      const std::int32_t top = below_wrapped ? std::min(knot - 1, lo_end - 1) : knot - 1;
-      search_part(k_hi + 1, top, false, !wraps);
-      hi_end = top;
+      const std::int32_t top = below_wrapped ? std::min(knot - 1, lo_end_ - 1) : knot - 1;
+      search_part(k_hi_ + 1, top, false, !wraps);
+      hi_end_ = top;
       if (wraps && !below_wrapped) {
         const std::int32_t k2 = std::min(below_lo - 1, walk_up(0, length) - 1);
         search_part(0, k2, false, true);
-        if (k2 >= 0) hi_end = k2;
+        if (k2 >= 0) hi_end_ = k2;
       }
     }
-    const bool found = improved;
-    improved = improved || improved_in_window;
+    const bool found = improved_;
+    improved_ = improved_ || improved_in_window;
     return found;
-  }();
+  }
 
-  // Every minimum of the window is bracketed above (interior sign changes of J_c', the
-  // knots between scanned segments, the window's ends), so this only guards the
-  // contract: the result is never a point that was not examined.
-  if (!(best_distance2 < huge)) {
-    const HermiteSegment<S> hs = ref.segment(start.segment);
-    consider(start, S(2) * detail::distance_derivatives(hs, Vec3<S>((hs.anchor - p) + hs.start), start.tau).j0);
+  // Which branch found the closest point.
+  [[nodiscard]] CeeOutcome outcome(bool beyond_improved) const {
+    const bool at_lo = best_.segment == lo_end_ && best_.tau <= S(0);
+    const bool at_hi = best_.segment == hi_end_ && best_.tau >= S(1);
+    if (at_lo || at_hi) {
+      const bool reference_edge = (at_lo && lo_end_ == 0) || (at_hi && hi_end_ == last_segment_);
+      return reference_edge && !closed_ ? CeeOutcome::reference_end : CeeOutcome::window_edge;
+    }
+    if (beyond_improved) return CeeOutcome::beyond_window;
+    if (newton_ok_ && improved_) {
+      // The safeguard may only have found the Newton point again, to roundoff.
+      const S dtau = std::abs(S(best_.segment - newton_point_.segment) + best_.tau - newton_point_.tau);
+      if (dtau <= S(16) * tol_) return CeeOutcome::newton;
+    }
+    return newton_ok_ && !improved_ ? CeeOutcome::newton : CeeOutcome::safeguarded;
   }
-  const bool at_lo = best.segment == lo_end && best.tau <= S(0);
-  const bool at_hi = best.segment == hi_end && best.tau >= S(1);
-  if (at_lo || at_hi) {
-    const bool reference_edge = (at_lo && lo_end == 0) || (at_hi && hi_end == last_segment);
-    return reference_edge && !closed ? CeeOutcome::reference_end : CeeOutcome::window_edge;
-  }
-  if (beyond_improved) return CeeOutcome::beyond_window;
-  if (newton_ok && improved) {
-    // The safeguard may only have found the Newton point again, to roundoff.
-    const S dtau = std::abs(S(best.segment - newton_point.segment) + best.tau - newton_point.tau);
-    if (dtau <= S(16) * tol) return CeeOutcome::newton;
-  }
-  return newton_ok && !improved ? CeeOutcome::newton : CeeOutcome::safeguarded;
+
+  const ReferenceView<S>& ref_;
+  const Vec3<S> p_;
+  const GridPoint<S> start_;
+  const NewtonCeeOptions<S>& options_;
+  const std::int32_t last_segment_;
+  const S tol_;
+  const S dt_;
+  std::int32_t half_window_ = 1;
+  std::int32_t k_lo_ = 0, k_hi_ = 0;  // the window's segments
+  bool closed_ = false;               // the reference is closed and the window is not all of it
+  // Step 1's result.
+  bool newton_ok_ = false;
+  GridPoint<S> newton_point_{};
+  std::uint8_t iterations_ = 0;
+  // The best point so far.
+  GridPoint<S> best_{};
+  S best_distance2_ = huge;
+  S best_distance_ = huge;
+  bool improved_ = false;  // a step after Newton's found a closer point
+  // The ends of the range being searched whose end points are candidates (a range that
+  // continues one already searched has no end point there: -1).
+  std::int32_t edge_lo_ = 0, edge_hi_ = 0;
+  // The segment scanned last and its J_c' at tau = 1 (scan_segments).
+  std::int32_t end_segment_ = -2;
+  S end_slope_ = S(0);
+  // Step 3: the arc length of the extension, and the neighbourhood's first and last segments.
+  S arc_ = S(0);
+  std::int32_t lo_end_ = 0, hi_end_ = 0;
+};
+
+}  // namespace detail
+
+// The closest point on the reference to p near `start`, searched within
+// +-options.window seconds and the arc-length extension beyond (top of the file).
+// p is relative to ref.origin(), as the stored samples are.
+// The Newton iteration starts at `guess` where one is given inside the window (the
+// recursion of Section III-B: the previous sample's t* one grid step on), else at
+// `start`; the window is about `start` either way, so the result is the same to the
+// Newton tolerance and only the number of iterations changes.
+template <typename S>
+[[nodiscard]] inline ClosestPoint<S> closest_point(const ReferenceView<S>& ref, const Vec3<S>& p,
+                                                   const GridPoint<S>& start, const NewtonCeeOptions<S>& options,
+                                                   const GridPoint<S>* guess = nullptr) {
+  return detail::ClosestPointSearch<S>(ref, p, start, options).run(guess);
 }
 
 // Validation shared by the per-sample estimators.
@@ -506,20 +581,16 @@ template <typename S>
       !std::isfinite(options.arc_min) || !(options.arc_factor >= S(0)) || !std::isfinite(options.arc_factor)) {
     return Status(StatusCode::invalid_argument);
   }
-  GridPoint<S> best{};
-  S d2 = S(0);
-  std::uint8_t iterations = 0;
   // Relative to the origin, where a float keeps the digits of the contour's extent;
   // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
   const Vec3<S> p_relative = p - ref.origin();
-  const CeeOutcome outcome =
-      closest_point(ref, p_relative, ref.at_sample(sample), options, best, d2, iterations, guess);
+  const ClosestPoint<S> closest = closest_point(ref, p_relative, ref.at_sample(sample), options, guess);
   ContourError<S> result;
-  result.position = ref.segment(best.segment).offset_from(p_relative, best.tau);
-  result.t_star = best;
-  result.outcome = outcome;
-  result.iterations = iterations;
-  fill_orientation(ref, best, actual_rotation, result);
+  result.position = ref.segment(closest.at.segment).offset_from(p_relative, closest.at.tau);
+  result.t_star = closest.at;
+  result.outcome = closest.outcome;
+  result.iterations = closest.iterations;
+  fill_orientation(ref, closest.at, actual_rotation, result);
   return commit_result(result, sample, out);
 }
 
