@@ -7,6 +7,7 @@
 // finite differences and chord sums in test_paper_cases.cpp), evaluated at the exact
 // double time of each interpolation point; deviations are time-synchronous
 // |interpolant(t) - r_p(t)|, an upper bound of the distance to the curve.
+#include "contour/contour_error.hpp"
 #include "contour/paper_cases.hpp"
 #include "support/random.hpp"
 
@@ -21,6 +22,7 @@
 #include <memory>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 namespace {
 
@@ -420,5 +422,315 @@ TEST_CASE_TEMPLATE("Block and super-block bounds hold the reference's points, sp
       // The bounds are not vacuous: away from the astroid's cusps nearly every block has a speed bound.
       CHECK(convex_blocks >= ref->blocks() * 9 / 10);
     }
+  }
+}
+
+// --- ReferenceView over caller-owned storage (ReferenceView::attach) --------------------
+
+namespace {
+
+using contour::BlockBound;
+using contour::ReferenceSample;
+using contour::ReferenceStorage;
+using contour::ReferenceView;
+
+// A copy of a finalized reference's tables that a test may spoil, and its description
+// (which points into the copy: movable, since a vector's move keeps its buffer, but not
+// copyable).
+template <typename S>
+struct Tables {
+  std::vector<ReferenceSample<S>> samples;
+  std::vector<Vec3<S>> anchors;
+  std::vector<BlockBound<S>> bounds, super_bounds;
+  ReferenceStorage<S> storage;
+
+  explicit Tables(const ReferenceView<S>& ref) : storage(ref.storage()) {
+    const std::int32_t n = ref.size();
+    samples.assign(storage.samples, storage.samples + n);
+    anchors.assign(storage.anchors, storage.anchors + contour::reference_anchor_count(n));
+    bounds.assign(storage.bounds, storage.bounds + contour::reference_block_count(n));
+    super_bounds.assign(storage.super_bounds, storage.super_bounds + contour::reference_super_block_count(n));
+    storage.samples = samples.data();
+    storage.anchors = anchors.data();
+    storage.bounds = bounds.data();
+    storage.super_bounds = super_bounds.data();
+  }
+  Tables(const Tables&) = delete;
+  Tables& operator=(const Tables&) = delete;
+  Tables(Tables&&) = default;
+  Tables& operator=(Tables&&) = default;
+  ~Tables() = default;
+};
+
+// A helix of radius 5 cm, one turn a second and 1 cm a second of rise, turning about z
+// with the angle of its phase: 600 samples at 1 kHz, 38 blocks, 3 super-blocks.
+template <typename S, std::int32_t N>
+void helix(SampledReference<S, N>& ref, std::int32_t n) {
+  REQUIRE(ref.reset(S(0), S(1e-3)).ok());
+  const double w = 2.0 * 3.14159265358979323846;
+  for (std::int32_t k = 0; k < n; ++k) {
+    const double t = 1e-3 * k;
+    const Vec3d p(0.5 + 0.05 * std::cos(w * t), 0.05 * std::sin(w * t), 0.4 + 0.01 * t);
+    const Vec3d v(-0.05 * w * std::sin(w * t), 0.05 * w * std::cos(w * t), 0.01);
+    const Quat<S> q(Eigen::AngleAxis<S>(static_cast<S>(w * t), Vec3<S>::UnitZ()));
+    REQUIRE(ref.push_back(p, v.cast<S>(), q).ok());
+  }
+  REQUIRE(ref.set_metric_range(50, 550).ok());
+  REQUIRE(ref.finalize().ok());
+}
+
+// Bounds on the speed scale of compute_block_bound() over segments [first, last): the
+// scale is the largest |dt v_k| + |dt v_k+1| + |r''| of a segment, so it is at least
+// the largest |dt v_k| + |dt v_k+1| (`low`) and at most twice the largest |dt v_k| plus
+// the acceleration bound (`high`), to roundoff.
+template <typename S>
+struct SpeedScale {
+  S low = S(0), high = S(0);
+};
+template <typename S>
+SpeedScale<S> speed_scale(const ReferenceView<S>& ref, std::int32_t first, std::int32_t last, S accel_max) {
+  SpeedScale<S> s;
+  S top = S(0);
+  for (std::int32_t k = first; k < last; ++k) {
+    const S m0 = (ref.dt() * ref.sample_velocity(k)).norm(), m1 = (ref.dt() * ref.sample_velocity(k + 1)).norm();
+    s.low = std::max(s.low, m0 + m1);
+    top = std::max({top, m0, m1});
+  }
+  s.high = S(2) * top + accel_max;
+  return s;
+}
+
+template <typename S>
+bool empty_view(const ReferenceView<S>& v) {
+  return !v.finalized() && v.size() == 0 && v.capacity() == 0 && v.segments() == 0 && v.blocks() == 0 &&
+         v.super_blocks() == 0 && v.storage().samples == nullptr;
+}
+
+}  // namespace
+
+// A view of a SampledReference's own tables is the same reference: the same grid,
+// closed() and bounds, and bit for bit the same contouring errors (Newton CEE, eqs.
+// 9-11) at points scattered about both paper cases, so the flash tables of a firmware
+// score exactly as the reference they were dumped from.
+TEST_CASE_TEMPLATE("ReferenceView over a SampledReference's storage: bit-identical contouring errors", S, float,
+                   double) {
+  const auto ref = std::make_unique<SampledReference<S, 6000>>();
+  contour::test::Rng rng(0x76696577);
+  MESSAGE("seed ", rng.seed_value());
+  const int points = contour::test::cases(300);
+  for (int which = 0; which < 2; ++which) {
+    CAPTURE(which);
+    REQUIRE((which == 0 ? contour::paper::sample_reference(Case1Ellipse<S>{}, S(1000), *ref)
+                        : contour::paper::sample_reference(Case2Astroid<S>{}, S(1000), *ref))
+                .ok());
+    ReferenceView<S> view;
+    CHECK(empty_view(view));
+    REQUIRE(view.attach(ref->storage()).ok());
+    CHECK(view.finalized());
+    CHECK(view.size() == ref->size());
+    CHECK(view.capacity() == ref->size());
+    CHECK(view.blocks() == ref->blocks());
+    CHECK(view.super_blocks() == ref->super_blocks());
+    CHECK(view.metric_begin() == ref->metric_begin());
+    CHECK(view.metric_end() == ref->metric_end());
+    CHECK(view.t0() == ref->t0());
+    CHECK(view.dt() == ref->dt());
+    CHECK(view.origin() == ref->origin());
+    CHECK(view.closed() == ref->closed());
+    // It reads the reference's buffers in place.
+    CHECK(view.storage().samples == ref->storage().samples);
+    CHECK(view.storage().bounds == ref->storage().bounds);
+    const contour::NewtonCeeOptions<S> options{};
+    int mismatches = 0;
+    for (int i = 0; i < points; ++i) {
+      const std::int32_t k = rng.integer(0, ref->size() - 1);
+      const S distance = rng.log_uniform<S>(1e-6, 5e-3);
+      const Vec3<S> p = ref->sample_position(k) + distance * rng.unit_vector<S>();
+      const contour::Mat3<S> rotation = rng.rotation<S>();
+      contour::ContourError<S> a, b;
+      const Status sa = contour::newton_contour_error<S>(*ref, k, p, rotation, options, a);
+      const Status sb = contour::newton_contour_error<S>(view, k, p, rotation, options, b);
+      REQUIRE(sa.ok());
+      const bool same = sa == sb && a.position == b.position && a.rotation == b.rotation && a.angles == b.angles &&
+                        a.t_star.segment == b.t_star.segment && a.t_star.tau == b.t_star.tau &&
+                        a.outcome == b.outcome && a.iterations == b.iterations;
+      if (!same) {
+        ++mismatches;
+        INFO("point ", i, " sample ", k, " p ", contour::test::str(p));
+        CHECK(same);
+      }
+    }
+    CHECK(mismatches == 0);
+  }
+}
+
+TEST_CASE_TEMPLATE("ReferenceView::attach refuses every bad table with its code and index and is left empty", S,
+                   float, double) {
+  constexpr std::int32_t n = 600;
+  const auto ref = std::make_unique<SampledReference<S, n>>();
+  helix(*ref, n);
+  REQUIRE(ref->blocks() == 38);
+  REQUIRE(ref->super_blocks() == 3);
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S eps = std::numeric_limits<S>::epsilon();
+  ReferenceView<S> view;
+  const Tables<S> good(*ref);
+
+  // The untouched copy is accepted, and a failed attach leaves the view empty whatever it held.
+  const auto refused = [&](const Tables<S>& t, const Status& expected) {
+    REQUIRE(view.attach(good.storage).ok());
+    REQUIRE(view.finalized());
+    CHECK(view.attach(t.storage) == expected);
+    CHECK(empty_view(view));
+  };
+  {
+    Tables<S> t(*ref);
+    REQUIRE(view.attach(t.storage).ok());
+    CHECK(view.finalized());
+    CHECK(view.size() == n);
+    CHECK(view.metric_begin() == 50);
+    CHECK(view.metric_end() == 550);
+    CHECK(view.closed() == ref->closed());
+    CHECK_FALSE(view.closed());  // 0.6 of a turn
+  }
+
+  SUBCASE("samples: non-finite, overflowing, not unit") {
+    Tables<S> t(*ref);
+    t.samples[37].velocity.y() = nan;
+    refused(t, Status(StatusCode::non_finite_input, 37));
+    t = Tables<S>(*ref);
+    t.samples[0].local_position.x() = std::numeric_limits<S>::infinity();
+    refused(t, Status(StatusCode::non_finite_input, 0));
+    t = Tables<S>(*ref);
+    t.samples[n - 1].orientation.coeffs()[3] = nan;
+    refused(t, Status(StatusCode::non_finite_input, n - 1));
+    t = Tables<S>(*ref);
+    t.anchors[2].z() = nan;  // the anchor of samples 32 .. 47
+    refused(t, Status(StatusCode::non_finite_input, 32));
+    t = Tables<S>(*ref);
+    t.storage.origin.x() = nan;
+    refused(t, Status(StatusCode::non_finite_input));
+    t = Tables<S>(*ref);
+    t.samples[200].orientation.coeffs() *= S(1.01);
+    refused(t, Status(StatusCode::not_unit_quaternion, 200));
+    // Finite, but segments 39 and 40 overflow: the first of them is named, as finalize() does.
+    t = Tables<S>(*ref);
+    t.samples[40].velocity.x() = std::numeric_limits<S>::max() / S(4);
+    refused(t, Status(StatusCode::non_finite_input, 39));
+  }
+
+  SUBCASE("size, metric range, grid, null tables") {
+    Tables<S> t(*ref);
+    t.storage.size = 1;
+    t.storage.metric_end = 1;
+    t.storage.metric_begin = 0;
+    refused(t, Status(StatusCode::empty_input, 1));
+    t.storage.size = 0;
+    refused(t, Status(StatusCode::empty_input, 0));
+    t = Tables<S>(*ref);
+    t.storage.metric_begin = -1;
+    refused(t, Status(StatusCode::out_of_range, -1));
+    t.storage.metric_begin = n;
+    t.storage.metric_end = n;
+    refused(t, Status(StatusCode::out_of_range, n));
+    t.storage.metric_begin = 100;
+    t.storage.metric_end = 100;
+    refused(t, Status(StatusCode::out_of_range, 100));
+    t.storage.metric_end = n + 1;
+    refused(t, Status(StatusCode::out_of_range, n + 1));
+    t.storage.metric_begin = 0;
+    t.storage.metric_end = n;  // the whole reference scored: fine
+    REQUIRE(view.attach(t.storage).ok());
+    CHECK(view.metric_end() == n);
+    for (const S dt : {S(0), -S(1e-3), nan, std::numeric_limits<S>::infinity()}) {
+      CAPTURE(dt);
+      t = Tables<S>(*ref);
+      t.storage.dt = dt;
+      refused(t, Status(StatusCode::invalid_argument));
+    }
+    t = Tables<S>(*ref);
+    t.storage.t0 = nan;
+    refused(t, Status(StatusCode::invalid_argument));
+    t = Tables<S>(*ref);
+    t.storage.super_bounds = nullptr;
+    refused(t, Status(StatusCode::invalid_argument));
+  }
+
+  // The documented roundoff of the comparison (detail::bound_roundoff_ulps).
+  const S ulps = S(contour::detail::bound_roundoff_ulps) * eps;
+
+  SUBCASE("block bounds: each must hold what finalize() builds, to roundoff") {
+    const std::int32_t b = 7;
+    const BlockBound<S> exact = ref->block_bound(b);
+    REQUIRE(exact.speed_min > S(0));
+    // The tolerance of the sphere test: ulps of |c| + r; of speed and acceleration: ulps
+    // of the speed scale, bracketed by `scale`.
+    const S tol = ulps * (exact.centre.norm() + exact.radius);
+    const SpeedScale<S> scale = speed_scale(*ref, 16 * b, 16 * b + 16, exact.accel_max);
+    REQUIRE(scale.low > S(0));
+    Tables<S> t(*ref);
+    t.bounds[b].radius = exact.radius - S(2) * tol;
+    refused(t, Status(StatusCode::out_of_range, b));
+    t.bounds[b].radius = exact.radius - S(0.5) * tol;  // within the tolerance
+    CHECK(view.attach(t.storage).ok());
+    t = Tables<S>(*ref);
+    t.bounds[b].centre.x() += S(2) * tol;
+    refused(t, Status(StatusCode::out_of_range, b));
+    t.bounds[b].radius += S(3) * tol;  // a sphere moved but grown to hold the block again
+    CHECK(view.attach(t.storage).ok());
+    t = Tables<S>(*ref);
+    t.bounds[b].speed_min = exact.speed_min + S(2) * ulps * scale.high;
+    refused(t, Status(StatusCode::out_of_range, b));
+    t.bounds[b].speed_min = exact.speed_min + S(0.5) * ulps * scale.low;  // within the roundoff
+    CHECK(view.attach(t.storage).ok());
+    t.bounds[b].speed_min = -exact.speed_min;  // a negative bound squares to a false one
+    refused(t, Status(StatusCode::out_of_range, b));
+    t = Tables<S>(*ref);
+    t.bounds[b].accel_max = exact.accel_max - S(2) * ulps * scale.high;
+    refused(t, Status(StatusCode::out_of_range, b));
+    t.bounds[b].accel_max = exact.accel_max - S(0.5) * ulps * scale.low;  // within the roundoff
+    CHECK(view.attach(t.storage).ok());
+    t = Tables<S>(*ref);
+    t.bounds[37].radius = nan;  // the last block
+    refused(t, Status(StatusCode::out_of_range, 37));
+    // Weaker bounds are still bounds: accepted.
+    t = Tables<S>(*ref);
+    t.bounds[b].radius *= S(2);
+    t.bounds[b].speed_min = S(0);
+    t.bounds[b].accel_max *= S(2);
+    CHECK(view.attach(t.storage).ok());
+    CHECK(view.block_bound(b).radius == S(2) * exact.radius);
+  }
+
+  SUBCASE("super-block bounds: index blocks() + s") {
+    const std::int32_t s = 1;
+    const BlockBound<S> exact = ref->super_block_bound(s);
+    const S tol = ulps * (exact.centre.norm() + exact.radius);
+    const SpeedScale<S> scale = speed_scale(*ref, 256 * s, 256 * s + 256, exact.accel_max);
+    Tables<S> t(*ref);
+    t.super_bounds[s].radius = exact.radius - S(2) * tol;
+    refused(t, Status(StatusCode::out_of_range, 38 + s));
+    t.super_bounds[s].radius = exact.radius - S(0.5) * tol;
+    CHECK(view.attach(t.storage).ok());
+    t = Tables<S>(*ref);
+    t.super_bounds[s].speed_min = exact.speed_min + S(2) * ulps * scale.high;
+    refused(t, Status(StatusCode::out_of_range, 38 + s));
+    t = Tables<S>(*ref);
+    t.super_bounds[2].accel_max = exact.accel_max * S(0.5);
+    refused(t, Status(StatusCode::out_of_range, 38 + 2));
+    // A block bound widened is accepted for the block, but its super-block is built
+    // from the computed bounds, so the stored super-block still holds.
+    t = Tables<S>(*ref);
+    t.bounds[20].radius *= S(4);
+    CHECK(view.attach(t.storage).ok());
+  }
+
+  SUBCASE("a SampledReference does not attach foreign storage") {
+    Tables<S> t(*ref);
+    ReferenceView<S>& base = *ref;
+    CHECK(base.attach(t.storage) == Status(StatusCode::invalid_argument));
+    CHECK(ref->finalized());
+    CHECK(ref->size() == n);
+    CHECK(ref->storage().samples != t.storage.samples);
   }
 }

@@ -2,20 +2,21 @@
 // uniform time grid t_k = t0 + k dt, k = 0 .. size-1.
 //
 // Storage per sample: position r_p(t_k), velocity r_p'(t_k) and orientation as a unit
-// quaternion (10 scalars: 40 bytes in float), plus one anchor point per block of
-// block_size samples. A position is stored as its offset from its block's anchor, and
-// anchors relative to the reference's origin (its first sample). So in float a
-// position's resolution is that of its block's extent, not of its distance to the
-// robot base (ulp 6e-8 m at 0.55 m): near a cusp, where segments shrink to
-// nanometres, the tangent of a segment is then still good to a few digits, where
-// absolute floats would leave it at noise. Between samples:
+// quaternion (10 scalars; ReferenceSample<float> is 48 bytes, because Eigen aligns the
+// quaternion to 16 bytes and so pads the two vectors' 24 bytes to 32), plus one anchor
+// point per block of block_size samples. A position is stored as its offset from its
+// block's anchor, and anchors relative to the reference's origin (its first sample).
+// So in float a position's resolution is that of its block's extent, not of its
+// distance to the robot base (ulp 6e-8 m at 0.55 m): near a cusp, where segments
+// shrink to nanometres, the tangent of a segment is then still good to a few digits,
+// where absolute floats would leave it at noise. Between samples:
 //  - position is the C1 cubic Hermite interpolant of (r_p, r_p') at both ends, which
 //    gives r_p, r_p' and r_p'' anywhere, as the Newton search (eqs. 9-10) needs. Its
 //    error is O(dt^4): on the Case 1 ellipse, whose ends have a 0.25 mm radius of
 //    curvature at 0.15 m/s, the measured worst deviation from the exact curve is
 //    2.4 um at 500 Hz, 0.29 um at 1 kHz, 20 nm at 2 kHz and 0.5 nm at 5 kHz, against
 //    36, 11, 2.8 and 0.45 um for linear interpolation (the paper's choice), and the
-//    quintic Hermite (which would also store r_p'', +12 bytes a sample) reaches
+//    quintic Hermite (which would also store r_p'': 64 bytes a float sample) reaches
 //    0.39 um / 17 nm / 0.3 nm / 1.4 pm. The cubic at >= 1 kHz keeps the interpolation
 //    below 0.3% of the paper's best contouring error for 60% of the quintic's memory.
 //  - orientation is the quaternion interpolation of eq. (11) (slerp).
@@ -27,6 +28,12 @@
 // Each block of block_size segments also keeps a bounding sphere of the convex hull of
 // its Bezier control points; the contouring error search uses them to prove a local
 // closest point global within its window (see contour_error.hpp).
+//
+// SampledReference owns its storage. A ReferenceView can also read storage that the
+// caller owns (tables in flash, a buffer of the firmware's own): attach() takes its
+// description (ReferenceStorage), checks the samples and proves that every stored
+// bound holds what finalize() would build from them, since a bound that is too small
+// makes the search miss the closest point without any sign.
 #pragma once
 
 #include "contour/rotation.hpp"
@@ -100,11 +107,91 @@ inline constexpr std::int32_t reference_block_size = 16;
 inline constexpr std::int32_t reference_super_block_blocks = 16;
 inline constexpr std::int32_t reference_super_block_size = reference_block_size * reference_super_block_blocks;
 
-// The size-erased interface of every SampledReference, whatever its capacity: the
-// algorithms take this, so they are compiled once per scalar type.
+// The table lengths of a reference of n samples: an anchor for each block of samples
+// (sample k is relative to anchor k / 16), a bound for each block of segments, and one
+// for each super-block.
+constexpr std::int32_t reference_anchor_count(std::int32_t n) {
+  return n > 0 ? (n + reference_block_size - 1) / reference_block_size : 0;
+}
+constexpr std::int32_t reference_block_count(std::int32_t n) { return reference_anchor_count(n - 1); }
+constexpr std::int32_t reference_super_block_count(std::int32_t n) {
+  return (reference_block_count(n) + reference_super_block_blocks - 1) / reference_super_block_blocks;
+}
+
+// Storage of a reference that its caller owns, laid out as SampledReference keeps its
+// own (ReferenceView::storage() gives that description back): the tables must hold
+// size, reference_anchor_count(size), reference_block_count(size) and
+// reference_super_block_count(size) elements.
+template <typename S>
+struct ReferenceStorage {
+  const ReferenceSample<S>* samples = nullptr;
+  const Vec3<S>* anchors = nullptr;  // relative to origin
+  const BlockBound<S>* bounds = nullptr;
+  const BlockBound<S>* super_bounds = nullptr;
+  std::int32_t size = 0;
+  Vec3<S> origin = Vec3<S>::Zero();  // base frame
+  S t0 = S(0);
+  S dt = S(1);
+  std::int32_t metric_begin = 0;  // scored samples [metric_begin, metric_end)
+  std::int32_t metric_end = 0;
+};
+
+// The interface of every reference, whatever its capacity: the algorithms take this,
+// so they are compiled once per scalar type. A SampledReference is one; a view of its
+// own reads a ReferenceStorage in place through attach().
+//
+// Not copyable: a copy of a SampledReference's view would keep reading its buffers
+// while the reference is refilled, with a size and bounds that no longer match them,
+// and the copy would be a silent slice. A view of the same storage is made by
+// attach(reference.storage()), which checks it again.
 template <typename S>
 class ReferenceView {
  public:
+  // An empty view (no samples, not finalized) until attach() succeeds.
+  ReferenceView() : capacity_(0), external_(true) {}
+  ~ReferenceView() = default;
+  ReferenceView(const ReferenceView&) = delete;
+  ReferenceView& operator=(const ReferenceView&) = delete;
+
+  // Read `storage` in place as a finalized reference; it must outlive the view and not
+  // change while the view is in use. Checks, in this order (Status on the first fault):
+  //   invalid_argument   a null table, t0 not finite, dt not finite and > 0, or this
+  //                      view is a SampledReference (which reads only its own buffers);
+  //   empty_input        size < 2 (index = size);
+  //   out_of_range       metric range not 0 <= begin < end <= size (index = begin, or
+  //                      end when begin is good), as set_metric_range();
+  //   non_finite_input   the origin (no index), sample k's anchor, position offset,
+  //                      velocity or quaternion, or a segment that overflows as in
+  //                      finalize() (index = k, the segment's first sample);
+  //   not_unit_quaternion  sample k's orientation (index = k), as push_back();
+  //   out_of_range       a stored bound that does not hold what finalize() builds
+  //                      from the samples (index = the block b, or blocks() + s for
+  //                      super-block s): a sphere must contain the computed one
+  //                      (|c - c'| + r' <= r), speed_min must be >= 0 and at most the
+  //                      computed one, accel_max at least the computed one, each to
+  //                      the roundoff of detail::bound_holds(), every entry finite.
+  // The bounds are built with the same functions as finalize() (detail:: below), so
+  // the tables of a finalized SampledReference pass exactly. closed() is set as
+  // finalize() sets it. On error the view is left empty: no samples, not finalized.
+  [[nodiscard]] Status attach(const ReferenceStorage<S>& storage);
+
+  // The tables and grid this reference reads: a SampledReference's own buffers, for
+  // writing them out (finalize() first), or what attach() was given.
+  [[nodiscard]] ReferenceStorage<S> storage() const {
+    ReferenceStorage<S> s;
+    s.samples = samples_;
+    s.anchors = anchors_;
+    s.bounds = bounds_;
+    s.super_bounds = super_bounds_;
+    s.size = size_;
+    s.origin = origin_;
+    s.t0 = t0_;
+    s.dt = dt_;
+    s.metric_begin = metric_begin_;
+    s.metric_end = metric_end_;
+    return s;
+  }
+
   [[nodiscard]] std::int32_t size() const { return size_; }
   [[nodiscard]] std::int32_t capacity() const { return capacity_; }
   [[nodiscard]] std::int32_t segments() const { return size_ > 1 ? size_ - 1 : 0; }
@@ -183,14 +270,10 @@ class ReferenceView {
     return GridPoint<S>{k, S(0)};
   }
 
-  [[nodiscard]] std::int32_t blocks() const {
-    return (segments() + reference_block_size - 1) / reference_block_size;
-  }
+  [[nodiscard]] std::int32_t blocks() const { return reference_block_count(size_); }
   [[nodiscard]] const BlockBound<S>& block_bound(std::int32_t b) const { return bounds_[b]; }
   // The same bounds over super-block s: blocks [16 s, 16 s + 16).
-  [[nodiscard]] std::int32_t super_blocks() const {
-    return (blocks() + reference_super_block_blocks - 1) / reference_super_block_blocks;
-  }
+  [[nodiscard]] std::int32_t super_blocks() const { return reference_super_block_count(size_); }
   [[nodiscard]] const BlockBound<S>& super_block_bound(std::int32_t s) const { return super_bounds_[s]; }
 
   // The squared distance from x (relative to origin()) to the axis-aligned box of
@@ -217,13 +300,22 @@ class ReferenceView {
   }
 
  protected:
-  explicit ReferenceView(std::int32_t capacity) : capacity_(capacity) {}
-  ~ReferenceView() = default;
-  ReferenceView(const ReferenceView&) = delete;
-  ReferenceView& operator=(const ReferenceView&) = delete;
+  // The view of an owner's buffers (SampledReference), which attach() refuses to
+  // redirect.
+  explicit ReferenceView(std::int32_t capacity) : capacity_(capacity), external_(false) {}
 
-  // Set by the owning class (SampledReference, or a view of constant tables): the view
-  // only reads through them.
+  // closed(), from the seam and the extent of the super-block spheres.
+  void set_closed() {
+    S extent = S(0);
+    const std::int32_t count = super_blocks();
+    for (std::int32_t sb = 0; sb < count; ++sb) {
+      extent = std::max(extent, super_bounds_[sb].centre.norm() + super_bounds_[sb].radius);
+    }
+    const Vec3<S> seam = relative_sample_position(size_ - 1) - relative_sample_position(0);
+    closed_ = seam.norm() <= S(64) * std::numeric_limits<S>::epsilon() * extent;
+  }
+
+  // Set by the owner (SampledReference) or by attach(): the view only reads through them.
   const ReferenceSample<S>* samples_ = nullptr;
   const Vec3<S>* anchors_ = nullptr;  // one a block, relative to origin_
   const BlockBound<S>* bounds_ = nullptr;
@@ -237,7 +329,201 @@ class ReferenceView {
   std::int32_t metric_end_ = 0;
   bool finalized_ = false;
   bool closed_ = false;
+
+ private:
+  void clear() {
+    samples_ = nullptr;
+    anchors_ = nullptr;
+    bounds_ = nullptr;
+    super_bounds_ = nullptr;
+    capacity_ = 0;
+    size_ = 0;
+    metric_begin_ = 0;
+    metric_end_ = 0;
+    finalized_ = false;
+    closed_ = false;
+  }
+
+  bool external_;  // a view of caller-owned storage, which attach() may (re)set
 };
+
+namespace detail {
+
+// The sphere finalize() keeps for the box [lo, hi]: half its diagonal bounds every
+// point in it; a hair more covers the roundoff of evaluating the polynomial form
+// instead of the Bezier form.
+template <typename S>
+void sphere_of_box(const Vec3<S>& lo, const Vec3<S>& hi, BlockBound<S>& bound) {
+  bound.centre = S(0.5) * (lo + hi);
+  bound.radius = S(0.5) * (hi - lo).norm() * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
+                 S(64) * std::numeric_limits<S>::epsilon() * bound.centre.norm();
+}
+
+// The bound of block b of `ref` (segments [16 b, 16 b + 16) clipped to segments()) as
+// finalize() stores it, read from the samples, anchors and dt only. With `speed_scale`,
+// also the largest |r'0| + |r'1| + |r''| of the block's segments: speed_min and
+// accel_max are differences of terms of that size (the segment's b and c, formed from
+// r_k+1 - r_k and dt v), so a compiler that rounds them otherwise (a fused multiply-add)
+// moves both by some ulps of it, not of themselves. non_finite_input (index = the
+// segment's first sample) when a segment's polynomial or bounds overflow (finite
+// samples, a velocity of 1e300 m/s); `bound` is then unspecified.
+template <typename S>
+[[nodiscard]] Status compute_block_bound(const ReferenceView<S>& ref, std::int32_t b, BlockBound<S>& bound,
+                                         S* speed_scale = nullptr) {
+  const std::int32_t first = b * reference_block_size;
+  const std::int32_t last = std::min(ref.segments(), first + reference_block_size);  // exclusive
+  Vec3<S> lo = ref.relative_sample_position(first), hi = lo;
+  S speed_min = std::numeric_limits<S>::max();
+  S accel_max = S(0);
+  S scale = S(0);
+  for (std::int32_t k = first; k < last; ++k) {
+    const std::array<Vec3<S>, 4> c = ref.control_points(k);
+    lo = lo.cwiseMin(c[1]).cwiseMin(c[2]).cwiseMin(c[3]);
+    hi = hi.cwiseMax(c[1]).cwiseMax(c[2]).cwiseMax(c[3]);
+    // r'' = 2b + 6c tau is linear in tau, so |r''| peaks at an end. r' moves from
+    // a to a + 2b + 3c at most accel tau: |r'(tau)| >= max(|r'0| - A tau, |r'1| - A (1 - tau)),
+    // whose least value over tau is (|r'0| + |r'1| - A) / 2.
+    const HermiteSegment<S> h = ref.segment(k);
+    const S accel = std::max((S(2) * h.b).norm(), (S(2) * h.b + S(6) * h.c).norm());
+    const S v0 = h.a.norm();
+    const S v1 = (h.a + S(2) * h.b + S(3) * h.c).norm();
+    if (!all_finite(h.a) || !all_finite(h.b) || !all_finite(h.c) || !std::isfinite(accel) || !std::isfinite(v0) ||
+        !std::isfinite(v1) || !all_finite(c[1]) || !all_finite(c[2])) {
+      return Status(StatusCode::non_finite_input, k);
+    }
+    accel_max = std::max(accel_max, accel);
+    speed_min = std::min(speed_min, std::max(S(0), S(0.5) * (v0 + v1 - accel)));
+    scale = std::max(scale, v0 + v1 + accel);
+  }
+  if (speed_scale != nullptr) *speed_scale = scale;
+  sphere_of_box(lo, hi, bound);
+  // The bounds' own roundoff: a relative margin far above it.
+  bound.speed_min = speed_min * (S(1) - S(1e-3));
+  bound.accel_max = accel_max * (S(1) + S(1e-3));
+  return Status::success();
+}
+
+// The bound of a super-block as finalize() stores it: the box of its blocks' spheres
+// (add() them in block order), the least speed, the largest acceleration.
+template <typename S>
+class SuperBlockBound {
+ public:
+  void add(const BlockBound<S>& block) {
+    const Vec3<S> r = Vec3<S>::Constant(block.radius);
+    if (empty_) {
+      lo_ = block.centre - r;
+      hi_ = block.centre + r;
+      speed_min_ = block.speed_min;
+      accel_max_ = block.accel_max;
+      empty_ = false;
+      return;
+    }
+    lo_ = lo_.cwiseMin(block.centre - r);
+    hi_ = hi_.cwiseMax(block.centre + r);
+    speed_min_ = std::min(speed_min_, block.speed_min);
+    accel_max_ = std::max(accel_max_, block.accel_max);
+  }
+  [[nodiscard]] BlockBound<S> bound() const {
+    BlockBound<S> out;
+    sphere_of_box(lo_, hi_, out);
+    out.speed_min = speed_min_;
+    out.accel_max = accel_max_;
+    return out;
+  }
+
+ private:
+  Vec3<S> lo_ = Vec3<S>::Zero(), hi_ = Vec3<S>::Zero();
+  S speed_min_ = S(0), accel_max_ = S(0);
+  bool empty_ = true;
+};
+
+// The roundoff allowed between a stored bound and the one computed here, in ulps: of
+// |c| + r for the sphere, of the speed scale (compute_block_bound) for speed_min and
+// accel_max. On the paper cases' float tables, bounds computed with fused multiply-adds
+// (as the Cortex-M4F build does) and without (the host that writes the tables) differ
+// by up to 6 ulps of the speed scale and under one ulp of the sphere's reach; the
+// sphere's own margin in finalize() is 64 ulps.
+inline constexpr int bound_roundoff_ulps = 16;
+
+// True when `stored` is at least as wide as `computed` (attach()), to the roundoff above:
+// its sphere holds the computed sphere, its speed bound is no higher (and not negative:
+// the search squares it) and its acceleration bound no lower. Every entry must be finite.
+template <typename S>
+[[nodiscard]] bool bound_holds(const BlockBound<S>& stored, const BlockBound<S>& computed, S speed_scale) {
+  const S ulps = S(bound_roundoff_ulps) * std::numeric_limits<S>::epsilon();
+  if (!all_finite(stored.centre) || !std::isfinite(stored.radius) || !std::isfinite(stored.speed_min) ||
+      !std::isfinite(stored.accel_max)) {
+    return false;
+  }
+  const S reach = (stored.centre - computed.centre).norm() + computed.radius;
+  const S speed_tol = ulps * speed_scale;
+  return reach <= stored.radius + ulps * (computed.centre.norm() + computed.radius) && stored.speed_min >= S(0) &&
+         stored.speed_min <= computed.speed_min + speed_tol && stored.accel_max >= computed.accel_max - speed_tol;
+}
+
+}  // namespace detail
+
+template <typename S>
+Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
+  if (!external_) return Status(StatusCode::invalid_argument);
+  clear();
+  const ReferenceStorage<S>& s = storage;
+  if (s.samples == nullptr || s.anchors == nullptr || s.bounds == nullptr || s.super_bounds == nullptr ||
+      !std::isfinite(s.t0) || !std::isfinite(s.dt) || !(s.dt > S(0))) {
+    return Status(StatusCode::invalid_argument);
+  }
+  if (s.size < 2) return Status(StatusCode::empty_input, s.size);
+  if (s.metric_begin < 0 || s.metric_begin >= s.size) return Status(StatusCode::out_of_range, s.metric_begin);
+  if (s.metric_end <= s.metric_begin || s.metric_end > s.size) return Status(StatusCode::out_of_range, s.metric_end);
+  if (!all_finite(s.origin)) return Status(StatusCode::non_finite_input);
+  for (std::int32_t k = 0; k < s.size; ++k) {
+    const ReferenceSample<S>& sample = s.samples[k];
+    if ((k % reference_block_size == 0 && !all_finite(s.anchors[k / reference_block_size])) ||
+        !all_finite(sample.local_position) || !all_finite(sample.velocity) || !all_finite(sample.orientation.coeffs())) {
+      return Status(StatusCode::non_finite_input, k);
+    }
+    if (!is_unit(sample.orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
+  }
+  samples_ = s.samples;
+  anchors_ = s.anchors;
+  bounds_ = s.bounds;
+  super_bounds_ = s.super_bounds;
+  capacity_ = s.size;
+  size_ = s.size;
+  origin_ = s.origin;
+  t0_ = s.t0;
+  dt_ = s.dt;
+  metric_begin_ = s.metric_begin;
+  metric_end_ = s.metric_end;
+  const std::int32_t block_count = blocks();
+  for (std::int32_t sb = 0; sb < super_blocks(); ++sb) {
+    detail::SuperBlockBound<S> super;
+    S super_scale = S(0);
+    const std::int32_t first = sb * reference_super_block_blocks;
+    const std::int32_t last = std::min(block_count, first + reference_super_block_blocks);  // exclusive
+    for (std::int32_t b = first; b < last; ++b) {
+      BlockBound<S> computed;
+      S scale = S(0);
+      if (const Status e = detail::compute_block_bound(*this, b, computed, &scale); !e.ok()) {
+        clear();
+        return e;
+      }
+      if (!detail::bound_holds(bounds_[b], computed, scale)) {
+        clear();
+        return Status(StatusCode::out_of_range, b);
+      }
+      super.add(computed);
+      super_scale = std::max(super_scale, scale);
+    }
+    if (!detail::bound_holds(super_bounds_[sb], super.bound(), super_scale)) {
+      clear();
+      return Status(StatusCode::out_of_range, block_count + sb);
+    }
+  }
+  set_closed();
+  finalized_ = true;
+  return Status::success();
+}
 
 // A reference of at most Capacity samples in a fixed buffer. Build it with reset(),
 // push_back() of each sample (or set_position() + fit_velocities()), then finalize().
@@ -247,9 +533,8 @@ class SampledReference : public ReferenceView<S> {
   using Base = ReferenceView<S>;
 
  public:
-  static constexpr std::int32_t max_blocks = (Capacity - 1 + reference_block_size - 1) / reference_block_size;
-  static constexpr std::int32_t max_super_blocks =
-      (max_blocks + reference_super_block_blocks - 1) / reference_super_block_blocks;
+  static constexpr std::int32_t max_blocks = reference_block_count(Capacity);
+  static constexpr std::int32_t max_super_blocks = reference_super_block_count(Capacity);
 
   SampledReference() : Base(Capacity) {
     this->samples_ = storage_.data();
@@ -260,6 +545,10 @@ class SampledReference : public ReferenceView<S> {
   SampledReference(const SampledReference&) = delete;
   SampledReference& operator=(const SampledReference&) = delete;
   ~SampledReference() = default;
+
+  // A SampledReference reads its own buffers only (ReferenceView::attach() refuses it
+  // with invalid_argument); a view of caller-owned storage is a ReferenceView.
+  Status attach(const ReferenceStorage<S>& storage) = delete;
 
   // Empty the reference and set its time grid. invalid_argument unless dt > 0 and
   // both are finite; the reference is then left as it was.
@@ -389,75 +678,20 @@ class SampledReference : public ReferenceView<S> {
   [[nodiscard]] Status finalize() {
     this->finalized_ = false;
     if (this->size_ < 2) return Status(StatusCode::empty_input, this->size_);
-    const std::int32_t segs = this->segments();
-    for (std::int32_t b = 0; b * reference_block_size < segs; ++b) {
-      const std::int32_t first = b * reference_block_size;
-      const std::int32_t last = std::min(segs, first + reference_block_size);  // exclusive
-      Vec3<S> lo = this->relative_sample_position(first), hi = lo;
-      S speed_min = std::numeric_limits<S>::max();
-      S accel_max = S(0);
-      for (std::int32_t k = first; k < last; ++k) {
-        const std::array<Vec3<S>, 4> c = this->control_points(k);
-        lo = lo.cwiseMin(c[1]).cwiseMin(c[2]).cwiseMin(c[3]);
-        hi = hi.cwiseMax(c[1]).cwiseMax(c[2]).cwiseMax(c[3]);
-        // r'' = 2b + 6c tau is linear in tau, so |r''| peaks at an end. r' moves from
-        // a to a + 2b + 3c at most accel tau: |r'(tau)| >= max(|r'0| - A tau, |r'1| - A (1 - tau)),
-        // whose least value over tau is (|r'0| + |r'1| - A) / 2.
-        const HermiteSegment<S> h = this->segment(k);
-        const S accel = std::max((S(2) * h.b).norm(), (S(2) * h.b + S(6) * h.c).norm());
-        const S v0 = h.a.norm();
-        const S v1 = (h.a + S(2) * h.b + S(3) * h.c).norm();
-        // Finite samples whose segment overflows (a velocity of 1e300 m/s) would make
-        // every estimate on it non-finite: refused here, naming the segment's first sample.
-        if (!all_finite(h.a) || !all_finite(h.b) || !all_finite(h.c) || !std::isfinite(accel) ||
-            !std::isfinite(v0) || !std::isfinite(v1) || !all_finite(c[1]) || !all_finite(c[2])) {
-          return Status(StatusCode::non_finite_input, k);
-        }
-        accel_max = std::max(accel_max, accel);
-        speed_min = std::min(speed_min, std::max(S(0), S(0.5) * (v0 + v1 - accel)));
-      }
-      BlockBound<S>& bound = bounds_storage_[b];
-      bound.centre = S(0.5) * (lo + hi);
-      // Half the box diagonal bounds every control point; a hair more covers the
-      // roundoff of evaluating the polynomial form instead of the Bezier form.
-      bound.radius = S(0.5) * (hi - lo).norm() * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
-                     S(64) * std::numeric_limits<S>::epsilon() * bound.centre.norm();
-      // The bounds' own roundoff: a relative margin far above it.
-      bound.speed_min = speed_min * (S(1) - S(1e-3));
-      bound.accel_max = accel_max * (S(1) + S(1e-3));
-    }
-    // Super-blocks: the box of their blocks' spheres, the least speed, the largest acceleration.
     const std::int32_t block_count = this->blocks();
-    for (std::int32_t sb = 0; sb * reference_super_block_blocks < block_count; ++sb) {
+    for (std::int32_t b = 0; b < block_count; ++b) CONTOUR_TRY(detail::compute_block_bound(*this, b, bounds_storage_[b]));
+    for (std::int32_t sb = 0; sb < this->super_blocks(); ++sb) {
+      detail::SuperBlockBound<S> super;
       const std::int32_t first = sb * reference_super_block_blocks;
       const std::int32_t last = std::min(block_count, first + reference_super_block_blocks);  // exclusive
-      const Vec3<S> r0 = Vec3<S>::Constant(bounds_storage_[first].radius);
-      Vec3<S> lo = bounds_storage_[first].centre - r0, hi = bounds_storage_[first].centre + r0;
-      S speed_min = bounds_storage_[first].speed_min, accel_max = bounds_storage_[first].accel_max;
-      for (std::int32_t b = first + 1; b < last; ++b) {
-        const Vec3<S> r = Vec3<S>::Constant(bounds_storage_[b].radius);
-        lo = lo.cwiseMin(bounds_storage_[b].centre - r);
-        hi = hi.cwiseMax(bounds_storage_[b].centre + r);
-        speed_min = std::min(speed_min, bounds_storage_[b].speed_min);
-        accel_max = std::max(accel_max, bounds_storage_[b].accel_max);
-      }
-      BlockBound<S>& bound = super_bounds_storage_[sb];
-      bound.centre = S(0.5) * (lo + hi);
-      bound.radius = S(0.5) * (hi - lo).norm() * (S(1) + S(64) * std::numeric_limits<S>::epsilon()) +
-                     S(64) * std::numeric_limits<S>::epsilon() * bound.centre.norm();
-      bound.speed_min = speed_min;
-      bound.accel_max = accel_max;
+      for (std::int32_t b = first; b < last; ++b) super.add(bounds_storage_[b]);
+      super_bounds_storage_[sb] = super.bound();
     }
     if (!metric_range_set_) {
       this->metric_begin_ = 0;
       this->metric_end_ = this->size_;
     }
-    S extent = S(0);
-    for (std::int32_t sb = 0; sb * reference_super_block_blocks < block_count; ++sb) {
-      extent = std::max(extent, super_bounds_storage_[sb].centre.norm() + super_bounds_storage_[sb].radius);
-    }
-    const Vec3<S> seam = this->relative_sample_position(this->size_ - 1) - this->relative_sample_position(0);
-    this->closed_ = seam.norm() <= S(64) * std::numeric_limits<S>::epsilon() * extent;
+    this->set_closed();
     this->finalized_ = true;
     return Status::success();
   }
@@ -485,7 +719,7 @@ class SampledReference : public ReferenceView<S> {
   }
 
   std::array<ReferenceSample<S>, Capacity> storage_{};
-  std::array<Vec3<S>, (Capacity + reference_block_size - 1) / reference_block_size> anchors_storage_{};
+  std::array<Vec3<S>, reference_anchor_count(Capacity)> anchors_storage_{};
   std::array<BlockBound<S>, max_blocks> bounds_storage_{};
   std::array<BlockBound<S>, max_super_blocks> super_bounds_storage_{};
   bool metric_range_set_ = false;  // by set_metric_range(), since the last reset()
