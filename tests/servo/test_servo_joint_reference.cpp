@@ -282,3 +282,81 @@ TEST_CASE_TEMPLATE("joint reference: one tick per sample", S, float, double) {
   CHECK(ref.at_tick(1).q == b);
   CHECK((ref.at_tick(2).q - c).cwiseAbs().maxCoeff() <= S(16) * eps<S>);
 }
+
+TEST_CASE_TEMPLATE("joint reference view: attach validates a foreign buffer and reads it in place", S, float, double) {
+  using View = contour::JointReferenceView<S, kDof>;
+  constexpr std::int32_t tps = 5;
+  const S tick = S(2e-4);
+  // Six samples of the quadratic of make_poly(false) on a 1 kHz grid.
+  const Poly p = make_poly(false);
+  Q<S> buffer[6];
+  for (int k = 0; k < 6; ++k) {
+    for (int i = 0; i < kDof; ++i) buffer[k][i] = static_cast<S>(p.q(i, k * 1e-3L));
+  }
+  const contour::Span<const Q<S>> samples(buffer);
+  View view;
+  CHECK(view.size() == 0);
+  CHECK(view.capacity() == 0);
+  CHECK_FALSE(view.ready());
+
+  REQUIRE(view.attach(samples, tps, tick).ok());
+  CHECK(view.ready());
+  CHECK(view.size() == 6);
+  CHECK(view.capacity() == 6);
+  CHECK(view.ticks_per_sample() == tps);
+  CHECK(view.tick_period() == tick);
+  CHECK(view.pass_ticks() == 5 * tps + 1);
+  CHECK(view.samples().data() == buffer);
+  // The same setpoints as a JointReference holding the same samples, bit for bit, and
+  // the quadratic itself (the interpolation reproduces degree 2 exactly) to roundoff.
+  JointReference<S, kDof, 6> owned;
+  REQUIRE(owned.reset(tps, tick).ok());
+  for (const Q<S>& q : buffer) REQUIRE(owned.push_back(q).ok());
+  S worst = S(0);
+  for (std::int32_t n = 0; n < view.pass_ticks(); ++n) {
+    const JointSetpoint<S, kDof> a = view.at_tick(n), b = owned.at_tick(n);
+    CHECK(a.q == b.q);
+    CHECK(a.qd == b.qd);
+    CHECK(a.qdd == b.qdd);
+    for (int i = 0; i < kDof; ++i) {
+      worst = std::max(worst, std::abs(a.q[i] - static_cast<S>(p.q(i, n * 2e-4L))));
+    }
+  }
+  CHECK(worst <= S(64) * eps<S>);
+  // The buffer rewritten between passes: the view shows the new samples.
+  buffer[2][3] = S(0.125);
+  CHECK(view.sample(2)[3] == S(0.125));
+
+  // Every refusal leaves the view empty (not ready), whatever it showed before.
+  const auto refused = [&](contour::Span<const Q<S>> s, std::int32_t t, S period, const Status& expected) {
+    REQUIRE(view.attach(samples, tps, tick).ok());
+    CHECK(view.attach(s, t, period) == expected);
+    CHECK_FALSE(view.ready());
+    CHECK(view.size() == 0);
+    CHECK(view.pass_ticks() == 0);
+  };
+  refused(samples, 0, tick, Status(StatusCode::invalid_argument));
+  refused(samples, -3, tick, Status(StatusCode::invalid_argument));
+  for (const S period : {S(0), S(-2e-4), std::numeric_limits<S>::quiet_NaN(), std::numeric_limits<S>::infinity()}) {
+    CAPTURE(period);
+    refused(samples, tps, period, Status(StatusCode::invalid_argument));
+  }
+  refused(samples.first(1), tps, tick, Status(StatusCode::empty_input, 1));
+  refused(contour::Span<const Q<S>>(), tps, tick, Status(StatusCode::empty_input, 0));
+  Q<S> bad[6];
+  for (int k = 0; k < 6; ++k) bad[k] = buffer[k];
+  bad[4][5] = std::numeric_limits<S>::quiet_NaN();
+  refused(contour::Span<const Q<S>>(bad), tps, tick, Status(StatusCode::non_finite_input, 4));
+  bad[4][5] = S(0);
+  bad[0][0] = -std::numeric_limits<S>::infinity();
+  refused(contour::Span<const Q<S>>(bad), tps, tick, Status(StatusCode::non_finite_input, 0));
+  // The first four of `bad` after sample 0 are fine: a shorter view of them is accepted.
+  REQUIRE(view.attach(contour::Span<const Q<S>>(bad + 1, 4), tps, tick).ok());
+  CHECK(view.size() == 4);
+
+  // A JointReference reads its own buffer only.
+  View& base = owned;
+  CHECK(base.attach(samples, tps, tick) == Status(StatusCode::invalid_argument));
+  CHECK(owned.size() == 6);
+  CHECK(owned.samples().data() != buffer);
+}

@@ -28,7 +28,9 @@
 // Storage is the joint vectors only (Dof scalars a sample: 24 bytes in float for six
 // joints); tangents and polynomial coefficients are formed when a segment is entered.
 // The size-erased JointReferenceView is what the servo and the learning step take, so
-// they are compiled once per scalar type whatever the capacity.
+// they are compiled once per scalar type whatever the capacity. A view of its own reads
+// a buffer that someone else owns (the learning controller's S^j, q_d in flash) in
+// place, through attach().
 #pragma once
 
 #include "contour/span.hpp"
@@ -66,11 +68,48 @@ struct JointSegment {
   }
 };
 
-// The size-erased interface of every JointReference.
+// The size-erased interface of every JointReference, and a view of a joint-vector
+// buffer owned by someone else. Not copyable, for the reason ReferenceView gives
+// (reference.hpp): a copy of a JointReference's view would be a silent slice that keeps
+// reading its buffer with a stale size.
 template <typename S, int Dof>
 class JointReferenceView {
  public:
   using Vector = JointVector<S, Dof>;
+
+  // An empty view (not ready()) until attach() succeeds.
+  JointReferenceView() : capacity_(0), external_(true) {}
+  ~JointReferenceView() = default;
+  JointReferenceView(const JointReferenceView&) = delete;
+  JointReferenceView& operator=(const JointReferenceView&) = delete;
+
+  // Read `samples` in place on the grid of ticks_per_sample ticks of tick_period
+  // seconds a sample. The buffer must outlive the view and must not change while a
+  // servo pass runs on it (a learning update between passes may rewrite it: the view
+  // then shows the new samples). Errors, and the view is then left empty:
+  //   invalid_argument  ticks_per_sample < 1, a tick period not finite and > 0, or
+  //                     this view is a JointReference (which reads only its own buffer);
+  //   empty_input       fewer than two samples (index = their count);
+  //   non_finite_input  a NaN or infinity in sample k (index = k).
+  [[nodiscard]] Status attach(Span<const Vector> samples, std::int32_t ticks_per_sample, S tick_period) {
+    if (!external_) return Status(StatusCode::invalid_argument);
+    samples_ = nullptr;
+    capacity_ = 0;
+    size_ = 0;
+    if (ticks_per_sample < 1 || !std::isfinite(tick_period) || !(tick_period > S(0))) {
+      return Status(StatusCode::invalid_argument);
+    }
+    if (samples.size() < 2) return Status(StatusCode::empty_input, samples.size());
+    for (std::int32_t k = 0; k < samples.size(); ++k) {
+      if (!all_finite(samples[k])) return Status(StatusCode::non_finite_input, k);
+    }
+    samples_ = samples.data();
+    capacity_ = samples.size();
+    size_ = samples.size();
+    ticks_per_sample_ = ticks_per_sample;
+    tick_period_ = tick_period;
+    return Status::success();
+  }
 
   [[nodiscard]] std::int32_t size() const { return size_; }
   [[nodiscard]] std::int32_t capacity() const { return capacity_; }
@@ -128,16 +167,17 @@ class JointReferenceView {
   }
 
  protected:
-  explicit JointReferenceView(std::int32_t capacity) : capacity_(capacity) {}
-  ~JointReferenceView() = default;
-  JointReferenceView(const JointReferenceView&) = delete;
-  JointReferenceView& operator=(const JointReferenceView&) = delete;
+  // The view of an owner's buffer (JointReference), which attach() refuses to redirect.
+  explicit JointReferenceView(std::int32_t capacity) : capacity_(capacity), external_(false) {}
 
-  const Vector* samples_ = nullptr;  // set by the owner (JointReference, or a view of a buffer); read only
+  const Vector* samples_ = nullptr;  // set by the owner (JointReference) or by attach(); read only
   std::int32_t capacity_;
   std::int32_t size_ = 0;
   std::int32_t ticks_per_sample_ = 1;
   S tick_period_ = S(1);
+
+ private:
+  bool external_;  // a view of a buffer owned by someone else, which attach() may (re)set
 };
 
 // A joint reference of at most Capacity samples in a fixed buffer. Build it with
@@ -158,6 +198,10 @@ class JointReference : public JointReferenceView<S, Dof> {
   JointReference(const JointReference&) = delete;
   JointReference& operator=(const JointReference&) = delete;
   ~JointReference() = default;
+
+  // A JointReference reads its own buffer only (JointReferenceView::attach() refuses it
+  // with invalid_argument); a view of someone else's buffer is a JointReferenceView.
+  Status attach(Span<const Vector> samples, std::int32_t ticks_per_sample, S tick_period) = delete;
 
   // Empty the reference and set its grid: ticks_per_sample >= 1 ticks of tick_period
   // seconds (finite, > 0) per grid interval. invalid_argument otherwise, and the
