@@ -68,25 +68,13 @@ struct ProbeDrives {
 
 using Gravity = RigidBodyGravity<float, dof>;
 
-// The servo's view of the ILC's joint reference S^j: no storage of its own.
-class JointGridView : public JointReferenceView<float, dof> {
- public:
-  JointGridView() : JointReferenceView<float, dof>(sample_capacity) {}
-  void view(Span<const Vector> samples, std::int32_t ticks_per_sample, float tick_period) {
-    samples_ = samples.data();
-    size_ = samples.size();
-    ticks_per_sample_ = ticks_per_sample;
-    tick_period_ = tick_period;
-  }
-};
-
 // Static, so that all of it is counted in .bss.
 const SerialChain<float, dof> model = racer3::model<float>();
 // NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables): the state lives in .bss by design
 Gravity gravity(racer3::rigid_body_model<float>());
 SampledReference<float, sample_capacity> reference;
 TaskIlc<float, sample_capacity> ilc;
-JointGridView joint_reference;
+JointReferenceView<float, dof> joint_reference;  // the servo's view of S^j: no storage of its own
 Servo<float, dof, sample_capacity, Gravity> servo(gravity);
 ProbeEncoders encoders;
 ProbeDrives drives;
@@ -106,7 +94,7 @@ ProbeDrives drives;
 }
 
 [[nodiscard]] Status run_pass(std::int32_t n) {
-  joint_reference.view(ilc.joint_reference().first(n), 10, 0.0002f);
+  CONTOUR_TRY(joint_reference.attach(ilc.joint_reference().first(n), 10, 0.0002f));
   CONTOUR_TRY(servo.start_pass(joint_reference, drives));
   while (servo.state() == ServoState::running) CONTOUR_TRY(servo.tick(encoders, drives));
   return Status::success();
@@ -132,7 +120,7 @@ int main() {
   config.ticks_per_sample = 10;
   if (!servo.configure(config).ok()) return 2;
   // S^0: the reference's first pass reuses the log as the initial joints.
-  std::array<Vec6<float>, 2> seed{};
+  std::array<Vec6<float>, 2> seed{Vec6<float>::Zero(), Vec6<float>::Zero()};
   if (!ilc.reset(Span<const Vec6<float>>(seed.data(), 2)).ok()) return 3;
   // Servo<...>::tick and TaskIlc<...>::update are each called from two places, as a
   // firmware would (pass and hold; first and later passes): so the compiler keeps them
