@@ -29,14 +29,7 @@
 namespace {
 
 constexpr std::int32_t capacity = 60001;
-
-// Read access to the raw storage of a SampledReference (protected in ReferenceView).
-struct Dump : contour::SampledReference<float, capacity> {
-  const contour::ReferenceSample<float>* samples() const { return this->samples_; }
-  const contour::Vec3<float>* anchors() const { return this->anchors_; }
-  const contour::BlockBound<float>* bounds() const { return this->bounds_; }
-  const contour::BlockBound<float>* super_bounds() const { return this->super_bounds_; }
-};
+using Reference = contour::SampledReference<float, capacity>;
 
 void put_floats(std::FILE* f, const void* data, std::size_t bytes) {
   const std::size_t count = bytes / sizeof(float);
@@ -49,8 +42,10 @@ void put_floats(std::FILE* f, const void* data, std::size_t bytes) {
   }
 }
 
-bool write_case(std::FILE* f, const char* name, Dump& ref) {
+bool write_case(std::FILE* f, const char* name, const Reference& ref) {
   const std::int32_t n = ref.size();
+  const contour::ReferenceStorage<float> tables = ref.storage();
+  const auto count = [](std::int32_t c) { return static_cast<std::size_t>(c); };
   // q_d exactly as experiment.hpp builds it.
   const contour::SerialChain<float, 6> model = contour::racer3::model<float>();
   contour::ChainData<float, 6> data;
@@ -63,13 +58,15 @@ bool write_case(std::FILE* f, const char* name, Dump& ref) {
     return false;
   }
   std::fprintf(f, "alignas(16) const float %s_samples[] = {", name);
-  put_floats(f, ref.samples(), sizeof(contour::ReferenceSample<float>) * static_cast<std::size_t>(n));
+  put_floats(f, tables.samples, sizeof(contour::ReferenceSample<float>) * count(n));
+  // One anchor for each block of samples: one more than the blocks of segments when
+  // the last sample starts a block of its own (n = 16 m + 1).
   std::fprintf(f, "\n};\nconst float %s_anchors[] = {", name);
-  put_floats(f, ref.anchors(), sizeof(contour::Vec3<float>) * static_cast<std::size_t>(ref.blocks()));
+  put_floats(f, tables.anchors, sizeof(contour::Vec3<float>) * count(contour::reference_anchor_count(n)));
   std::fprintf(f, "\n};\nconst float %s_bounds[] = {", name);
-  put_floats(f, ref.bounds(), sizeof(contour::BlockBound<float>) * static_cast<std::size_t>(ref.blocks()));
+  put_floats(f, tables.bounds, sizeof(contour::BlockBound<float>) * count(ref.blocks()));
   std::fprintf(f, "\n};\nconst float %s_super_bounds[] = {", name);
-  put_floats(f, ref.super_bounds(), sizeof(contour::BlockBound<float>) * static_cast<std::size_t>(ref.super_blocks()));
+  put_floats(f, tables.super_bounds, sizeof(contour::BlockBound<float>) * count(ref.super_blocks()));
   std::fprintf(f, "\n};\nconst float %s_q_d[] = {", name);
   put_floats(f, q_d.data(), sizeof(contour::JointVector<float, 6>) * q_d.size());
   std::fprintf(f, "\n};\n");
@@ -91,8 +88,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const double rate = std::atof(argv[1]);
-  auto astroid = std::make_unique<Dump>();
-  auto ellipse = std::make_unique<Dump>();
+  auto astroid = std::make_unique<Reference>();
+  auto ellipse = std::make_unique<Reference>();
   // As detail::load_case() of experiment.hpp: the double case into a float reference.
   contour::Status s = contour::paper::sample_reference(contour::paper::Case2Astroid<double>{}, float(rate), *astroid);
   if (s.ok()) s = contour::paper::sample_reference(contour::paper::Case1Ellipse<double>{}, float(rate), *ellipse);

@@ -109,7 +109,10 @@ const contour::SerialChain<float, dof> model = contour::racer3::model<float>();
 contour::ChainData<float, dof> chain_data;
 Gravity gravity(contour::racer3::rigid_body_model<float>(sim::racer3::payload_kg<float>()));
 ServoType servo(gravity);
-pil::JointReferenceOver<float, dof> joint_reference;
+// The case's task reference, read in flash, and the joint reference the servo tracks,
+// read where the learning controller keeps it (or q_d in flash for pid).
+contour::ReferenceView<float> ref;
+contour::JointReferenceView<float, dof> joint_reference;
 // The plant (constructed with the run's seed) and the one learning controller the run
 // uses share no storage; each is built in place at run time.
 alignas(Plant) unsigned char plant_storage[sizeof(Plant)];
@@ -299,8 +302,11 @@ int run(const Options& o) {
     console::write(" (CONTOUR_PIL_CAPACITY)\n");
     return 1;
   }
-  // 1. The original task reference and q_d: flash.
-  const pil::TableReference ref(table);
+  // 1. The original task reference and q_d: flash. The tables are checked before use:
+  // a sample or a search bound that does not hold would go on unnoticed.
+  if (const Status s = ref.attach(pil::table_storage(table)); !s.ok()) {
+    return fail("the case's flash tables are not a valid reference (samples, grid or search bounds)", s);
+  }
   const Span<const Sample> q_d = pil::table_q_d(table);
   const float ticks_real = table.dt * tick_rate_hz;
   // ticks_real > 0 (checked table, positive rate): + 0.5 then truncation rounds to nearest.

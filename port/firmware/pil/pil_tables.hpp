@@ -19,7 +19,7 @@ struct CaseTable {
   float dt;
   float origin[3];
   const float* samples;       // size x ReferenceSample<float> (12 floats, 48 bytes)
-  const float* anchors;       // blocks x Vec3<float>
+  const float* anchors;       // reference_anchor_count(size) x Vec3<float>
   const float* bounds;        // blocks x BlockBound<float> (6 floats)
   const float* super_bounds;  // super_blocks x BlockBound<float>
   const float* q_d;           // size x 6 joint angles, rad

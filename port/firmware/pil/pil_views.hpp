@@ -1,17 +1,13 @@
-// Views that let the library read the PIL image's data where it lies, with no copy:
-//  - TableReference: a ReferenceView<float> over a CaseTable in flash;
-//  - JointReferenceOver: a JointReferenceView over a joint-vector buffer owned by someone
-//    else (the learning controller's S^j, or q_d in flash), so the servo tracks S^j
-//    directly instead of a per-pass copy of it.
+// The PIL image's flash tables as the library's types, read where they lie with no
+// copy: a case's task reference as a ReferenceStorage for ReferenceView::attach(), and
+// its q_d as learning samples.
 #pragma once
 
 #include "pil_tables.hpp"
 
-#include <contour/joint_reference.hpp>
 #include <contour/learning.hpp>
 #include <contour/reference.hpp>
 #include <contour/span.hpp>
-#include <contour/status.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -28,61 +24,28 @@ static_assert(sizeof(BlockBound<float>) == 6 * sizeof(float) && alignof(BlockBou
 static_assert(sizeof(LearningSample<float>) == 6 * sizeof(float) && alignof(LearningSample<float>) == alignof(float),
               "LearningSample<float>");
 
-// The task reference of one case, read from flash. Finalized by construction (the
-// generator finalized the SampledReference it dumped).
-class TableReference : public ReferenceView<float> {
- public:
-  explicit TableReference(const CaseTable& table) : ReferenceView<float>(table.size) {
-    // The tables hold exactly these objects' representations (see above); the view
-    // only reads them.
-    samples_ = static_cast<const ReferenceSample<float>*>(static_cast<const void*>(table.samples));
-    anchors_ = static_cast<const Vec3<float>*>(static_cast<const void*>(table.anchors));
-    bounds_ = static_cast<const BlockBound<float>*>(static_cast<const void*>(table.bounds));
-    super_bounds_ = static_cast<const BlockBound<float>*>(static_cast<const void*>(table.super_bounds));
-    size_ = table.size;
-    origin_ = Vec3<float>(table.origin[0], table.origin[1], table.origin[2]);
-    t0_ = table.t0;
-    dt_ = table.dt;
-    metric_begin_ = table.metric_begin;
-    metric_end_ = table.metric_end;
-    finalized_ = table.size >= 2 && table.metric_begin < table.metric_end;
-  }
-  TableReference(const TableReference&) = delete;
-  TableReference& operator=(const TableReference&) = delete;
-  ~TableReference() = default;
-};
+// The task reference of one case as it lies in flash, for ReferenceView::attach(),
+// which checks it (samples, grid and every search bound) before the image uses it.
+inline ReferenceStorage<float> table_storage(const CaseTable& table) {
+  // The tables hold exactly these objects' representations (see above); the view only
+  // reads them.
+  ReferenceStorage<float> s;
+  s.samples = static_cast<const ReferenceSample<float>*>(static_cast<const void*>(table.samples));
+  s.anchors = static_cast<const Vec3<float>*>(static_cast<const void*>(table.anchors));
+  s.bounds = static_cast<const BlockBound<float>*>(static_cast<const void*>(table.bounds));
+  s.super_bounds = static_cast<const BlockBound<float>*>(static_cast<const void*>(table.super_bounds));
+  s.size = table.size;
+  s.origin = Vec3<float>(table.origin[0], table.origin[1], table.origin[2]);
+  s.t0 = table.t0;
+  s.dt = table.dt;
+  s.metric_begin = table.metric_begin;
+  s.metric_end = table.metric_end;
+  return s;
+}
 
 // q_d of a case as learning samples (flash).
 inline Span<const LearningSample<float>> table_q_d(const CaseTable& table) {
   return Span<const LearningSample<float>>(static_cast<const LearningSample<float>*>(static_cast<const void*>(table.q_d)), table.size);
 }
-
-// A joint reference over a buffer it does not own. The buffer must outlive the view and
-// stay unchanged while a servo pass runs on it (the learning update runs between passes).
-template <typename S, int Dof>
-class JointReferenceOver : public JointReferenceView<S, Dof> {
-  using Base = JointReferenceView<S, Dof>;
-
- public:
-  using Vector = typename Base::Vector;
-  JointReferenceOver() : Base(0) {}
-  JointReferenceOver(const JointReferenceOver&) = delete;
-  JointReferenceOver& operator=(const JointReferenceOver&) = delete;
-  ~JointReferenceOver() = default;
-
-  // invalid_argument for fewer than two samples, ticks_per_sample < 1 or a tick period
-  // that is not finite and > 0; the view is left as it was.
-  [[nodiscard]] Status attach(Span<const Vector> samples, std::int32_t ticks_per_sample, S tick_period) {
-    if (samples.size() < 2 || ticks_per_sample < 1 || !std::isfinite(tick_period) || !(tick_period > S(0))) {
-      return Status(StatusCode::invalid_argument);
-    }
-    this->samples_ = samples.data();
-    this->capacity_ = samples.size();
-    this->size_ = samples.size();
-    this->ticks_per_sample_ = ticks_per_sample;
-    this->tick_period_ = tick_period;
-    return Status::success();
-  }
-};
 
 }  // namespace contour::pil
