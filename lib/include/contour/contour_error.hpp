@@ -125,9 +125,9 @@ struct DistanceDerivatives {
 // p_offset = (anchor - p) + start: the segment's first point relative to p.
 template <typename S>
 inline DistanceDerivatives<S> distance_derivatives(const HermiteSegment<S>& h, const Vec3<S>& p_offset, S tau) {
-  const Vec3<S> d = p_offset + tau * (h.a + tau * (h.b + tau * h.c));
-  const Vec3<S> r1 = h.a + tau * (S(2) * h.b + S(3) * tau * h.c);
-  const Vec3<S> r2 = S(2) * h.b + S(6) * tau * h.c;
+  const Vec3<S> d = p_offset + cubic_offset(h.a, h.b, h.c, tau);
+  const Vec3<S> r1 = cubic_rate(h.a, h.b, h.c, tau);
+  const Vec3<S> r2 = cubic_curvature(h.b, h.c, tau);
   DistanceDerivatives<S> out{};
   out.speed2 = r1.squaredNorm();
   out.j0 = S(0.5) * d.squaredNorm();
@@ -313,7 +313,7 @@ class ClosestPointSearch {
     const HermiteSegment<S> hk = ref_.segment(lo_k);
     const Vec3<S> ok = (hk.anchor - p_) + hk.start;
     const S t_min = refine_in_bracket(hk, ok, S(0), S(1), tol_);
-    consider(GridPoint<S>{lo_k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
+    consider(GridPoint<S>{lo_k, t_min}, (ok + cubic_offset(hk.a, hk.b, hk.c, t_min)).squaredNorm());
   }
 
   // Segment by segment, each pruned by the box of its Bezier hull, with sign
@@ -343,7 +343,7 @@ class ClosestPointSearch {
         // (as at a cusp knot, where r_p' = 0) belongs to the interval on either side.
         if (f_prev.j1 <= S(0) && f.j1 >= S(0) && (f_prev.j1 < S(0) || f.j1 > S(0))) {
           const S t_min = refine_in_bracket(hk, ok, tau_prev, tau, tol_);
-          consider(GridPoint<S>{k, t_min}, (ok + t_min * (hk.a + t_min * (hk.b + t_min * hk.c))).squaredNorm());
+          consider(GridPoint<S>{k, t_min}, (ok + cubic_offset(hk.a, hk.b, hk.c, t_min)).squaredNorm());
         }
         tau_prev = tau;
         f_prev = f;

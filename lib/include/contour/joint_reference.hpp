@@ -33,6 +33,7 @@
 // place, through attach().
 #pragma once
 
+#include "contour/hermite.hpp"
 #include "contour/span.hpp"
 #include "contour/status.hpp"
 #include "contour/types.hpp"
@@ -62,9 +63,9 @@ struct JointSegment {
 
   // q_d, qd_d, qdd_d at tau; inv_dt = 1 / dt. At tau = 0, q is q_k bit for bit.
   void evaluate(S tau, S inv_dt, JointSetpoint<S, Dof>& out) const {
-    out.q = start + tau * (a + tau * (b + tau * c));
-    out.qd = (a + tau * (S(2) * b + S(3) * tau * c)) * inv_dt;
-    out.qdd = (S(2) * b + S(6) * tau * c) * (inv_dt * inv_dt);
+    out.q = start + cubic_offset(a, b, c, tau);
+    out.qd = cubic_rate(a, b, c, tau) * inv_dt;
+    out.qdd = cubic_curvature(b, c, tau) * (inv_dt * inv_dt);
   }
 };
 
@@ -146,9 +147,7 @@ class JointReferenceView {
     const Vector m1 = tangent(k + 1);
     const Vector delta = samples_[k + 1] - samples_[k];
     s.start = samples_[k];
-    s.a = m0;
-    s.b = S(3) * delta - S(2) * m0 - m1;
-    s.c = m0 + m1 - S(2) * delta;
+    hermite_coefficients(delta, m0, m1, s.a, s.b, s.c);
     return s;
   }
 

@@ -36,6 +36,7 @@
 // makes the search miss the closest point without any sign.
 #pragma once
 
+#include "contour/hermite.hpp"
 #include "contour/rotation.hpp"
 #include "contour/span.hpp"
 #include "contour/status.hpp"
@@ -75,7 +76,7 @@ struct HermiteSegment {
 
   // r(tau) - x for a point x given relative to the origin, summed small terms last.
   [[nodiscard]] Vec3<S> offset_from(const Vec3<S>& x, S tau) const {
-    return (anchor - x) + (start + tau * (a + tau * (b + tau * c)));
+    return (anchor - x) + (start + cubic_offset(a, b, c, tau));
   }
 };
 
@@ -233,9 +234,7 @@ class ReferenceView {
     const Vec3<S> delta = displacement(k, k + 1);
     const Vec3<S> m0 = dt_ * s0.velocity;
     const Vec3<S> m1 = dt_ * s1.velocity;
-    h.a = m0;
-    h.b = S(3) * delta - S(2) * m0 - m1;
-    h.c = m0 + m1 - S(2) * delta;
+    hermite_coefficients(delta, m0, m1, h.a, h.b, h.c);
     return h;
   }
 
@@ -245,9 +244,9 @@ class ReferenceView {
     const S t = g.tau;
     const S inv_dt = S(1) / dt_;
     PathPoint<S> p;
-    p.position = origin_ + (h.anchor + (h.start + t * (h.a + t * (h.b + t * h.c))));
-    p.velocity = (h.a + t * (S(2) * h.b + S(3) * t * h.c)) * inv_dt;
-    p.acceleration = (S(2) * h.b + S(6) * t * h.c) * (inv_dt * inv_dt);
+    p.position = origin_ + (h.anchor + (h.start + cubic_offset(h.a, h.b, h.c, t)));
+    p.velocity = cubic_rate(h.a, h.b, h.c, t) * inv_dt;
+    p.acceleration = cubic_curvature(h.b, h.c, t) * (inv_dt * inv_dt);
     return p;
   }
 
@@ -255,7 +254,7 @@ class ReferenceView {
   [[nodiscard]] Vec3<S> position(const GridPoint<S>& g) const { return origin_ + relative_position(g); }
   [[nodiscard]] Vec3<S> relative_position(const GridPoint<S>& g) const {
     const HermiteSegment<S> h = segment(g.segment);
-    return h.anchor + (h.start + g.tau * (h.a + g.tau * (h.b + g.tau * h.c)));
+    return h.anchor + (h.start + cubic_offset(h.a, h.b, h.c, g.tau));
   }
 
   // Reference orientation at a grid point by eq. (11).
