@@ -324,19 +324,63 @@ class CompactWork {
   Sample error_inv_ = Sample::Ones();
 };
 
-// Pass 1 of every update: forward kinematics of each logged sample, the score (Newton
-// CEE, metric range) and, when `write`, the learning error times `gain` put into the
-// work buffer: the error of sample k into slot k - lead (the phase lead; the last `lead`
-// slots take the last sample's error). Slot k still holds the log when sample k is
-// read, since the writes so far went to slots up to k - lead. The first slot whose
-// error cannot be stored is `unstored` (-1: none); the score goes on to the end. q_d is
-// read for LearnFrom::joint.
+// What pass 1 of an update stores as the learning error (measure_pass): the error of
+// `from` (q_d is read for LearnFrom::joint) times `gain`, shifted by `lead` samples (the
+// phase lead), the C4 estimate in a window of `learning_window` s when > 0.
+template <typename S>
+struct LearningErrorSpec {
+  LearnFrom from = LearnFrom::newton;
+  const LearningSample<S>* q_d = nullptr;
+  S gain = S(1);
+  std::int32_t lead = 0;
+  S learning_window = S(0);
+};
+
+// The learning error of sample k (before the gain): q_d - q for C2; for C3 the line
+// estimate; for C4 the contouring error `score` itself, or the paper's local estimate
+// (the same search without the arc extension) where the extension was searched to an
+// end or improved on the window, since only there can the two differ.
+template <typename S>
+[[nodiscard]] inline Status learning_error(const ReferenceView<S>& ref, std::int32_t k,
+                                           const JointVector<S, learning_dof>& q, const Pose<S>& tcp,
+                                           const ContourError<S>& score, const GridPoint<S>& newton_start,
+                                           const NewtonCeeOptions<S>& cee, const LearningErrorSpec<S>& spec,
+                                           LearningSample<S>& e) {
+  if (spec.from == LearnFrom::joint) {
+    e = spec.q_d[k] - q;
+    return Status::success();
+  }
+  ContourError<S> local;
+  const ContourError<S>* est = &score;
+  if (spec.from == LearnFrom::line) {
+    CONTOUR_TRY(line_contour_error(ref, k, tcp.position, tcp.rotation, local));
+    est = &local;
+  } else if (spec.learning_window > S(0) || score.outcome == CeeOutcome::beyond_window ||
+             score.outcome == CeeOutcome::window_edge || score.outcome == CeeOutcome::reference_end) {
+    NewtonCeeOptions<S> options = cee;
+    if (spec.learning_window > S(0)) options.window = spec.learning_window;
+    options.arc_min = S(0);
+    options.arc_factor = S(0);
+    CONTOUR_TRY(newton_contour_error(ref, k, tcp.position, tcp.rotation, options, local, &newton_start));
+    est = &local;
+  }
+  e.template head<3>() = est->position;
+  e.template tail<3>() = so3_log(est->rotation);
+  return Status::success();
+}
+
+// Pass 1 of every update, and the score of any pass: forward kinematics of each logged
+// sample and the score (Newton CEE, metric range) into `acc`; `visit(k, tcp, score)`
+// sees every sample. With `learn`, also the learning error times the gain into the
+// work buffer: the error of sample k into slot k - lead (the phase lead; the last
+// `lead` slots take the last sample's error). Slot k still holds the log when sample k
+// is read, since the writes so far went to slots up to k - lead. The first slot whose
+// error cannot be stored is `unstored` (-1: none); the score goes on to the end.
 template <typename S, typename Work, typename Visitor>
 [[nodiscard]] inline Status measure_pass(const SerialChain<S, learning_dof>& model, ChainData<S, learning_dof>& data,
-                                         const ReferenceView<S>& ref, const Work& work, bool write,
-                                         const LearningSample<S>* q_d, LearnFrom from, const NewtonCeeOptions<S>& cee,
-                                         S gain, std::int32_t lead, S learning_window, IndexAccumulator<S>& acc,
-                                         Visitor& visit, std::int32_t& unstored) {
+                                         const ReferenceView<S>& ref, const Work& work,
+                                         const NewtonCeeOptions<S>& cee, const LearningErrorSpec<S>* learn,
+                                         IndexAccumulator<S>& acc, Visitor& visit, std::int32_t& unstored) {
   unstored = -1;
   const std::int32_t n = ref.size();
   LearningSample<S> e = LearningSample<S>::Zero();
@@ -350,42 +394,20 @@ template <typename S, typename Work, typename Visitor>
     const Pose<S> tcp = data.tcp;
     ContourError<S> score;
     const GridPoint<S> newton_start = guess;
-    Status s = newton_contour_error(ref, k, tcp.position, tcp.rotation, cee, score, &newton_start);
+    const Status s = newton_contour_error(ref, k, tcp.position, tcp.rotation, cee, score, &newton_start);
     if (!s.ok()) return Status(s.code(), k);
     guess = next_guess(ref, score.t_star);
     if (k >= ref.metric_begin() && k < ref.metric_end()) acc.add(score);
     visit(k, tcp, score);
-    if (!write) continue;
-    if (from == LearnFrom::joint) {
-      e = q_d[k] - q;
-    } else {
-      ContourError<S> line;
-      const ContourError<S>* est = &score;
-      if (from == LearnFrom::line) {
-        s = line_contour_error(ref, k, tcp.position, tcp.rotation, line);
-        if (!s.ok()) return Status(s.code(), k);
-        est = &line;
-      } else if (learning_window > S(0) || score.outcome == CeeOutcome::beyond_window ||
-                 score.outcome == CeeOutcome::window_edge || score.outcome == CeeOutcome::reference_end) {
-        // The local estimate differs from the score only where the extension was searched
-        // to an end or improved on the window.
-        NewtonCeeOptions<S> local = cee;
-        if (learning_window > S(0)) local.window = learning_window;
-        local.arc_min = S(0);
-        local.arc_factor = S(0);
-        s = newton_contour_error(ref, k, tcp.position, tcp.rotation, local, line, &newton_start);
-        if (!s.ok()) return Status(s.code(), k);
-        est = &line;
-      }
-      e.template head<3>() = est->position;
-      e.template tail<3>() = so3_log(est->rotation);
-    }
-    e *= gain;
-    const std::int32_t slot = k - lead;
+    if (learn == nullptr) continue;
+    const Status le = learning_error(ref, k, q, tcp, score, newton_start, cee, *learn, e);
+    if (!le.ok()) return Status(le.code(), k);
+    e *= learn->gain;
+    const std::int32_t slot = k - learn->lead;
     if (slot >= 0 && !work.put_error(slot, e) && unstored < 0) unstored = slot;
   }
-  if (write) {
-    for (std::int32_t slot = std::max<std::int32_t>(0, n - lead); slot < n; ++slot) {
+  if (learn != nullptr) {
+    for (std::int32_t slot = std::max<std::int32_t>(0, n - learn->lead); slot < n; ++slot) {
       if (!work.put_error(slot, e) && unstored < 0) unstored = slot;
     }
   }
@@ -531,8 +553,13 @@ class IlcBase {
 
     IndexAccumulator<S> acc;
     std::int32_t unstored = -1;
-    r.status = measure_pass(model, data_, ref, work, true, q_d, from, o.cee, o.gain, o.lead, o.learning_window, acc,
-                            visit, unstored);
+    LearningErrorSpec<S> learn;
+    learn.from = from;
+    learn.q_d = q_d;
+    learn.gain = o.gain;
+    learn.lead = o.lead;
+    learn.learning_window = o.learning_window;
+    r.status = measure_pass(model, data_, ref, work, o.cee, &learn, acc, visit, unstored);
     if (!r.status.ok()) return;
     r.indexes = acc.result();
     r.position_rms = r.indexes.eps_p_rms;
@@ -658,8 +685,8 @@ template <typename S, typename Work, typename Visitor>
                                                               const NewtonCeeOptions<S>& cee, Visitor& visit) {
   IndexAccumulator<S> acc;
   std::int32_t unstored = -1;
-  CONTOUR_TRY(measure_pass(model, data, ref, work, false, static_cast<const LearningSample<S>*>(nullptr),
-                           LearnFrom::newton, cee, S(1), 0, S(0), acc, visit, unstored));
+  CONTOUR_TRY(measure_pass(model, data, ref, work, cee, static_cast<const LearningErrorSpec<S>*>(nullptr), acc,
+                           visit, unstored));
   return acc.result();
 }
 }  // namespace detail
