@@ -74,6 +74,114 @@ template <typename S>
 }
 
 
+// What every branch of one solve shares: the wrist centre W of the target, the flange's
+// rotation, and the arm's lengths.
+template <typename S>
+struct WristProblem {
+  Mat3<S> flange_rotation;
+  Vec3<S> w;  // the wrist centre
+  S a1, d1, a2, length, beta;  // length and beta: the forearm from joint 3 to W, |(a3, d4)| and its angle
+  S sa1, sa4;
+  S base_angle;  // atan2(W_y, W_x)
+};
+
+template <typename S>
+[[nodiscard]] inline WristProblem<S> wrist_problem(const SerialChain<S, 6>& model, const Pose<S>& target) {
+  const std::array<DhJoint<S>, 6>& j = model.joints;
+  WristProblem<S> wp;
+  // The flange from the TCP: R_f = R_t R_tool^T, p_f = p_t - R_f p_tool.
+  wp.flange_rotation.noalias() = target.rotation * model.tool.rotation.transpose();
+  const Vec3<S> flange_position = target.position - wp.flange_rotation * model.tool.position;
+  wp.w = flange_position - j[5].d * wp.flange_rotation.col(2);
+  wp.a1 = j[0].a;
+  wp.d1 = j[0].d;
+  wp.a2 = j[1].a;
+  const S a3 = j[2].a, d4 = j[3].d;
+  const S e = -model.sin_alpha[2];
+  wp.length = std::sqrt(a3 * a3 + d4 * d4);
+  wp.beta = std::atan2(e * d4, a3);
+  wp.sa1 = model.sin_alpha[0];
+  wp.sa4 = model.sin_alpha[3];
+  // R_36 at theta_4..6 = 0 is Rx(alpha_4 + alpha_5 + alpha_6) = I for this geometry.
+  wp.base_angle = std::atan2(wp.w.y(), wp.w.x());
+  return wp;
+}
+
+// One branch: shoulder 0 / 1 (theta_1 = atan2(W_y, W_x) or + pi), elbow 0 / 1 (the sign
+// of theta_3 + beta), wrist 0 / 1 (the sign of the middle Z-Y-Z angle), into q (each
+// joint the turn nearest the seed). False when it does not exist (W out of its reach)
+// or leaves a joint limit. `well_conditioned`: the elbow's sin(theta_3 + beta) and the
+// wrist's sin(b) are at least 0.1, where each angle carries at most ~10 ulps of error
+// and the closed form is exact to roundoff (no forward kinematics check needed).
+template <typename S>
+[[nodiscard]] inline bool wrist_branch(const SerialChain<S, 6>& model, const WristProblem<S>& wp,
+                                       const JointVector<S, 6>& seed, int shoulder, int up, int flip,
+                                       JointVector<S, 6>& q, bool& well_conditioned) {
+  const std::array<DhJoint<S>, 6>& j = model.joints;
+  const S conditioned_cos = std::sqrt(S(1) - S(0.01));
+  const S conditioned_sin = S(0.1);
+  const S theta1 = wp.base_angle + (shoulder == 1 ? pi_v<S> : S(0));
+  S s1, c1;
+  sin_cos(theta1, s1, c1);
+  // Frame 1: x_1 = (c1, s1, 0), y_1 = sin(alpha_1) z_0, z_1 = -sin(alpha_1) (-s1, c1, 0).
+  const Vec3<S> x1(c1, s1, S(0));
+  const Vec3<S> y1(S(0), S(0), wp.sa1);
+  const Vec3<S> z1 = -wp.sa1 * Vec3<S>(-s1, c1, S(0));
+  const Vec3<S> r = wp.w - Vec3<S>(wp.a1 * c1, wp.a1 * s1, wp.d1);
+  const S px = r.dot(x1), py = r.dot(y1);
+  const S cos_elbow = (px * px + py * py - wp.a2 * wp.a2 - wp.length * wp.length) / (S(2) * wp.a2 * wp.length);
+  if (!(std::abs(cos_elbow) <= S(1) + S(64) * std::numeric_limits<S>::epsilon())) return false;
+  const S elbow = std::acos(std::min(S(1), std::max(S(-1), cos_elbow)));
+  well_conditioned = std::abs(cos_elbow) <= conditioned_cos;
+  const S phi = up == 0 ? elbow : -elbow;  // theta_3 + beta
+  const S theta3 = phi - wp.beta;
+  S s_phi, c_phi;
+  sin_cos(phi, s_phi, c_phi);
+  const S theta2 = std::atan2(py, px) - std::atan2(wp.length * s_phi, wp.a2 + wp.length * c_phi);
+  // R_03 = [x_3 y_3 z_3]: in frame 1's plane x_3 = c23 x1 + s23 y1, y'_3 = -s23 x1 + c23 y1,
+  // then alpha_3 (cos 0): y_3 = sin(alpha_3) z_1, z_3 = -sin(alpha_3) y'_3.
+  S s23, c23;
+  sin_cos(theta2 + theta3, s23, c23);
+  Mat3<S> r03;
+  r03.col(0) = c23 * x1 + s23 * y1;
+  r03.col(1) = model.sin_alpha[2] * z1;
+  r03.col(2) = -model.sin_alpha[2] * (-s23 * x1 + c23 * y1);
+  Mat3<S> m;
+  m.noalias() = r03.transpose() * wp.flange_rotation;
+  const S sin_b = std::sqrt(m(0, 2) * m(0, 2) + m(1, 2) * m(1, 2));
+  well_conditioned = well_conditioned && sin_b >= conditioned_sin;
+  const S sigma = flip == 0 ? S(1) : S(-1);
+  const S b = std::atan2(sigma * sin_b, m(2, 2));
+  S theta4, theta6;
+  if (sin_b > S(16) * std::numeric_limits<S>::epsilon()) {
+    theta4 = std::atan2(sigma * m(1, 2), sigma * m(0, 2));
+    theta6 = std::atan2(sigma * m(2, 1), -sigma * m(2, 0));
+  } else {
+    // Wrist singular: only theta_4 + theta_6 (b = 0) is defined; theta_4 stays the seed's.
+    theta4 = j[3].sign * seed[3] + j[3].offset;
+    theta6 = std::atan2(m(1, 0), m(0, 0)) - theta4;
+  }
+  const S theta[6] = {theta1, theta2, theta3, theta4, -wp.sa4 * b, theta6};
+  for (int i = 0; i < 6; ++i) {
+    if (!joint_from_theta(j[static_cast<std::size_t>(i)], theta[i], seed[i], q[i])) return false;
+  }
+  return true;
+}
+
+// The branch of the seed: its shoulder, elbow and wrist signs, as wrist_branch numbers them.
+template <typename S>
+inline void seed_branch(const SerialChain<S, 6>& model, const WristProblem<S>& wp, const JointVector<S, 6>& seed,
+                        int& shoulder, int& up, int& flip) {
+  const std::array<DhJoint<S>, 6>& j = model.joints;
+  const auto wrap = [](S angle) { return angle - S(2) * pi_v<S> * std::round(angle / (S(2) * pi_v<S>)); };
+  const S theta1_seed = j[0].sign * seed[0] + j[0].offset;
+  const S theta3_seed = j[2].sign * seed[2] + j[2].offset;
+  const S theta5_seed = j[4].sign * seed[4] + j[4].offset;
+  shoulder = std::abs(wrap(theta1_seed - wp.base_angle)) <= pi_v<S> / S(2) ? 0 : 1;
+  up = wrap(theta3_seed + wp.beta) >= S(0) ? 0 : 1;
+  flip = std::sin(-wp.sa4 * theta5_seed) >= S(0) ? 0 : 1;
+}
+
 // The solver itself, for a chain whose geometry the caller has checked.
 template <typename S>
 [[nodiscard]] inline Status spherical_wrist_solve(const SerialChain<S, 6>& model, ChainData<S, 6>& data,
@@ -85,91 +193,15 @@ template <typename S>
   if (!all_finite(target.rotation, &bad)) return Status(StatusCode::non_finite_input, 3 + bad);
   if (!all_finite(seed, &bad)) return Status(StatusCode::non_finite_input, bad);
   if (!valid(options)) return Status(StatusCode::invalid_argument);
-  const std::array<DhJoint<S>, 6>& j = model.joints;
-  // The flange from the TCP: R_f = R_t R_tool^T, p_f = p_t - R_f p_tool.
-  Mat3<S> flange_rotation;
-  flange_rotation.noalias() = target.rotation * model.tool.rotation.transpose();
-  const Vec3<S> flange_position = target.position - flange_rotation * model.tool.position;
-  const Vec3<S> w = flange_position - j[5].d * flange_rotation.col(2);
-
-  const S a1 = j[0].a, d1 = j[0].d, a2 = j[1].a, a3 = j[2].a, d4 = j[3].d;
-  const S e = -model.sin_alpha[2];
-  const S length = std::sqrt(a3 * a3 + d4 * d4);
-  const S beta = std::atan2(e * d4, a3);
-  const S sa1 = model.sin_alpha[0], sa4 = model.sin_alpha[3];
-  // R_36 at theta_4..6 = 0 is Rx(alpha_4 + alpha_5 + alpha_6) = I for this geometry.
-
-  // One branch: shoulder 0 / 1 (theta_1 = atan2(W_y, W_x) or + pi), elbow 0 / 1 (the sign
-  // of theta_3 + beta), wrist 0 / 1 (the sign of the middle Z-Y-Z angle). False when it
-  // does not exist (W out of its reach) or leaves a joint limit.
-  const S base_angle = std::atan2(w.y(), w.x());
-  // Where the branch's angles are well conditioned (the elbow's sin(theta_3 + beta) and
-  // the wrist's sin(b) at least 0.1: each angle then carries at most ~10 ulps of error),
-  // the closed form is exact to roundoff and q_out is returned without a forward
-  // kinematics check; elsewhere the check (and the polish) decide.
-  const S conditioned_cos = std::sqrt(S(1) - S(0.01));
-  const S conditioned_sin = S(0.1);
-  bool well_conditioned = false;
-  const auto branch = [&](int shoulder, int up, int flip, JointVector<S, 6>& q) {
-    const S theta1 = base_angle + (shoulder == 1 ? pi_v<S> : S(0));
-    S s1, c1;
-    sin_cos(theta1, s1, c1);
-    // Frame 1: x_1 = (c1, s1, 0), y_1 = sin(alpha_1) z_0, z_1 = -sin(alpha_1) (-s1, c1, 0).
-    const Vec3<S> x1(c1, s1, S(0));
-    const Vec3<S> y1(S(0), S(0), sa1);
-    const Vec3<S> z1 = -sa1 * Vec3<S>(-s1, c1, S(0));
-    const Vec3<S> r = w - Vec3<S>(a1 * c1, a1 * s1, d1);
-    const S px = r.dot(x1), py = r.dot(y1);
-    const S cos_elbow = (px * px + py * py - a2 * a2 - length * length) / (S(2) * a2 * length);
-    if (!(std::abs(cos_elbow) <= S(1) + S(64) * std::numeric_limits<S>::epsilon())) return false;
-    const S elbow = std::acos(std::min(S(1), std::max(S(-1), cos_elbow)));
-    well_conditioned = std::abs(cos_elbow) <= conditioned_cos;
-    const S phi = up == 0 ? elbow : -elbow;  // theta_3 + beta
-    const S theta3 = phi - beta;
-    S s_phi, c_phi;
-    sin_cos(phi, s_phi, c_phi);
-    const S theta2 = std::atan2(py, px) - std::atan2(length * s_phi, a2 + length * c_phi);
-    // R_03 = [x_3 y_3 z_3]: in frame 1's plane x_3 = c23 x1 + s23 y1, y'_3 = -s23 x1 + c23 y1,
-    // then alpha_3 (cos 0): y_3 = sin(alpha_3) z_1, z_3 = -sin(alpha_3) y'_3.
-    S s23, c23;
-    sin_cos(theta2 + theta3, s23, c23);
-    Mat3<S> r03;
-    r03.col(0) = c23 * x1 + s23 * y1;
-    r03.col(1) = model.sin_alpha[2] * z1;
-    r03.col(2) = -model.sin_alpha[2] * (-s23 * x1 + c23 * y1);
-    Mat3<S> m;
-    m.noalias() = r03.transpose() * flange_rotation;
-    const S sin_b = std::sqrt(m(0, 2) * m(0, 2) + m(1, 2) * m(1, 2));
-    well_conditioned = well_conditioned && sin_b >= conditioned_sin;
-    const S sigma = flip == 0 ? S(1) : S(-1);
-    const S b = std::atan2(sigma * sin_b, m(2, 2));
-    S theta4, theta6;
-    if (sin_b > S(16) * std::numeric_limits<S>::epsilon()) {
-      theta4 = std::atan2(sigma * m(1, 2), sigma * m(0, 2));
-      theta6 = std::atan2(sigma * m(2, 1), -sigma * m(2, 0));
-    } else {
-      // Wrist singular: only theta_4 + theta_6 (b = 0) is defined; theta_4 stays the seed's.
-      theta4 = j[3].sign * seed[3] + j[3].offset;
-      theta6 = std::atan2(m(1, 0), m(0, 0)) - theta4;
-    }
-    const S theta[6] = {theta1, theta2, theta3, theta4, -sa4 * b, theta6};
-    for (int i = 0; i < 6; ++i) {
-      if (!detail::joint_from_theta(j[static_cast<std::size_t>(i)], theta[i], seed[i], q[i])) return false;
-    }
-    return true;
-  };
+  const WristProblem<S> wp = wrist_problem(model, target);
   // The seed's own branch first: where it exists inside the limits it is the nearest
   // (a path solved sample by sample), so the other seven are tried only otherwise.
-  const auto wrap = [](S angle) { return angle - S(2) * pi_v<S> * std::round(angle / (S(2) * pi_v<S>)); };
-  const S theta1_seed = j[0].sign * seed[0] + j[0].offset;
-  const S theta3_seed = j[2].sign * seed[2] + j[2].offset;
-  const S theta5_seed = j[4].sign * seed[4] + j[4].offset;
-  const int seed_shoulder = std::abs(wrap(theta1_seed - base_angle)) <= pi_v<S> / S(2) ? 0 : 1;
-  const int seed_up = wrap(theta3_seed + beta) >= S(0) ? 0 : 1;
-  const int seed_flip = std::sin(-sa4 * theta5_seed) >= S(0) ? 0 : 1;
+  int seed_shoulder = 0, seed_up = 0, seed_flip = 0;
+  seed_branch(model, wp, seed, seed_shoulder, seed_up, seed_flip);
+  bool well_conditioned = false;
   JointVector<S, 6> best_q = seed;
   S best_distance = std::numeric_limits<S>::max();
-  if (branch(seed_shoulder, seed_up, seed_flip, best_q)) {
+  if (wrist_branch(model, wp, seed, seed_shoulder, seed_up, seed_flip, best_q, well_conditioned)) {
     best_distance = S(0);
     if (well_conditioned) {
       if (report != nullptr) *report = IkReport<S>{};
@@ -177,17 +209,13 @@ template <typename S>
       return Status::success();
     }
   } else {
-    for (int shoulder = 0; shoulder < 2; ++shoulder) {
-      for (int up = 0; up < 2; ++up) {
-        for (int flip = 0; flip < 2; ++flip) {
-          JointVector<S, 6> q = seed;
-          if (!branch(shoulder, up, flip, q)) continue;
-          const S distance = (q - seed).cwiseAbs().maxCoeff();
-          if (distance < best_distance) {
-            best_distance = distance;
-            best_q = q;
-          }
-        }
+    for (int branch = 0; branch < 8; ++branch) {
+      JointVector<S, 6> q = seed;
+      if (!wrist_branch(model, wp, seed, branch / 4, (branch / 2) % 2, branch % 2, q, well_conditioned)) continue;
+      const S distance = (q - seed).cwiseAbs().maxCoeff();
+      if (distance < best_distance) {
+        best_distance = distance;
+        best_q = q;
       }
     }
   }

@@ -197,49 +197,54 @@ struct BiquadState {
 
 }  // namespace detail
 
-// Zero-phase Q (forward, then backward) in place on `data`, C channels a sample, with a
-// pad of P = scratch.size() samples at each end (see the top of the file). The result
-// has the frequency response |Q_d(e^{j w T})|^2 and no phase.
-//
-// `data` is any sample store with size(), get(k) -> Eigen::Matrix<S, C, 1> and
-// set(k, sample) -> bool (false: the value cannot be stored; the filter then stops with
-// out_of_range, index = k, and the store holds partial work). Between the two passes
-// the store holds the forward pass's output (the deviation from the chord, below), so
-// a store that quantizes rounds twice. The Span overload below is the plain case.
-template <typename S, int C, typename Data>
-[[nodiscard]] inline Status zero_phase_filter_store(const Biquad<S>& q, Data& data,
-                                                    Span<Eigen::Matrix<S, C, 1>> scratch,
-                                                    QEdge edge = QEdge::reflect) {
-  using Sample = Eigen::Matrix<S, C, 1>;
-  const std::int32_t n = data.size();
-  const std::int32_t pad = scratch.size();
-  if (pad < 1) return Status(StatusCode::invalid_argument);
-  if (n < pad + 1) return Status(StatusCode::empty_input, pad + 1);
-  // Inputs up to sqrt(max) (1e154 in double, 1.8e19 in float): with zeta >= 1e-3 the
-  // zero-phase gain is below 1e6 at any frequency, so nothing overflows on the way.
+namespace detail {
+
+// The filter's input check: every sample finite and within sqrt(max) (1e154 in double,
+// 1.8e19 in float): with zeta >= 1e-3 the zero-phase gain is below 1e6 at any frequency,
+// so nothing overflows on the way.
+template <typename S, typename Data>
+[[nodiscard]] inline Status check_filter_input(const Data& data) {
   const S limit = std::sqrt(std::numeric_limits<S>::max());
-  for (std::int32_t k = 0; k < n; ++k) {
-    const Sample& x = data.get(k);  // a reference, or a temporary kept alive
+  for (std::int32_t k = 0; k < data.size(); ++k) {
+    const auto& x = data.get(k);  // a reference, or a temporary kept alive
     if (!all_finite(x)) return Status(StatusCode::non_finite_input, k);
     if (!(x.cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
   }
-  if (edge == QEdge::zero) {
-    detail::BiquadState<S, C> st;
-    st.start_on_ramp(q, Sample::Zero(), Sample::Zero());
-    for (std::int32_t k = 0; k < n; ++k) {
-      if (!data.set(k, st.step(q, Sample(data.get(k))))) return Status(StatusCode::out_of_range, k);
-    }
-    for (std::int32_t i = 0; i < pad; ++i) scratch[i] = st.step(q, Sample::Zero());
-    st.start_on_ramp(q, Sample::Zero(), Sample::Zero());
-    for (std::int32_t i = pad - 1; i >= 0; --i) st.step(q, scratch[i]);
-    for (std::int32_t k = n - 1; k >= 0; --k) {
-      if (!data.set(k, st.step(q, Sample(data.get(k))))) return Status(StatusCode::out_of_range, k);
-    }
-    return Status::success();
+  return Status::success();
+}
+
+// QEdge::zero: both passes start at rest on zeros; the forward pass runs on into the
+// pad, whose output the backward pass starts from.
+template <typename S, int C, typename Data>
+[[nodiscard]] inline Status zero_phase_zero_edge(const Biquad<S>& q, Data& data,
+                                                 Span<Eigen::Matrix<S, C, 1>> scratch) {
+  using Sample = Eigen::Matrix<S, C, 1>;
+  const std::int32_t n = data.size();
+  const std::int32_t pad = scratch.size();
+  BiquadState<S, C> st;
+  st.start_on_ramp(q, Sample::Zero(), Sample::Zero());
+  for (std::int32_t k = 0; k < n; ++k) {
+    if (!data.set(k, st.step(q, Sample(data.get(k))))) return Status(StatusCode::out_of_range, k);
   }
-  // Filter the residual from the chord line through the end samples and add the line
-  // back: the same result in exact arithmetic (lines pass unchanged), but the recursion
-  // then works on the signal's deviation from a line instead of its full magnitude.
+  for (std::int32_t i = 0; i < pad; ++i) scratch[i] = st.step(q, Sample::Zero());
+  st.start_on_ramp(q, Sample::Zero(), Sample::Zero());
+  for (std::int32_t i = pad - 1; i >= 0; --i) st.step(q, scratch[i]);
+  for (std::int32_t k = n - 1; k >= 0; --k) {
+    if (!data.set(k, st.step(q, Sample(data.get(k))))) return Status(StatusCode::out_of_range, k);
+  }
+  return Status::success();
+}
+
+// QEdge::reflect: the residual from the chord line through the end samples is filtered
+// and the line added back: the same result in exact arithmetic (lines pass unchanged),
+// but the recursion then works on the signal's deviation from a line instead of its
+// full magnitude. Each end is padded by point reflection (2 x[end] - x[mirror]).
+template <typename S, int C, typename Data>
+[[nodiscard]] inline Status zero_phase_reflect_edge(const Biquad<S>& q, Data& data,
+                                                    Span<Eigen::Matrix<S, C, 1>> scratch) {
+  using Sample = Eigen::Matrix<S, C, 1>;
+  const std::int32_t n = data.size();
+  const std::int32_t pad = scratch.size();
   const Sample line_start = data.get(0);
   const Sample line_step = (data.get(n - 1) - line_start) / S(n - 1);
   const auto residual = [&](std::int32_t k) -> Sample { return data.get(k) - (line_start + S(k) * line_step); };
@@ -249,7 +254,7 @@ template <typename S, int C, typename Data>
   for (std::int32_t i = 0; i < pad; ++i) scratch[i] = S(2) * last - residual(n - 2 - i);
 
   // Forward over [left pad, data, right pad]; the left pad is 2 x[0] - x[pad - i].
-  detail::BiquadState<S, C> st;
+  BiquadState<S, C> st;
   const Sample first = residual(0);
   const Sample at_pad = residual(pad);
   st.start_on_ramp(q, Sample(S(2) * first - at_pad), Sample((at_pad - first) / S(pad)));
@@ -269,6 +274,30 @@ template <typename S, int C, typename Data>
     }
   }
   return Status::success();
+}
+
+}  // namespace detail
+
+// Zero-phase Q (forward, then backward) in place on `data`, C channels a sample, with a
+// pad of P = scratch.size() samples at each end (see the top of the file). The result
+// has the frequency response |Q_d(e^{j w T})|^2 and no phase.
+//
+// `data` is any sample store with size(), get(k) -> Eigen::Matrix<S, C, 1> and
+// set(k, sample) -> bool (false: the value cannot be stored; the filter then stops with
+// out_of_range, index = k, and the store holds partial work). Between the two passes
+// the store holds the forward pass's output (the deviation from the chord, below), so
+// a store that quantizes rounds twice. The Span overload below is the plain case.
+template <typename S, int C, typename Data>
+[[nodiscard]] inline Status zero_phase_filter_store(const Biquad<S>& q, Data& data,
+                                                    Span<Eigen::Matrix<S, C, 1>> scratch,
+                                                    QEdge edge = QEdge::reflect) {
+  const std::int32_t n = data.size();
+  const std::int32_t pad = scratch.size();
+  if (pad < 1) return Status(StatusCode::invalid_argument);
+  if (n < pad + 1) return Status(StatusCode::empty_input, pad + 1);
+  CONTOUR_TRY(detail::check_filter_input<S>(data));
+  return edge == QEdge::zero ? detail::zero_phase_zero_edge<S, C>(q, data, scratch)
+                             : detail::zero_phase_reflect_edge<S, C>(q, data, scratch);
 }
 
 namespace detail {

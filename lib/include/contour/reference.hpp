@@ -462,11 +462,11 @@ template <typename S>
 
 }  // namespace detail
 
+namespace detail {
+
+// attach()'s checks of a storage's grid and samples, before any bound is read.
 template <typename S>
-Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
-  if (!external_) return Status(StatusCode::invalid_argument);
-  clear();
-  const ReferenceStorage<S>& s = storage;
+[[nodiscard]] Status check_storage(const ReferenceStorage<S>& s) {
   if (s.samples == nullptr || s.anchors == nullptr || s.bounds == nullptr || s.super_bounds == nullptr ||
       !std::isfinite(s.t0) || !std::isfinite(s.dt) || !(s.dt > S(0))) {
     return Status(StatusCode::invalid_argument);
@@ -483,41 +483,56 @@ Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
     }
     if (!is_unit(sample.orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
   }
-  samples_ = s.samples;
-  anchors_ = s.anchors;
-  bounds_ = s.bounds;
-  super_bounds_ = s.super_bounds;
-  capacity_ = s.size;
-  size_ = s.size;
-  origin_ = s.origin;
-  t0_ = s.t0;
-  dt_ = s.dt;
-  metric_begin_ = s.metric_begin;
-  metric_end_ = s.metric_end;
-  const std::int32_t block_count = blocks();
-  for (std::int32_t sb = 0; sb < super_blocks(); ++sb) {
-    detail::SuperBlockBound<S> super;
+  return Status::success();
+}
+
+// attach()'s proof that every stored bound of `ref` holds the one finalize() builds
+// from its samples (bound_holds): out_of_range with the block b, or blocks() + s for
+// super-block s, on the first that does not.
+template <typename S>
+[[nodiscard]] Status check_stored_bounds(const ReferenceView<S>& ref) {
+  const std::int32_t block_count = ref.blocks();
+  for (std::int32_t sb = 0; sb < ref.super_blocks(); ++sb) {
+    SuperBlockBound<S> super;
     S super_scale = S(0);
     const std::int32_t first = sb * reference_super_block_blocks;
     const std::int32_t last = std::min(block_count, first + reference_super_block_blocks);  // exclusive
     for (std::int32_t b = first; b < last; ++b) {
       BlockBound<S> computed;
       S scale = S(0);
-      if (const Status e = detail::compute_block_bound(*this, b, computed, &scale); !e.ok()) {
-        clear();
-        return e;
-      }
-      if (!detail::bound_holds(bounds_[b], computed, scale)) {
-        clear();
-        return Status(StatusCode::out_of_range, b);
-      }
+      CONTOUR_TRY(compute_block_bound(ref, b, computed, &scale));
+      if (!bound_holds(ref.block_bound(b), computed, scale)) return Status(StatusCode::out_of_range, b);
       super.add(computed);
       super_scale = std::max(super_scale, scale);
     }
-    if (!detail::bound_holds(super_bounds_[sb], super.bound(), super_scale)) {
-      clear();
+    if (!bound_holds(ref.super_block_bound(sb), super.bound(), super_scale)) {
       return Status(StatusCode::out_of_range, block_count + sb);
     }
+  }
+  return Status::success();
+}
+
+}  // namespace detail
+
+template <typename S>
+Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
+  if (!external_) return Status(StatusCode::invalid_argument);
+  clear();
+  CONTOUR_TRY(detail::check_storage(storage));
+  samples_ = storage.samples;
+  anchors_ = storage.anchors;
+  bounds_ = storage.bounds;
+  super_bounds_ = storage.super_bounds;
+  capacity_ = storage.size;
+  size_ = storage.size;
+  origin_ = storage.origin;
+  t0_ = storage.t0;
+  dt_ = storage.dt;
+  metric_begin_ = storage.metric_begin;
+  metric_end_ = storage.metric_end;
+  if (const Status bounds = detail::check_stored_bounds(*this); !bounds.ok()) {
+    clear();
+    return bounds;
   }
   set_closed();
   finalized_ = true;
