@@ -181,20 +181,11 @@ class ClosestPointSearch {
   ClosestPointSearch(const ReferenceView<S>& ref, const Vec3<S>& p, const GridPoint<S>& start,
                      const NewtonCeeOptions<S>& options)
       : ref_(ref), p_(p), start_(start), options_(options), last_segment_(ref.segments() - 1),
-        tol_(options.tolerance), dt_(ref.dt()) {
-    // The window in segments, at most the whole reference (window / dt may overflow an int).
-    const S window_segments = std::ceil(options.window / ref.dt());
-    half_window_ = window_segments < S(last_segment_ + 1)
-                       ? std::max<std::int32_t>(1, static_cast<std::int32_t>(window_segments))
-                       : std::max<std::int32_t>(1, last_segment_ + 1);
-    k_lo_ = std::max<std::int32_t>(0, start.segment - half_window_);
-    k_hi_ = std::min<std::int32_t>(last_segment_, start.segment + half_window_);
-    edge_lo_ = k_lo_;
-    edge_hi_ = k_hi_;
-    lo_end_ = k_lo_;
-    hi_end_ = k_hi_;
-    closed_ = ref.closed() && (k_lo_ > 0 || k_hi_ < last_segment_);
-  }
+        tol_(options.tolerance), dt_(ref.dt()), half_window_(half_window(ref, options.window)),
+        k_lo_(std::max<std::int32_t>(0, start.segment - half_window_)),
+        k_hi_(std::min<std::int32_t>(last_segment_, start.segment + half_window_)),
+        closed_(ref.closed() && (k_lo_ > 0 || k_hi_ < last_segment_)), edge_lo_(k_lo_), edge_hi_(k_hi_),
+        lo_end_(k_lo_), hi_end_(k_hi_) {}
 
   [[nodiscard]] ClosestPoint<S> run(const GridPoint<S>* guess) {
     newton(guess);
@@ -218,6 +209,15 @@ class ClosestPointSearch {
 
  private:
   static constexpr S huge = std::numeric_limits<S>::max();
+
+  // The window's half-width in segments, at least 1 and at most the whole reference
+  // (window / dt may overflow an int).
+  [[nodiscard]] static std::int32_t half_window(const ReferenceView<S>& ref, S window) {
+    const std::int32_t segments = ref.segments();
+    const S window_segments = std::ceil(window / ref.dt());
+    return window_segments < S(segments) ? std::max<std::int32_t>(1, static_cast<std::int32_t>(window_segments))
+                                         : std::max<std::int32_t>(1, segments);
+  }
 
   // 1. The plain Newton iteration of eq. (9), from `guess` where one lies in the window
   // (else from the sample's own time); a converged point is the first candidate.
@@ -489,9 +489,9 @@ class ClosestPointSearch {
   const std::int32_t last_segment_;
   const S tol_;
   const S dt_;
-  std::int32_t half_window_ = 1;
-  std::int32_t k_lo_ = 0, k_hi_ = 0;  // the window's segments
-  bool closed_ = false;               // the reference is closed and the window is not all of it
+  const std::int32_t half_window_;
+  const std::int32_t k_lo_, k_hi_;  // the window's segments
+  const bool closed_;               // the reference is closed and the window is not all of it
   // Step 1's result.
   bool newton_ok_ = false;
   GridPoint<S> newton_point_{};
@@ -503,13 +503,13 @@ class ClosestPointSearch {
   bool improved_ = false;  // a step after Newton's found a closer point
   // The ends of the range being searched whose end points are candidates (a range that
   // continues one already searched has no end point there: -1).
-  std::int32_t edge_lo_ = 0, edge_hi_ = 0;
+  std::int32_t edge_lo_, edge_hi_;
   // The segment scanned last and its J_c' at tau = 1 (scan_segments).
   std::int32_t end_segment_ = -2;
   S end_slope_ = S(0);
   // Step 3: the arc length of the extension, and the neighbourhood's first and last segments.
   S arc_ = S(0);
-  std::int32_t lo_end_ = 0, hi_end_ = 0;
+  std::int32_t lo_end_, hi_end_;
 };
 
 }  // namespace detail

@@ -78,11 +78,12 @@ template <typename S>
 // rotation, and the arm's lengths.
 template <typename S>
 struct WristProblem {
-  Mat3<S> flange_rotation;
-  Vec3<S> w;  // the wrist centre
-  S a1, d1, a2, length, beta;  // length and beta: the forearm from joint 3 to W, |(a3, d4)| and its angle
-  S sa1, sa4;
-  S base_angle;  // atan2(W_y, W_x)
+  Mat3<S> flange_rotation = Mat3<S>::Identity();
+  Vec3<S> w = Vec3<S>::Zero();  // the wrist centre
+  S a1 = S(0), d1 = S(0), a2 = S(0);
+  S length = S(0), beta = S(0);  // the forearm from joint 3 to W: |(a3, d4)| and its angle
+  S sa1 = S(0), sa4 = S(0);
+  S base_angle = S(0);  // atan2(W_y, W_x)
 };
 
 template <typename S>
@@ -182,6 +183,32 @@ inline void seed_branch(const SerialChain<S, 6>& model, const WristProblem<S>& w
   flip = std::sin(-wp.sa4 * theta5_seed) >= S(0) ? 0 : 1;
 }
 
+// The branch for `seed`: its own where that exists inside the limits (then
+// `well_conditioned` says whether the closed form alone is exact, wrist_branch), else
+// the one of the other seven whose joints are nearest the seed (max norm; then
+// `well_conditioned` is false: the caller checks). False when no branch exists.
+template <typename S>
+[[nodiscard]] inline bool nearest_branch(const SerialChain<S, 6>& model, const WristProblem<S>& wp,
+                                         const JointVector<S, 6>& seed, JointVector<S, 6>& best_q,
+                                         bool& well_conditioned) {
+  int seed_shoulder = 0, seed_up = 0, seed_flip = 0;
+  seed_branch(model, wp, seed, seed_shoulder, seed_up, seed_flip);
+  if (wrist_branch(model, wp, seed, seed_shoulder, seed_up, seed_flip, best_q, well_conditioned)) return true;
+  well_conditioned = false;
+  S best_distance = std::numeric_limits<S>::max();
+  for (int branch = 0; branch < 8; ++branch) {
+    JointVector<S, 6> q = seed;
+    bool conditioned = false;
+    if (!wrist_branch(model, wp, seed, branch / 4, (branch / 2) % 2, branch % 2, q, conditioned)) continue;
+    const S distance = (q - seed).cwiseAbs().maxCoeff();
+    if (distance < best_distance) {
+      best_distance = distance;
+      best_q = q;
+    }
+  }
+  return best_distance < std::numeric_limits<S>::max();
+}
+
 // The solver itself, for a chain whose geometry the caller has checked.
 template <typename S>
 [[nodiscard]] inline Status spherical_wrist_solve(const SerialChain<S, 6>& model, ChainData<S, 6>& data,
@@ -196,34 +223,18 @@ template <typename S>
   const WristProblem<S> wp = wrist_problem(model, target);
   // The seed's own branch first: where it exists inside the limits it is the nearest
   // (a path solved sample by sample), so the other seven are tried only otherwise.
-  int seed_shoulder = 0, seed_up = 0, seed_flip = 0;
-  seed_branch(model, wp, seed, seed_shoulder, seed_up, seed_flip);
-  bool well_conditioned = false;
   JointVector<S, 6> best_q = seed;
-  S best_distance = std::numeric_limits<S>::max();
-  if (wrist_branch(model, wp, seed, seed_shoulder, seed_up, seed_flip, best_q, well_conditioned)) {
-    best_distance = S(0);
-    if (well_conditioned) {
-      if (report != nullptr) *report = IkReport<S>{};
-      q_out = best_q;
-      return Status::success();
-    }
-  } else {
-    for (int branch = 0; branch < 8; ++branch) {
-      JointVector<S, 6> q = seed;
-      if (!wrist_branch(model, wp, seed, branch / 4, (branch / 2) % 2, branch % 2, q, well_conditioned)) continue;
-      const S distance = (q - seed).cwiseAbs().maxCoeff();
-      if (distance < best_distance) {
-        best_distance = distance;
-        best_q = q;
-      }
-    }
-  }
-  // No branch: the wrist centre is out of reach, or every branch leaves a joint limit.
-  // The damped least squares solver from the seed then says which, as it would alone
-  // (its status and report: the iterations it spent, the pose error it stalled at).
-  if (!(best_distance < std::numeric_limits<S>::max())) {
+  bool well_conditioned = false;
+  if (!nearest_branch(model, wp, seed, best_q, well_conditioned)) {
+    // No branch: the wrist centre is out of reach, or every branch leaves a joint limit.
+    // The damped least squares solver from the seed then says which, as it would alone
+    // (its status and report: the iterations it spent, the pose error it stalled at).
     return inverse_kinematics(model, data, target, seed, options, q_out, report);
+  }
+  if (well_conditioned) {
+    if (report != nullptr) *report = IkReport<S>{};
+    q_out = best_q;
+    return Status::success();
   }
 
   // The check, and the polish where roundoff left the closed form outside the tolerances.

@@ -269,6 +269,24 @@ struct IkReport {
   S min_singular_value = S(0); // of J at the returned q, only filled on failure
 };
 
+// One damped least squares step, (J^T J + lambda I) dq = J^T e with
+// lambda = |e|^2 + damping_bias, scaled down to options.max_step in its largest joint.
+// False when the solve is not finite (a singular J with no damping left).
+template <typename S, int Dof>
+[[nodiscard]] inline bool damped_step(const Jacobian<S, Dof>& jacobian, const Vec6<S>& e,
+                                      const IkOptions<S>& options, JointVector<S, Dof>& dq) {
+  Eigen::Matrix<S, Dof, Dof> h;
+  h.noalias() = jacobian.transpose() * jacobian;
+  h.diagonal().array() += e.squaredNorm() + options.damping_bias;
+  JointVector<S, Dof> g;
+  g.noalias() = jacobian.transpose() * e;
+  dq = h.ldlt().solve(g);
+  const S largest = dq.cwiseAbs().maxCoeff();
+  if (!std::isfinite(largest)) return false;
+  if (largest > options.max_step) dq *= options.max_step / largest;
+  return true;
+}
+
 // Inverse kinematics by damped least squares, warm-started from `seed`:
 //     (J^T J + lambda I) dq = J^T e,   e = pose_error(target, F(q)).
 // On success q_out is the converged joint vector within the joint limits. On any
@@ -305,18 +323,11 @@ template <typename S, int Dof>
       return Status(rep.min_singular_value < options.singular_threshold ? StatusCode::ik_singular
                                                                          : StatusCode::ik_not_converged);
     }
-    Eigen::Matrix<S, Dof, Dof> h;
-    h.noalias() = data.jacobian.transpose() * data.jacobian;
-    h.diagonal().array() += e.squaredNorm() + options.damping_bias;
-    JointVector<S, Dof> g;
-    g.noalias() = data.jacobian.transpose() * e;
-    JointVector<S, Dof> dq = h.ldlt().solve(g);
-    const S largest = dq.cwiseAbs().maxCoeff();
-    if (!std::isfinite(largest)) {
+    JointVector<S, Dof> dq;
+    if (!damped_step(data.jacobian, e, options, dq)) {
       rep.min_singular_value = min_singular_value(data.jacobian);
       return Status(StatusCode::ik_singular);
     }
-    if (largest > options.max_step) dq *= options.max_step / largest;
     q += dq;
     CONTOUR_TRY(forward_kinematics_jacobian(model, data, q));
   }

@@ -37,6 +37,7 @@
 #include <contour/racer3.hpp>
 #include <contour/racer3_dynamics.hpp>
 #include <contour/servo.hpp>
+#include <contour/sim/controller.hpp>
 #include <contour/sim/plant.hpp>
 #include <contour/sim/racer3_plant.hpp>
 #include <contour/sim/racer3_setup.hpp>
@@ -75,16 +76,8 @@ using ServoType = contour::Servo<float, dof, capacity, Gravity, contour::LogForm
 using JointIlcType = contour::JointIlc<float, capacity, pad_capacity>;
 using TaskIlcType = contour::TaskIlc<float, capacity, pad_capacity>;
 
-enum class Controller { pid, joint_ilc, ccilc, newton_ilc };
-const char* controller_name(Controller c) {
-  switch (c) {
-    case Controller::pid: return "pid";
-    case Controller::joint_ilc: return "joint-ilc";
-    case Controller::ccilc: return "ccilc";
-    case Controller::newton_ilc: return "newton-ilc";
-  }
-  return "?";
-}
+using sim::Controller;
+using sim::controller_name;
 
 struct Options {
   const pil::CaseTable* table = nullptr;
@@ -146,53 +139,64 @@ int usage(const char* why) {
   return 2;
 }
 
-// Splits cmdline in place; the first word is the image path.
-int parse(Options& o) {
-  if (!console::semihosting_cmdline(cmdline, sizeof cmdline)) return usage("no semihosting command line");
-  const char* words[32];
+// Splits `line` in place at spaces into at most `max` words; returns their count.
+int split_words(char* line, const char** words, int max) {
   int count = 0;
-  for (char* p = cmdline; *p != '\0' && count < 32;) {
+  for (char* p = line; *p != '\0' && count < max;) {
     while (*p == ' ') *p++ = '\0';
     if (*p == '\0') break;
     words[count++] = p;
     while (*p != '\0' && *p != ' ') ++p;
   }
-  for (int i = 1; i < count; ++i) {
-    const char* a = words[i];
-    const char* v = i + 1 < count ? words[i + 1] : nullptr;
-    if (std::strcmp(a, "--case") == 0 && v != nullptr) {
-      if (std::strcmp(v, "astroid") == 0) {
-        o.table = &pil::astroid_table;
-      } else if (std::strcmp(v, "ellipse") == 0) {
-        o.table = &pil::ellipse_table;
-      } else {
-        return usage("--case is astroid or ellipse");
-      }
-      ++i;
-    } else if (std::strcmp(a, "--controller") == 0 && v != nullptr) {
-      bool found = false;
-      for (Controller c : {Controller::pid, Controller::joint_ilc, Controller::ccilc, Controller::newton_ilc}) {
-        if (std::strcmp(v, controller_name(c)) == 0) {
-          o.controller = c;
-          found = true;
-        }
-      }
-      if (!found) return usage("unknown --controller");
-      o.have_controller = true;
-      ++i;
-    } else if (std::strcmp(a, "--iterations") == 0 && v != nullptr) {
-      std::uint64_t n = 0;
-      if (!parse_uint(v, max_passes - 1, n)) return usage("--iterations is 0 .. 63 on the target");
-      o.iterations = static_cast<int>(n);
-      ++i;
-    } else if (std::strcmp(a, "--seed") == 0 && v != nullptr) {
-      if (!parse_uint(v, (1ULL << 62), o.seed)) return usage("--seed needs a whole number >= 0");
-      ++i;
-    } else if (std::strcmp(a, "--bench") == 0) {
-      o.bench = true;
+  return count;
+}
+
+// One option `a` with the word after it `v` (nullptr at the end), which it consumes by
+// advancing i: 0, or usage()'s exit code.
+int parse_option(const char* a, const char* v, int& i, Options& o) {
+  if (std::strcmp(a, "--case") == 0 && v != nullptr) {
+    if (std::strcmp(v, "astroid") == 0) {
+      o.table = &pil::astroid_table;
+    } else if (std::strcmp(v, "ellipse") == 0) {
+      o.table = &pil::ellipse_table;
     } else {
-      return usage("unknown or incomplete argument");
+      return usage("--case is astroid or ellipse");
     }
+    ++i;
+  } else if (std::strcmp(a, "--controller") == 0 && v != nullptr) {
+    bool found = false;
+    for (const Controller c : sim::all_controllers) {
+      if (std::strcmp(v, controller_name(c)) == 0) {
+        o.controller = c;
+        found = true;
+      }
+    }
+    if (!found) return usage("unknown --controller");
+    o.have_controller = true;
+    ++i;
+  } else if (std::strcmp(a, "--iterations") == 0 && v != nullptr) {
+    std::uint64_t n = 0;
+    if (!parse_uint(v, max_passes - 1, n)) return usage("--iterations is 0 .. 63 on the target");
+    o.iterations = static_cast<int>(n);
+    ++i;
+  } else if (std::strcmp(a, "--seed") == 0 && v != nullptr) {
+    if (!parse_uint(v, (1ULL << 62), o.seed)) return usage("--seed needs a whole number >= 0");
+    ++i;
+  } else if (std::strcmp(a, "--bench") == 0) {
+    o.bench = true;
+  } else {
+    return usage("unknown or incomplete argument");
+  }
+  return 0;
+}
+
+// The semihosting command line; the first word is the image path.
+int parse(Options& o) {
+  if (!console::semihosting_cmdline(cmdline, sizeof cmdline)) return usage("no semihosting command line");
+  const char* words[32];
+  const int count = split_words(cmdline, words, 32);
+  for (int i = 1; i < count; ++i) {
+    if (const int rc = parse_option(words[i], i + 1 < count ? words[i + 1] : nullptr, i, o); rc != 0) return rc;
   }
   if (o.table == nullptr || !o.have_controller || o.iterations < 0) {
     return usage("--case, --controller and --iterations are required");
@@ -289,6 +293,192 @@ template <typename Joint, typename Task, typename Model, typename Ref, typename 
                           : task->update(chain, reference, log, options);
 }
 
+// The first pass's servo ticks in SysTick counts: a histogram of 1-count bins over a
+// window centred on an early tick (the counts of a pass spread over a few hundred;
+// ticks outside the window are counted and reported), for their median.
+struct TickHistogram {
+  static constexpr std::uint32_t bins = 1024;
+  std::uint16_t count[bins] = {};
+  std::uint32_t base = 0, below = 0, above = 0, total = 0;
+
+  void add(std::int32_t tick, std::uint32_t spent) {
+    if (tick == 8) base = spent > bins / 2 ? spent - bins / 2 : 0;
+    if (tick < 8) return;
+    if (spent < base) {
+      ++below;
+    } else if (spent - base >= bins) {
+      ++above;
+    } else {
+      ++count[spent - base];
+    }
+    ++total;
+  }
+
+  [[nodiscard]] std::uint32_t median() const {
+    std::uint32_t seen = below, at = 0;
+    const std::uint32_t half = (total + 1u) / 2u;
+    for (std::uint32_t b = 0; b < bins && seen < half; ++b) {
+      seen += count[b];
+      at = base + b;
+    }
+    return at;
+  }
+};
+
+// What the bench measures and prints at the end.
+struct Bench {
+  std::uint64_t update_counts = 0;
+  bool update_measured = false;
+};
+
+// NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables): in .bss by design
+TickHistogram tick_histogram;
+Bench bench;
+// NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
+
+// The learning controller of the run, built in place (none for pid), and the joint
+// reference the servo tracks: its S^j, or q_d itself.
+struct Learner {
+  JointIlcType* joint = nullptr;
+  TaskIlcType* task = nullptr;
+  Span<const Sample> tracked;
+};
+
+int make_learner(const Options& o, Span<const Sample> q_d, Learner& l) {
+  l.tracked = q_d;
+  if (o.controller == Controller::joint_ilc) {
+    // Placement new into static storage: nothing is owned, nothing is ever deleted.
+    l.joint = new (ilc_storage) JointIlcType();  // NOLINT(cppcoreguidelines-owning-memory)
+    if (const Status s = l.joint->reset(q_d); !s.ok()) return fail("learning", s);
+    l.tracked = l.joint->joint_reference();
+  } else if (o.controller != Controller::pid) {
+    // NOLINTNEXTLINE(cppcoreguidelines-owning-memory): placement new into static storage, as above
+    l.task = new (ilc_storage) TaskIlcType(o.controller == Controller::ccilc ? contour::TaskErrorEstimate::line
+                                                                             : contour::TaskErrorEstimate::newton);
+    if (const Status s = l.task->reset(q_d); !s.ok()) return fail("learning", s);
+    l.tracked = l.task->joint_reference();
+  }
+  return 0;
+}
+
+// The start of every pass: at rest, the motors at q_d[0], the links sagging by G/K.
+int rest_state(const sim::PlantParameters<float, dof>& parameters, const Span<const Sample> q_d,
+               Plant::State& start) {
+  start.theta_m = q_d[0];
+  start.q = start.theta_m;
+  contour::DynamicsData<float, dof> dyn;
+  for (int it = 0; it < 3; ++it) {
+    Vector g;
+    if (const Status s = contour::gravity_torque(parameters.arm, dyn, start.q, g); !s.ok()) {
+      return fail("gravity at the start", s);
+    }
+    start.q = start.theta_m - g.cwiseQuotient(parameters.drive.stiffness);
+  }
+  return 0;
+}
+
+// 4. One pass from rest; the first pass's ticks timed when benchmarking.
+int run_ticks(const Options& o, int pass, Plant& plant, const Plant::State& start) {
+  if (const Status s = plant.reset(start); !s.ok()) return fail("plant reset", s, pass);
+  if (const Status s = servo.start_pass(joint_reference, plant.drives()); !s.ok()) return fail("start", s, pass);
+  const std::int32_t ticks = joint_reference.pass_ticks();
+  Status fault;
+  for (std::int32_t t = 0; t < ticks; ++t) {
+    if (o.bench && pass == 0) {
+      const std::uint64_t before = console::systick_now();
+      fault = servo.tick(plant.encoders(), plant.drives());
+      tick_histogram.add(t, static_cast<std::uint32_t>(console::systick_now() - before));
+    } else {
+      fault = servo.tick(plant.encoders(), plant.drives());
+    }
+    if (!fault.ok()) break;
+    if (const Status s = plant.advance(); !s.ok()) return fail("plant", s, pass);
+  }
+  servo.stop(plant.drives());
+  if (!fault.ok() || servo.log_size() != joint_reference.size()) return fail("servo fault", fault, pass);
+  return 0;
+}
+
+// 5. Score (every controller the same way) and learn; the log is the work buffer. A
+// committed update changed S^j in place: the servo's view already shows S^{j+1}.
+int score_or_learn(const Options& o, int pass, const Learner& l, Span<const Sample> q_d,
+                   const contour::LearningOptions<float>& learning) {
+  const bool last = pass == o.iterations;
+  const contour::CompactPassLog<float, dof> work = servo.compact_log();
+  Figures& f = figures[pass];
+  contour::PerformanceIndexes<float> indexes;
+  if (last || o.controller == Controller::pid) {
+    const contour::Result<contour::PerformanceIndexes<float>> scored =
+        contour::score_pass(model, chain_data, ref, work, l.tracked, learning.cee);
+    if (!scored.ok()) return fail("score", scored.status(), pass);
+    indexes = scored.value();
+  } else {
+    const std::uint64_t before = o.bench ? console::systick_now() : 0u;
+    const contour::LearningReport<float> r = pil_learning_update(l.joint, l.task, model, ref, q_d, work, learning);
+    if (o.bench && !bench.update_measured) {
+      bench.update_counts = console::systick_now() - before;
+      bench.update_measured = true;
+    }
+    indexes = r.indexes;
+    f.refused = !r.committed;
+    if (!r.committed) f.refusal = r.status;
+  }
+  f.eps_p_rms = indexes.eps_p_rms;
+  f.eps_p_max = indexes.eps_p_max;
+  f.dphi_rms = indexes.dphi_rms;
+  f.dtheta_rms = indexes.dtheta_rms;
+  f.dpsi_rms = indexes.dpsi_rms;
+  for (int i = 0; i < dof; ++i) f.saturated += servo.report().saturated_ticks[static_cast<std::size_t>(i)];
+  return 0;
+}
+
+void report_pass(int pass, const Figures& f) {
+  console::write("pil pass ");
+  console::write_int(pass);
+  console::write(" eps_p_rms_mm ");
+  console::write_scientific9(1e3 * static_cast<double>(f.eps_p_rms));
+  console::write(" max_following_error_mrad ");
+  console::write_scientific9(1e3 * static_cast<double>(servo.report().max_following_error.maxCoeff()));
+  console::write(f.refused ? " (update refused)\n" : "\n");
+}
+
+void report_bench(std::int32_t n) {
+  // What a count is: a loop of 2 x 100000 instructions (subs + bne), timed the same way.
+  std::uint32_t loops = 100000u;
+  const std::uint64_t loop_start = console::systick_now();
+  asm volatile(
+      "1:\n\t"
+      "subs %[n], %[n], #1\n\t"
+      "bne 1b"
+      : [n] "+r"(loops)
+      :
+      : "cc");
+  const std::uint64_t loop_counts = console::systick_now() - loop_start;
+  console::write("pil bench: 200000 instructions took ");
+  console::write_unsigned(loop_counts);
+  console::write(" counts\n");
+  console::write("target_servo_tick_counts ");
+  console::write_unsigned(tick_histogram.median());
+  console::write("\n");
+  if (tick_histogram.below + tick_histogram.above > 0u) {
+    console::write("pil bench: ticks outside the histogram window: ");
+    console::write_unsigned(tick_histogram.below + tick_histogram.above);
+    console::write("\n");
+  }
+  if (!bench.update_measured) {
+    console::write_line("pil bench: no learning update ran (pid, or --iterations 0)");
+    return;
+  }
+  console::write("target_learning_update_per_sample_counts ");
+  console::write_unsigned((bench.update_counts + static_cast<std::uint64_t>(n) / 2u) / static_cast<std::uint64_t>(n));
+  console::write("\n");
+  console::write("pil bench: learning update total counts ");
+  console::write_unsigned(bench.update_counts);
+  console::write(" over ");
+  console::write_int(n);
+  console::write(" samples\n");
+}
+
 int run(const Options& o) {
   const pil::CaseTable& table = *o.table;
   const std::int32_t n = table.size;
@@ -321,163 +511,23 @@ int run(const Options& o) {
       !s.ok()) {
     return fail("servo configuration", s);
   }
-  JointIlcType* joint_ilc = nullptr;
-  TaskIlcType* task_ilc = nullptr;
-  Span<const Sample> tracked = q_d;  // pid tracks q_d itself
-  if (o.controller == Controller::joint_ilc) {
-    // Placement new into static storage: nothing is owned, nothing is ever deleted.
-    joint_ilc = new (ilc_storage) JointIlcType();  // NOLINT(cppcoreguidelines-owning-memory)
-    if (const Status s = joint_ilc->reset(q_d); !s.ok()) return fail("learning", s);
-    tracked = joint_ilc->joint_reference();
-  } else if (o.controller != Controller::pid) {
-    // NOLINTNEXTLINE(cppcoreguidelines-owning-memory): placement new into static storage, as above
-    task_ilc = new (ilc_storage) TaskIlcType(o.controller == Controller::ccilc ? contour::TaskErrorEstimate::line
-                                                                               : contour::TaskErrorEstimate::newton);
-    if (const Status s = task_ilc->reset(q_d); !s.ok()) return fail("learning", s);
-    tracked = task_ilc->joint_reference();
-  }
+  Learner learner;
+  if (const int rc = make_learner(o, q_d, learner); rc != 0) return rc;
   // The servo reads S^j where the learning controller keeps it.
-  if (const Status s = joint_reference.attach(tracked, ticks_per_sample, 1.0f / tick_rate_hz); !s.ok()) {
+  if (const Status s = joint_reference.attach(learner.tracked, ticks_per_sample, 1.0f / tick_rate_hz); !s.ok()) {
     return fail("joint reference", s);
   }
   const contour::LearningOptions<float> learning{};
-
-  // The start of every pass: at rest, the motors at q_d[0], the links sagging by G/K.
   Plant::State start;
-  {
-    start.theta_m = q_d[0];
-    start.q = start.theta_m;
-    contour::DynamicsData<float, dof> dyn;
-    for (int it = 0; it < 3; ++it) {
-      Vector g;
-      if (const Status s = contour::gravity_torque(plant_parameters.arm, dyn, start.q, g); !s.ok()) {
-        return fail("gravity at the start", s);
-      }
-      start.q = start.theta_m - g.cwiseQuotient(plant_parameters.drive.stiffness);
-    }
-  }
-
-  std::uint32_t tick_hist_base = 0;
-  std::uint64_t update_counts = 0;
-  bool update_measured = false;
-  // Median of the first pass's tick counts: a histogram of 1-count bins over a window
-  // centred on an early tick (the counts of a pass spread over a few hundred; ticks
-  // outside the window are counted and reported).
-  constexpr std::uint32_t hist_bins = 1024;
-  static std::uint16_t hist[hist_bins];
-  std::uint32_t hist_below = 0, hist_above = 0, hist_total = 0;
+  if (const int rc = rest_state(plant_parameters, q_d, start); rc != 0) return rc;
 
   for (int pass = 0; pass <= o.iterations; ++pass) {
-    // 4. One pass from rest.
-    if (const Status s = plant.reset(start); !s.ok()) return fail("plant reset", s, pass);
-    if (const Status s = servo.start_pass(joint_reference, plant.drives()); !s.ok()) return fail("start", s, pass);
-    const std::int32_t ticks = joint_reference.pass_ticks();
-    Status fault;
-    for (std::int32_t t = 0; t < ticks; ++t) {
-      if (o.bench && pass == 0) {
-        const std::uint64_t before = console::systick_now();
-        fault = servo.tick(plant.encoders(), plant.drives());
-        const std::uint32_t spent = static_cast<std::uint32_t>(console::systick_now() - before);
-        if (t == 8) tick_hist_base = spent > hist_bins / 2 ? spent - hist_bins / 2 : 0;
-        if (t >= 8) {
-          if (spent < tick_hist_base) {
-            ++hist_below;
-          } else if (spent - tick_hist_base >= hist_bins) {
-            ++hist_above;
-          } else {
-            ++hist[spent - tick_hist_base];
-          }
-          ++hist_total;
-        }
-      } else {
-        fault = servo.tick(plant.encoders(), plant.drives());
-      }
-      if (!fault.ok()) break;
-      if (const Status s = plant.advance(); !s.ok()) return fail("plant", s, pass);
-    }
-    servo.stop(plant.drives());
-    if (!fault.ok() || servo.log_size() != n) return fail("servo fault", fault, pass);
-
-    // 5. Score (every controller the same way) and learn; the log is the work buffer.
-    const bool last = pass == o.iterations;
-    const contour::CompactPassLog<float, dof> work = servo.compact_log();
-    Figures& f = figures[pass];
-    contour::PerformanceIndexes<float> indexes;
-    if (last || o.controller == Controller::pid) {
-      const contour::Result<contour::PerformanceIndexes<float>> scored =
-          contour::score_pass(model, chain_data, ref, work, tracked, learning.cee);
-      if (!scored.ok()) return fail("score", scored.status(), pass);
-      indexes = scored.value();
-    } else {
-      const std::uint64_t before = o.bench ? console::systick_now() : 0u;
-      const contour::LearningReport<float> r = pil_learning_update(joint_ilc, task_ilc, model, ref, q_d, work, learning);
-      if (o.bench && !update_measured) {
-        update_counts = console::systick_now() - before;
-        update_measured = true;
-      }
-      indexes = r.indexes;
-      f.refused = !r.committed;
-      if (!r.committed) f.refusal = r.status;
-      // A committed update changed S^j in place: the view already shows S^{j+1}.
-    }
-    f.eps_p_rms = indexes.eps_p_rms;
-    f.eps_p_max = indexes.eps_p_max;
-    f.dphi_rms = indexes.dphi_rms;
-    f.dtheta_rms = indexes.dtheta_rms;
-    f.dpsi_rms = indexes.dpsi_rms;
-    for (int i = 0; i < dof; ++i) f.saturated += servo.report().saturated_ticks[static_cast<std::size_t>(i)];
-    console::write("pil pass ");
-    console::write_int(pass);
-    console::write(" eps_p_rms_mm ");
-    console::write_scientific9(1e3 * static_cast<double>(f.eps_p_rms));
-    console::write(" max_following_error_mrad ");
-    console::write_scientific9(1e3 * static_cast<double>(servo.report().max_following_error.maxCoeff()));
-    console::write(f.refused ? " (update refused)\n" : "\n");
+    if (const int rc = run_ticks(o, pass, plant, start); rc != 0) return rc;
+    if (const int rc = score_or_learn(o, pass, learner, q_d, learning); rc != 0) return rc;
+    report_pass(pass, figures[pass]);
   }
   write_summary(o, o.iterations + 1);
-
-  if (o.bench) {
-    // What a count is: a loop of 2 x 100000 instructions (subs + bne), timed the same way.
-    std::uint32_t loops = 100000u;
-    const std::uint64_t loop_start = console::systick_now();
-    asm volatile(
-        "1:\n\t"
-        "subs %[n], %[n], #1\n\t"
-        "bne 1b"
-        : [n] "+r"(loops)
-        :
-        : "cc");
-    const std::uint64_t loop_counts = console::systick_now() - loop_start;
-    console::write("pil bench: 200000 instructions took ");
-    console::write_unsigned(loop_counts);
-    console::write(" counts\n");
-    std::uint32_t seen = hist_below, median = 0;
-    const std::uint32_t half = (hist_total + 1u) / 2u;
-    for (std::uint32_t b = 0; b < hist_bins && seen < half; ++b) {
-      seen += hist[b];
-      median = tick_hist_base + b;
-    }
-    console::write("target_servo_tick_counts ");
-    console::write_unsigned(median);
-    console::write("\n");
-    if (hist_below + hist_above > 0u) {
-      console::write("pil bench: ticks outside the histogram window: ");
-      console::write_unsigned(hist_below + hist_above);
-      console::write("\n");
-    }
-    if (update_measured) {
-      console::write("target_learning_update_per_sample_counts ");
-      console::write_unsigned((update_counts + static_cast<std::uint64_t>(n) / 2u) / static_cast<std::uint64_t>(n));
-      console::write("\n");
-      console::write("pil bench: learning update total counts ");
-      console::write_unsigned(update_counts);
-      console::write(" over ");
-      console::write_int(n);
-      console::write(" samples\n");
-    } else {
-      console::write_line("pil bench: no learning update ran (pid, or --iterations 0)");
-    }
-  }
+  if (o.bench) report_bench(n);
   return 0;
 }
 

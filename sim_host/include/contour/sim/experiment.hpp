@@ -24,6 +24,7 @@
 // from the double plant's by about 1-2 %, not by rounding.
 #pragma once
 
+#include "contour/sim/controller.hpp"
 #include "contour/sim/report.hpp"
 
 #include <cstdint>
@@ -34,31 +35,8 @@
 
 namespace contour::sim {
 
-enum class Controller { pid, joint_ilc, ccilc, newton_ilc };
-
-inline const char* controller_name(Controller c) {
-  switch (c) {
-    case Controller::pid: return "pid";
-    case Controller::joint_ilc: return "joint-ilc";
-    case Controller::ccilc: return "ccilc";
-    case Controller::newton_ilc: return "newton-ilc";
-  }
-  return "?";
-}
-
-// The paper's label of each controller.
-inline const char* controller_label(Controller c) {
-  switch (c) {
-    case Controller::pid: return "C1";
-    case Controller::joint_ilc: return "C2";
-    case Controller::ccilc: return "C3";
-    case Controller::newton_ilc: return "C4";
-  }
-  return "?";
-}
-
 inline bool parse_controller(const std::string& s, Controller& out) {
-  for (const Controller c : {Controller::pid, Controller::joint_ilc, Controller::ccilc, Controller::newton_ilc}) {
+  for (const Controller c : all_controllers) {
     if (s == controller_name(c) || s == controller_label(c)) {
       out = c;
       return true;
