@@ -1,4 +1,4 @@
-// Status, Result<T> and CONTOUR_TRY (lib/include/contour/status.hpp).
+// Status, Result<T> and CONTOUR_TRY (lib/core/include/contour/status.hpp).
 //
 // Nothing here is floating point, so there are no tolerances; Result<T> is a template
 // and is exercised with float and double (and an Eigen value type of each).

@@ -28,6 +28,8 @@ ExternalProject_Add(pil_make_tables
   BINARY_DIR ${pil_tool_dir}
   CMAKE_ARGS -DCMAKE_CXX_COMPILER=${CONTOUR_HOST_CXX} -DCMAKE_BUILD_TYPE=Release
              -DCONTOUR_WARNINGS_AS_ERRORS=${CONTOUR_WARNINGS_AS_ERRORS}
+  # Where the cross build found Eigen (a list passes whole as a cache entry).
+  CMAKE_CACHE_ARGS -DEigen3_DIR:PATH=${Eigen3_DIR} -DCMAKE_PREFIX_PATH:STRING=${CMAKE_PREFIX_PATH}
   BUILD_ALWAYS ON
   INSTALL_COMMAND ""
   BUILD_BYPRODUCTS ${pil_tool_dir}/pil_make_tables)

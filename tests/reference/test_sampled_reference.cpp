@@ -500,10 +500,12 @@ SpeedScale<S> speed_scale(const ReferenceView<S>& ref, std::int32_t first, std::
   return s;
 }
 
+// Empty, and on the default grid: nothing of a refused storage is left behind.
 template <typename S>
 bool empty_view(const ReferenceView<S>& v) {
-  return !v.finalized() && v.size() == 0 && v.capacity() == 0 && v.segments() == 0 && v.blocks() == 0 &&
-         v.super_blocks() == 0 && v.storage().samples == nullptr;
+  return !v.finalized() && !v.closed() && v.size() == 0 && v.capacity() == 0 && v.segments() == 0 &&
+         v.blocks() == 0 && v.super_blocks() == 0 && v.storage().samples == nullptr && v.t0() == S(0) &&
+         v.dt() == S(1) && v.origin() == Vec3<S>::Zero() && v.metric_begin() == 0 && v.metric_end() == 0;
 }
 
 }  // namespace
@@ -723,6 +725,14 @@ TEST_CASE_TEMPLATE("ReferenceView::attach refuses every bad table with its code 
     t = Tables<S>(*ref);
     t.bounds[20].radius *= S(4);
     CHECK(view.attach(t.storage).ok());
+    // A stored super-block sphere far wider than the contour is still a bound, but
+    // closed() comes from the spheres finalize() builds: 64 ulps of an extent of 1e15 m
+    // (14 m in double, 7.6e9 m in float) would otherwise call the helix's 9 cm seam closed.
+    t = Tables<S>(*ref);
+    t.super_bounds[0].radius = S(1e15);
+    REQUIRE(view.attach(t.storage).ok());
+    CHECK(view.super_block_bound(0).radius == S(1e15));
+    CHECK_FALSE(view.closed());
   }
 
   SUBCASE("a SampledReference does not attach foreign storage") {

@@ -291,7 +291,8 @@ class ClosestPointSearch {
 
   // Segments [first, last] on which J_c' increases hold one minimum at most.
   void monotone_range(std::int32_t first, std::int32_t last) {
-    if (newton_ok_ && newton_point_.segment >= first && newton_point_.segment <= last) return;  // it is the Newton point
+    // Where the Newton point lies in the range, it is that one minimum.
+    if (newton_ok_ && newton_point_.segment >= first && newton_point_.segment <= last) return;
     const S s0 = knot_slope(first);
     const S s1 = knot_slope(last + 1);
     if (first == edge_lo_ && s0 >= S(0)) {
@@ -560,6 +561,22 @@ inline void fill_orientation(const ReferenceView<S>& ref, const GridPoint<S>& at
   out.angles = xyz_angles_from_rotation(out.rotation);
 }
 
+// The last steps of every estimator: the error's position part at `at`, the
+// orientation error against the reference orientation there (eq. 11), and the check
+// that nothing overflowed before `out` is written.
+template <typename S>
+[[nodiscard]] inline Status finish_estimate(const ReferenceView<S>& ref, std::int32_t sample, const GridPoint<S>& at,
+                                            const Vec3<S>& position, CeeOutcome outcome, std::uint8_t iterations,
+                                            const Mat3<S>& actual_rotation, ContourError<S>& out) {
+  ContourError<S> result;
+  result.position = position;
+  result.t_star = at;
+  result.outcome = outcome;
+  result.iterations = iterations;
+  fill_orientation(ref, at, actual_rotation, result);
+  return commit_result(result, sample, out);
+}
+
 // The 6-DOF synchronized contouring error of sample `sample` (eqs. 4-11): eps_p from
 // the closest point r_p(t*), and the orientation error against the reference
 // orientation at that same t* (eq. 11). On error `out` is not written.
@@ -585,13 +602,8 @@ template <typename S>
   // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
   const Vec3<S> p_relative = p - ref.origin();
   const ClosestPoint<S> closest = closest_point(ref, p_relative, ref.at_sample(sample), options, guess);
-  ContourError<S> result;
-  result.position = ref.segment(closest.at.segment).offset_from(p_relative, closest.at.tau);
-  result.t_star = closest.at;
-  result.outcome = closest.outcome;
-  result.iterations = closest.iterations;
-  fill_orientation(ref, closest.at, actual_rotation, result);
-  return commit_result(result, sample, out);
+  const Vec3<S> position = ref.segment(closest.at.segment).offset_from(p_relative, closest.at.tau);
+  return finish_estimate(ref, sample, closest.at, position, closest.outcome, closest.iterations, actual_rotation, out);
 }
 
 // The Newton start for the sample after one whose closest point is `t_star`: one grid
@@ -617,18 +629,12 @@ template <typename S>
   const S tiny = std::sqrt(std::numeric_limits<S>::min());
   if (tangent.norm() <= tiny * ref.dt()) tangent = r.acceleration;
   const S n = tangent.norm();
-  ContourError<S> result;
+  Vec3<S> position = e;
   if (n > tiny) {
     const Vec3<S> unit = tangent / n;  // normalized first: no 1/n^2 to overflow
-    result.position = e - e.dot(unit) * unit;
-  } else {
-    result.position = e;
+    position = e - e.dot(unit) * unit;
   }
-  result.t_star = at;
-  result.outcome = CeeOutcome::line;
-  result.iterations = 0;
-  fill_orientation(ref, at, actual_rotation, result);
-  return commit_result(result, sample, out);
+  return finish_estimate(ref, sample, at, position, CeeOutcome::line, std::uint8_t{0}, actual_rotation, out);
 }
 
 // The tracking error at the sample's own time: r_p(t) - p(t) and R_o(t) Theta(t)^T.
@@ -637,13 +643,8 @@ template <typename S>
                                            const Mat3<S>& actual_rotation, ContourError<S>& out) {
   CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
   const GridPoint<S> at = ref.at_sample(sample);
-  ContourError<S> result;
-  result.position = ref.segment(at.segment).offset_from(p - ref.origin(), at.tau);
-  result.t_star = at;
-  result.outcome = CeeOutcome::tracking;
-  result.iterations = 0;
-  fill_orientation(ref, at, actual_rotation, result);
-  return commit_result(result, sample, out);
+  return finish_estimate(ref, sample, at, ref.segment(at.segment).offset_from(p - ref.origin(), at.tau),
+                         CeeOutcome::tracking, std::uint8_t{0}, actual_rotation, out);
 }
 
 // The performance indexes of Section IV-A over a set of samples:

@@ -45,6 +45,13 @@
 
 namespace contour {
 
+// A joint reference's grid: ticks_per_sample >= 1 ticks of a finite tick_period > 0
+// (JointReference::reset, JointReferenceView::attach).
+template <typename S>
+[[nodiscard]] inline bool valid_joint_grid(std::int32_t ticks_per_sample, S tick_period) {
+  return ticks_per_sample >= 1 && std::isfinite(tick_period) && tick_period > S(0);
+}
+
 // q_d and its first two time derivatives at one tick.
 template <typename S, int Dof>
 struct JointSetpoint {
@@ -97,9 +104,7 @@ class JointReferenceView {
     samples_ = nullptr;
     capacity_ = 0;
     size_ = 0;
-    if (ticks_per_sample < 1 || !std::isfinite(tick_period) || !(tick_period > S(0))) {
-      return Status(StatusCode::invalid_argument);
-    }
+    if (!valid_joint_grid(ticks_per_sample, tick_period)) return Status(StatusCode::invalid_argument);
     if (samples.size() < 2) return Status(StatusCode::empty_input, samples.size());
     for (std::int32_t k = 0; k < samples.size(); ++k) {
       if (!all_finite(samples[k])) return Status(StatusCode::non_finite_input, k);
@@ -206,9 +211,7 @@ class JointReference : public JointReferenceView<S, Dof> {
   // seconds (finite, > 0) per grid interval. invalid_argument otherwise, and the
   // reference is left as it was.
   [[nodiscard]] Status reset(std::int32_t ticks_per_sample, S tick_period) {
-    if (ticks_per_sample < 1 || !std::isfinite(tick_period) || !(tick_period > S(0))) {
-      return Status(StatusCode::invalid_argument);
-    }
+    if (!valid_joint_grid(ticks_per_sample, tick_period)) return Status(StatusCode::invalid_argument);
     this->size_ = 0;
     this->ticks_per_sample_ = ticks_per_sample;
     this->tick_period_ = tick_period;

@@ -779,7 +779,9 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
     // (accumulated).
     this->learn(
         model, ref, work, q_d.data(), detail::LearnFrom::joint, options, visit,
-        [&](std::int32_t k) -> Result<Sample> { return Sample(this->reference_[static_cast<std::size_t>(k)] - q_d[k]); },
+        [&](std::int32_t k) -> Result<Sample> {
+          return Sample(this->reference_[static_cast<std::size_t>(k)] - q_d[k]);
+        },
         [&](std::int32_t k, const Sample& current, Sample& next) {
           next = (accumulated ? Sample(q_d[k]) : current) + work.get(k);
           return Status::success();

@@ -18,7 +18,7 @@
 //    36, 11, 2.8 and 0.45 um for linear interpolation (the paper's choice), and the
 //    quintic Hermite (which would also store r_p'': 64 bytes a float sample) reaches
 //    0.39 um / 17 nm / 0.3 nm / 1.4 pm. The cubic at >= 1 kHz keeps the interpolation
-//    below 0.3% of the paper's best contouring error for 60% of the quintic's memory.
+//    below 0.3% of the paper's best contouring error for 75% of the quintic's memory.
 //  - orientation is the quaternion interpolation of eq. (11) (slerp).
 //
 // Velocities come from the exact derivative when the reference is analytic, or from
@@ -119,6 +119,19 @@ constexpr std::int32_t reference_super_block_count(std::int32_t n) {
   return (reference_block_count(n) + reference_super_block_blocks - 1) / reference_super_block_blocks;
 }
 
+// The checks a reference's grid and metric range get wherever they are set
+// (SampledReference::reset and set_metric_range, ReferenceView::attach).
+template <typename S>
+[[nodiscard]] inline bool valid_grid(S t0, S dt) {
+  return std::isfinite(t0) && std::isfinite(dt) && dt > S(0);
+}
+// out_of_range unless 0 <= begin < end <= size (index = begin, or end when begin is good).
+[[nodiscard]] inline Status check_metric_range(std::int32_t begin, std::int32_t end, std::int32_t size) {
+  if (begin < 0 || begin >= size) return Status(StatusCode::out_of_range, begin);
+  if (end <= begin || end > size) return Status(StatusCode::out_of_range, end);
+  return Status::success();
+}
+
 // Storage of a reference that its caller owns, laid out as SampledReference keeps its
 // own (ReferenceView::storage() gives that description back): the tables must hold
 // size, reference_anchor_count(size), reference_block_count(size) and
@@ -155,16 +168,19 @@ class ReferenceView {
   ReferenceView& operator=(const ReferenceView&) = delete;
 
   // Read `storage` in place as a finalized reference; it must outlive the view and not
-  // change while the view is in use. Checks, in this order (Status on the first fault):
+  // change while the view is in use. Checks (the Status of the first fault found):
   //   invalid_argument   a null table, t0 not finite, dt not finite and > 0, or this
   //                      view is a SampledReference (which reads only its own buffers);
   //   empty_input        size < 2 (index = size);
   //   out_of_range       metric range not 0 <= begin < end <= size (index = begin, or
   //                      end when begin is good), as set_metric_range();
-  //   non_finite_input   the origin (no index), sample k's anchor, position offset,
-  //                      velocity or quaternion, or a segment that overflows as in
-  //                      finalize() (index = k, the segment's first sample);
-  //   not_unit_quaternion  sample k's orientation (index = k), as push_back();
+  //   non_finite_input   the origin (no index); then sample by sample, sample k's
+  //                      anchor, position offset, velocity or quaternion (index = k);
+  //   not_unit_quaternion  sample k's orientation (index = k), as push_back(), in the
+  //                      same pass over the samples;
+  // then block by block, with the bounds:
+  //   non_finite_input   a segment that overflows as in finalize() (index = k, the
+  //                      segment's first sample);
   //   out_of_range       a stored bound that does not hold what finalize() builds
   //                      from the samples (index = the block b, or blocks() + s for
   //                      super-block s): a sphere must contain the computed one
@@ -173,7 +189,8 @@ class ReferenceView {
   //                      the roundoff of detail::bound_holds(), every entry finite.
   // The bounds are built with the same functions as finalize() (detail:: below), so
   // the tables of a finalized SampledReference pass exactly. closed() is set as
-  // finalize() sets it. On error the view is left empty: no samples, not finalized.
+  // finalize() sets it, from the bounds computed here (a stored sphere may be wider).
+  // On error the view is left empty: no samples, the default grid, not finalized.
   [[nodiscard]] Status attach(const ReferenceStorage<S>& storage);
 
   // The tables and grid this reference reads: a SampledReference's own buffers, for
@@ -203,11 +220,12 @@ class ReferenceView {
   // Samples [metric_begin, metric_end) are scored; the rest is lead-in or lead-out.
   [[nodiscard]] std::int32_t metric_begin() const { return metric_begin_; }
   [[nodiscard]] std::int32_t metric_end() const { return metric_end_; }
-  // True once finalize() has validated the samples and built the search bounds.
+  // True once finalize() has validated the samples and built the search bounds, or
+  // attach() has checked them.
   [[nodiscard]] bool finalized() const { return finalized_; }
   // A closed contour: the last sample's position is the first's (to 64 ulps of the
   // reference's extent), as a loop run once round. The contouring-error search then
-  // continues across the seam (contour_error.hpp). Set by finalize().
+  // continues across the seam (contour_error.hpp). Set by finalize() and attach().
   [[nodiscard]] bool closed() const { return closed_; }
 
   [[nodiscard]] const Vec3<S>& origin() const { return origin_; }
@@ -303,13 +321,9 @@ class ReferenceView {
   // redirect.
   explicit ReferenceView(std::int32_t capacity) : capacity_(capacity), external_(false) {}
 
-  // closed(), from the seam and the extent of the super-block spheres.
-  void set_closed() {
-    S extent = S(0);
-    const std::int32_t count = super_blocks();
-    for (std::int32_t sb = 0; sb < count; ++sb) {
-      extent = std::max(extent, super_bounds_[sb].centre.norm() + super_bounds_[sb].radius);
-    }
+  // closed(), from the seam and `extent`, the largest |c| + r of the super-block spheres
+  // that finalize() builds.
+  void set_closed(S extent) {
     const Vec3<S> seam = relative_sample_position(size_ - 1) - relative_sample_position(0);
     closed_ = seam.norm() <= S(64) * std::numeric_limits<S>::epsilon() * extent;
   }
@@ -337,6 +351,9 @@ class ReferenceView {
     super_bounds_ = nullptr;
     capacity_ = 0;
     size_ = 0;
+    origin_ = Vec3<S>::Zero();
+    t0_ = S(0);
+    dt_ = S(1);
     metric_begin_ = 0;
     metric_end_ = 0;
     finalized_ = false;
@@ -468,12 +485,11 @@ namespace detail {
 template <typename S>
 [[nodiscard]] Status check_storage(const ReferenceStorage<S>& s) {
   if (s.samples == nullptr || s.anchors == nullptr || s.bounds == nullptr || s.super_bounds == nullptr ||
-      !std::isfinite(s.t0) || !std::isfinite(s.dt) || !(s.dt > S(0))) {
+      !valid_grid(s.t0, s.dt)) {
     return Status(StatusCode::invalid_argument);
   }
   if (s.size < 2) return Status(StatusCode::empty_input, s.size);
-  if (s.metric_begin < 0 || s.metric_begin >= s.size) return Status(StatusCode::out_of_range, s.metric_begin);
-  if (s.metric_end <= s.metric_begin || s.metric_end > s.size) return Status(StatusCode::out_of_range, s.metric_end);
+  CONTOUR_TRY(check_metric_range(s.metric_begin, s.metric_end, s.size));
   if (!all_finite(s.origin)) return Status(StatusCode::non_finite_input);
   for (std::int32_t k = 0; k < s.size; ++k) {
     const ReferenceSample<S>& sample = s.samples[k];
@@ -488,9 +504,11 @@ template <typename S>
 
 // attach()'s proof that every stored bound of `ref` holds the one finalize() builds
 // from its samples (bound_holds): out_of_range with the block b, or blocks() + s for
-// super-block s, on the first that does not.
+// super-block s, on the first that does not. `extent`: the largest |c| + r of the
+// computed super-block spheres (for closed()).
 template <typename S>
-[[nodiscard]] Status check_stored_bounds(const ReferenceView<S>& ref) {
+[[nodiscard]] Status check_stored_bounds(const ReferenceView<S>& ref, S& extent) {
+  extent = S(0);
   const std::int32_t block_count = ref.blocks();
   for (std::int32_t sb = 0; sb < ref.super_blocks(); ++sb) {
     SuperBlockBound<S> super;
@@ -505,9 +523,11 @@ template <typename S>
       super.add(computed);
       super_scale = std::max(super_scale, scale);
     }
-    if (!bound_holds(ref.super_block_bound(sb), super.bound(), super_scale)) {
+    const BlockBound<S> computed_super = super.bound();
+    if (!bound_holds(ref.super_block_bound(sb), computed_super, super_scale)) {
       return Status(StatusCode::out_of_range, block_count + sb);
     }
+    extent = std::max(extent, computed_super.centre.norm() + computed_super.radius);
   }
   return Status::success();
 }
@@ -530,11 +550,12 @@ Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
   dt_ = storage.dt;
   metric_begin_ = storage.metric_begin;
   metric_end_ = storage.metric_end;
-  if (const Status bounds = detail::check_stored_bounds(*this); !bounds.ok()) {
+  S extent = S(0);
+  if (const Status bounds = detail::check_stored_bounds(*this, extent); !bounds.ok()) {
     clear();
     return bounds;
   }
-  set_closed();
+  set_closed(extent);
   finalized_ = true;
   return Status::success();
 }
@@ -567,7 +588,7 @@ class SampledReference : public ReferenceView<S> {
   // Empty the reference and set its time grid. invalid_argument unless dt > 0 and
   // both are finite; the reference is then left as it was.
   [[nodiscard]] Status reset(S t0, S dt) {
-    if (!std::isfinite(t0) || !std::isfinite(dt) || !(dt > S(0))) return Status(StatusCode::invalid_argument);
+    if (!valid_grid(t0, dt)) return Status(StatusCode::invalid_argument);
     this->size_ = 0;
     this->finalized_ = false;
     this->metric_begin_ = 0;
@@ -676,8 +697,7 @@ class SampledReference : public ReferenceView<S> {
 
   // Mark samples [begin, end) as the scored part (the rest is lead-in / lead-out).
   [[nodiscard]] Status set_metric_range(std::int32_t begin, std::int32_t end) {
-    if (begin < 0 || begin >= this->size_) return Status(StatusCode::out_of_range, begin);
-    if (end <= begin || end > this->size_) return Status(StatusCode::out_of_range, end);
+    CONTOUR_TRY(check_metric_range(begin, end, this->size_));
     this->metric_begin_ = begin;
     this->metric_end_ = end;
     metric_range_set_ = true;
@@ -694,18 +714,20 @@ class SampledReference : public ReferenceView<S> {
     if (this->size_ < 2) return Status(StatusCode::empty_input, this->size_);
     const std::int32_t block_count = this->blocks();
     for (std::int32_t b = 0; b < block_count; ++b) CONTOUR_TRY(detail::compute_block_bound(*this, b, bounds_storage_[b]));
+    S extent = S(0);
     for (std::int32_t sb = 0; sb < this->super_blocks(); ++sb) {
       detail::SuperBlockBound<S> super;
       const std::int32_t first = sb * reference_super_block_blocks;
       const std::int32_t last = std::min(block_count, first + reference_super_block_blocks);  // exclusive
       for (std::int32_t b = first; b < last; ++b) super.add(bounds_storage_[b]);
       super_bounds_storage_[sb] = super.bound();
+      extent = std::max(extent, super_bounds_storage_[sb].centre.norm() + super_bounds_storage_[sb].radius);
     }
     if (!metric_range_set_) {
       this->metric_begin_ = 0;
       this->metric_end_ = this->size_;
     }
-    this->set_closed();
+    this->set_closed(extent);
     this->finalized_ = true;
     return Status::success();
   }
