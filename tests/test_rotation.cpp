@@ -22,6 +22,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 using contour::Mat3;
@@ -201,23 +202,25 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: random round trips", S, float, dou
   }
 }
 
-TEST_CASE("sin_cos: float by its own reduction and polynomials, double by the standard library") {
+TEST_CASE_TEMPLATE("sin_cos: one reduction and Cephes' polynomials, within 2 ulp", S, float, double) {
   contour::test::Rng rng(139);
   const int n = contour::test::cases(20000);
   CONTOUR_RANDOM_INFO(rng, n);
   // Against sin and cos in long double. |x| <= 4 (every joint angle of the chains here):
-  // 2 ulp of the value; to |x| = 8192 (the reduction's range, k < 2^13): 2 ulp of 1
-  // absolute (the reduction's own error, ~k 2^-48, is far below).
+  // 2 ulp of the value; to the reduction's range (|x| <= 8192 in float, 2^21 in
+  // double): 2 ulp of 1 absolute (the reduction's own error is far below).
+  const S range = std::is_same<S, float>::value ? S(8192) : S(2097152);
   const auto ulp = [](long double v) {
     int e = 0;
     std::frexp(v, &e);
-    return std::ldexp(1.0L, e - 24);
+    return std::ldexp(1.0L, e - std::numeric_limits<S>::digits);
   };
+  const long double ulp_of_one = std::ldexp(1.0L, -std::numeric_limits<S>::digits);
   double worst_near = 0, worst_far = 0;
   for (int k = 0; k < n; ++k) {
     const bool near = k % 2 == 0;
-    const float x = near ? rng.uniform<float>(-4, 4) : rng.uniform<float>(-8192, 8192);
-    float s = 0, c = 0;
+    const S x = near ? rng.uniform<S>(-4, 4) : rng.uniform<S>(-range, range);
+    S s = 0, c = 0;
     contour::sin_cos(x, s, c);
     const long double ts = std::sin(static_cast<long double>(x)), tc = std::cos(static_cast<long double>(x));
     const long double es = std::abs(static_cast<long double>(s) - ts), ec = std::abs(static_cast<long double>(c) - tc);
@@ -227,34 +230,89 @@ TEST_CASE("sin_cos: float by its own reduction and polynomials, double by the st
       worst_near = std::max(worst_near, e);
       CHECK(e <= 2.0);
     } else {
-      const double e = double(std::max(es, ec) / std::ldexp(1.0L, -24));
+      const double e = double(std::max(es, ec) / ulp_of_one);
       worst_far = std::max(worst_far, e);
       CHECK(e <= 2.0);
     }
   }
-  MESSAGE("sin_cos<float>: worst " << worst_near << " ulp for |x| <= 4, " << worst_far
-                                   << " ulp of 1 for |x| <= 8192");
+  MESSAGE("sin_cos: worst " << worst_near << " ulp for |x| <= 4, " << worst_far << " ulp of 1 for |x| <= "
+                            << range);
   // The quadrants' exact values and signs, zeros, and what goes to the library.
-  float s = 0, c = 0;
-  contour::sin_cos(0.0f, s, c);
-  CHECK((s == 0.0f && !std::signbit(s) && c == 1.0f));
-  contour::sin_cos(-0.0f, s, c);
-  CHECK((s == 0.0f && std::signbit(s) && c == 1.0f));
-  const float half_pi = contour::pi_v<float> / 2;
+  S s = 0, c = 0;
+  contour::sin_cos(S(0), s, c);
+  CHECK((s == S(0) && !std::signbit(s) && c == S(1)));
+  contour::sin_cos(S(-0.0), s, c);
+  CHECK((s == S(0) && std::signbit(s) && c == S(1)));
+  const S half_pi = contour::pi_v<S> / 2;
   for (int q = -4; q <= 4; ++q) {
-    contour::sin_cos(float(q) * half_pi, s, c);
+    contour::sin_cos(S(q) * half_pi, s, c);
     INFO("quadrant " << q);
-    CHECK(std::abs(s - float(std::sin(q * 1.5707963267948966))) <= 2e-7f);
-    CHECK(std::abs(c - float(std::cos(q * 1.5707963267948966))) <= 2e-7f);
+    CHECK(std::abs(s - S(std::sin(q * 1.5707963267948966L))) <= S(8) * eps<S>);
+    CHECK(std::abs(c - S(std::cos(q * 1.5707963267948966L))) <= S(8) * eps<S>);
   }
-  for (const float x : {8193.0f, -1e6f, std::numeric_limits<float>::infinity(), std::numeric_limits<float>::quiet_NaN()}) {
+  for (const S x : {std::nextafter(range, S(1e30)), S(-1e12), std::numeric_limits<S>::infinity(),
+                    std::numeric_limits<S>::quiet_NaN()}) {
     contour::sin_cos(x, s, c);
     INFO("x = " << x);
     CHECK(((s == std::sin(x) && c == std::cos(x)) || (std::isnan(s) && std::isnan(std::sin(x)) && std::isnan(c))));
   }
-  double sd = 0, cd = 0;
-  contour::sin_cos(0.7, sd, cd);
-  CHECK((sd == std::sin(0.7) && cd == std::cos(0.7)));
+}
+
+TEST_CASE_TEMPLATE("arctan2: Cephes' forms in every octant, within 2 ulp (double) and 3 ulp (float)", S, float, double) {
+  contour::test::Rng rng(157);
+  const int n = contour::test::cases(20000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  using contour::arctan2;
+  const double bound = std::is_same<S, float>::value ? 3.0 : 2.0;
+  const auto ulp = [](long double v) {
+    int e = 0;
+    std::frexp(v, &e);
+    return std::ldexp(1.0L, e - std::numeric_limits<S>::digits);
+  };
+  // Against atan2 in long double: arguments of both signs and of scales 1e-6 to 1e6 each,
+  // so every octant and quotients from 1e-12 to 1e12.
+  double worst = 0;
+  for (int k = 0; k < n; ++k) {
+    const S y = rng.log_uniform<S>(1e-6, 1e6) * (rng.uniform<S>(-1, 1) < 0 ? S(-1) : S(1));
+    const S x = rng.log_uniform<S>(1e-6, 1e6) * (rng.uniform<S>(-1, 1) < 0 ? S(-1) : S(1));
+    const long double truth = std::atan2(static_cast<long double>(y), static_cast<long double>(x));
+    const double e = double(std::abs(static_cast<long double>(arctan2(y, x)) - truth) / ulp(truth));
+    INFO("y = " << y << " x = " << x << " arctan2 " << arctan2(y, x));
+    worst = std::max(worst, e);
+    CHECK(e <= bound);
+  }
+  // Near the octants' seams |y| = |x| and |y| = tan(pi/8) |x| (float) or 0.66 |x| (double).
+  for (const S t : {S(1), std::nextafter(S(1), S(0)), S(0.414213562373095), S(0.66), std::nextafter(S(0.66), S(1))}) {
+    for (const S sy : {S(1), S(-1)}) {
+      for (const S sx : {S(1), S(-1)}) {
+        for (const bool swap : {false, true}) {
+          const S y = swap ? sx : sy * t, x = swap ? sy * t : sx;
+          const long double truth = std::atan2(static_cast<long double>(y), static_cast<long double>(x));
+          const double e = double(std::abs(static_cast<long double>(arctan2(y, x)) - truth) / ulp(truth));
+          INFO("y = " << y << " x = " << x);
+          worst = std::max(worst, e);
+          CHECK(e <= bound);
+        }
+      }
+    }
+  }
+  MESSAGE("arctan2: worst " << worst << " ulp");
+  // The axes and zeros as atan2 gives them; both zero, infinities and NaN from the library.
+  const S pi = contour::pi_v<S>;
+  CHECK(arctan2(S(0), S(1)) == S(0));
+  CHECK(std::signbit(arctan2(S(-0.0), S(1))));
+  CHECK(std::abs(arctan2(S(0), S(-1)) - pi) <= eps<S> * pi);
+  CHECK(std::abs(arctan2(S(-0.0), S(-1)) + pi) <= eps<S> * pi);
+  CHECK(std::abs(arctan2(S(1), S(0)) - pi / 2) <= eps<S>);
+  CHECK(std::abs(arctan2(S(-1), S(-0.0)) + pi / 2) <= eps<S>);
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  for (const S y : {S(0), S(-0.0), S(1), inf, -inf, nan}) {
+    for (const S x : {S(0), S(-0.0), inf, -inf, nan}) {
+      INFO("y = " << y << " x = " << x);
+      const S a = arctan2(y, x), b = std::atan2(y, x);
+      CHECK(((a == b && std::signbit(a) == std::signbit(b)) || (std::isnan(a) && std::isnan(b))));
+    }
+  }
 }
 
 TEST_CASE_TEMPLATE("atan2_small: the series where |y| <= x / 16, the library elsewhere", S, float, double) {
@@ -277,15 +335,15 @@ TEST_CASE_TEMPLATE("atan2_small: the series where |y| <= x / 16, the library els
   CHECK(std::abs(atan2_small(edge, S(1)) - std::atan2(edge, S(1))) <= S(2) * eps<S> * edge);
   CHECK(atan2_small(-edge, S(1)) == -atan2_small(edge, S(1)));
   const S past = std::nextafter(edge, S(1));
-  CHECK(atan2_small(past, S(1)) == std::atan2(past, S(1)));
-  // Zeros keep their sign; x <= 0, NaN and infinities go to the library unchanged.
+  CHECK(atan2_small(past, S(1)) == contour::arctan2(past, S(1)));
+  // Zeros keep their sign; x <= 0, NaN and infinities go to arctan2 unchanged.
   CHECK(std::signbit(atan2_small(S(-0.0), S(1))));
   CHECK(atan2_small(S(0), S(1)) == S(0));
   const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
-  CHECK(atan2_small(S(1e-3), S(-1)) == std::atan2(S(1e-3), S(-1)));
-  CHECK(atan2_small(S(1e-3), S(0)) == std::atan2(S(1e-3), S(0)));
+  CHECK(atan2_small(S(1e-3), S(-1)) == contour::arctan2(S(1e-3), S(-1)));
+  CHECK(atan2_small(S(1e-3), S(0)) == contour::arctan2(S(1e-3), S(0)));
   CHECK(atan2_small(S(0), inf) == S(0));
-  CHECK(atan2_small(S(1), inf) == std::atan2(S(1), inf));
+  CHECK(atan2_small(S(1), inf) == contour::arctan2(S(1), inf));
   CHECK(std::isnan(atan2_small(nan, S(1))));
   CHECK(std::isnan(atan2_small(S(0), nan)));
 }
@@ -481,8 +539,10 @@ namespace {
 template <typename S>
 std::vector<double> probe_angles() {
   const double se = std::sqrt(static_cast<double>(eps<S>));
-  return {0.0,  1e-12, 1e-8, 0.5 * se, se, 2.0 * se, 1e-3, 0.1,          0.5,         1.0,
-          2.0,  3.0,   3.1,  pi - 1e-3, pi - 1e-6, pi - 1e-9, pi};
+  // 1/16 and its neighbours: where so3_exp's series hands over to its trigonometry.
+  const double sixteenth = 1.0 / 16.0;
+  return {0.0, 1e-12, 1e-8, 0.5 * se, se, 2.0 * se, 1e-3, sixteenth * (1 - 1e-7), sixteenth, sixteenth * (1 + 1e-7),
+          0.1, 0.5,   1.0,  2.0,      3.0, 3.1,     pi - 1e-3, pi - 1e-6,          pi - 1e-9, pi};
 }
 }  // namespace
 

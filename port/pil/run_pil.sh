@@ -7,9 +7,9 @@
 #                       --iterations N --out DIR [--seed S] [--bench] [--elf FILE]
 #
 # --bench runs QEMU with -icount shift=0 (deterministic SysTick) and also prints the
-# target costs, `target_servo_tick_counts N` and `target_learning_update_per_sample_counts N`
-# (also written to DIR/target_counts.txt). Needs a learning controller and N >= 1 for the
-# second line.
+# target costs, `target_servo_tick_counts N`, `target_learning_update_per_sample_counts N`
+# and the update's stages `target_learning_stage_<fk|cee|so3|ik>_counts N` (also written
+# to DIR/target_counts.txt). Needs a learning controller and N >= 1 for all but the first.
 #
 # Expects the cortex-m4f build (override with --elf or CONTOUR_PIL_ELF):
 #   cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil
@@ -82,7 +82,7 @@ fi
 sed -n '/^pil summary begin$/,/^pil summary end$/p' "$log" | sed '1d;$d' >"$out/summary.json.tmp" &&
   mv "$out/summary.json.tmp" "$out/summary.json" || die "cannot write $out/summary.json"
 if [ "$bench" = 1 ]; then
-  grep -E "^target_(servo_tick|learning_update_per_sample)_counts [0-9]+$" "$log" | tee "$out/target_counts.txt"
+  grep -E "^target_(servo_tick|learning_update_per_sample|learning_stage_[a-z0-9]+)_counts [0-9]+$" "$log" | tee "$out/target_counts.txt"
 fi
 passes=$(grep -c '"iteration":' "$out/summary.json")
 echo "$case_name $controller (pil, cortex-m4f): $passes passes; wrote $out/summary.json"

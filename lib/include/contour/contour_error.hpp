@@ -136,6 +136,19 @@ inline DistanceDerivatives<S> distance_derivatives(const HermiteSegment<S>& h, c
   return out;
 }
 
+// J_c' alone (distance_derivatives' j1), for the sub-grid of a scanned segment.
+template <typename S>
+inline S distance_slope(const HermiteSegment<S>& h, const Vec3<S>& p_offset, S tau) {
+  const Vec3<S> d = p_offset + cubic_offset(h.a, h.b, h.c, tau);
+  return d.dot(cubic_rate(h.a, h.b, h.c, tau));
+}
+
+// J_c alone (distance_derivatives' j0).
+template <typename S>
+inline S half_distance2(const HermiteSegment<S>& h, const Vec3<S>& p_offset, S tau) {
+  return S(0.5) * (p_offset + cubic_offset(h.a, h.b, h.c, tau)).squaredNorm();
+}
+
 // Newton steps on tau kept inside [lo, hi], where J_c' changes sign from - to +
 // (Numerical Recipes' rtsafe: a Newton step leaving the bracket is replaced by bisection).
 template <typename S>
@@ -324,35 +337,38 @@ class ClosestPointSearch {
   // sign change across the knot is checked too (end_slope_, the previous segment's J_c'
   // at tau = 1, when that segment was scanned just before).
   void scan_segments(std::int32_t first, std::int32_t last) {
+    using Knot = typename ReferenceView<S>::Knot;
+    Knot next = ref_.knot(first);
     for (std::int32_t k = first; k <= last; ++k) {
-      if (best_distance_ < huge && ref_.segment_box_distance2(k, p_) >= best_distance2_) continue;
+      const Knot at = next;
+      next = ref_.knot(k + 1);
+      if (best_distance_ < huge && ref_.knot_box_distance2(at, next, p_, best_distance2_) >= best_distance2_) continue;
       const HermiteSegment<S> hk = ref_.segment(k);
       const Vec3<S> ok = (hk.anchor - p_) + hk.start;
       constexpr int sub = 4;
       S tau_prev = S(0);
-      DistanceDerivatives<S> f_prev = distance_derivatives(hk, ok, S(0));
-      // A minimum at the searched range's first point.
-      if (k == edge_lo_ && f_prev.j1 >= S(0)) consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
-      // A minimum on the knot between this segment and the one before.
-      if (end_segment_ == k - 1 && end_slope_ <= S(0) && f_prev.j1 >= S(0)) {
-        consider(GridPoint<S>{k, S(0)}, S(2) * f_prev.j0);
+      S slope_prev = distance_slope(hk, ok, S(0));
+      // A minimum at the searched range's first point, or on the knot between this
+      // segment and the one before.
+      if ((k == edge_lo_ && slope_prev >= S(0)) || (end_segment_ == k - 1 && end_slope_ <= S(0) && slope_prev >= S(0))) {
+        consider(GridPoint<S>{k, S(0)}, S(2) * half_distance2(hk, ok, S(0)));
       }
       for (int i = 1; i <= sub; ++i) {
         const S tau = S(i) / S(sub);
-        const DistanceDerivatives<S> f = distance_derivatives(hk, ok, tau);
+        const S slope = distance_slope(hk, ok, tau);
         // J_c' from <= 0 to >= 0 brackets a minimum; a zero exactly on a sub-grid point
         // (as at a cusp knot, where r_p' = 0) belongs to the interval on either side.
-        if (f_prev.j1 <= S(0) && f.j1 >= S(0) && (f_prev.j1 < S(0) || f.j1 > S(0))) {
+        if (slope_prev <= S(0) && slope >= S(0) && (slope_prev < S(0) || slope > S(0))) {
           const S t_min = refine_in_bracket(hk, ok, tau_prev, tau, tol_);
           consider(GridPoint<S>{k, t_min}, (ok + cubic_offset(hk.a, hk.b, hk.c, t_min)).squaredNorm());
         }
         tau_prev = tau;
-        f_prev = f;
+        slope_prev = slope;
       }
       // A minimum at the searched range's last point.
-      if (k == edge_hi_ && f_prev.j1 <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * f_prev.j0);
+      if (k == edge_hi_ && slope_prev <= S(0)) consider(GridPoint<S>{k, S(1)}, S(2) * half_distance2(hk, ok, S(1)));
       end_segment_ = k;
-      end_slope_ = f_prev.j1;
+      end_slope_ = slope_prev;
     }
   }
 
@@ -381,14 +397,21 @@ class ClosestPointSearch {
     }
   }
 
-  // Knots in whole-super-block steps down from (up from) knot k until the chords
-  // walked since `length` reach arc_ or the reference ends; adds the chords to length.
-  // (Coarse steps: a slow stretch, as near a cusp, is a few steps, not hundreds; what
-  // they cover beyond arc_ is searched too, pruned by the super-blocks' spheres.)
+  // Knots in whole-block steps down from (up from) knot k, after 16 of them in
+  // whole-super-block steps, until the chords walked since `length` reach arc_ or the
+  // reference ends; adds the chords to length. (Block steps keep what is searched
+  // beyond arc_ short where the grid is coarse; super-block steps make a slow stretch,
+  // as near a cusp on a fine grid, a few steps, not hundreds; what they cover beyond
+  // arc_ is searched too, pruned by the spheres.)
+  [[nodiscard]] static std::int32_t walk_unit(int steps) {
+    return steps < reference_super_block_size / reference_block_size ? reference_block_size
+                                                                     : reference_super_block_size;
+  }
   [[nodiscard]] std::int32_t walk_down(std::int32_t k, S& length) const {
     Vec3<S> at = ref_.relative_sample_position(k);
-    while (k > 0 && length < arc_) {
-      const std::int32_t next = ((k - 1) / reference_super_block_size) * reference_super_block_size;
+    for (int steps = 0; k > 0 && length < arc_; ++steps) {
+      const std::int32_t unit = walk_unit(steps);
+      const std::int32_t next = ((k - 1) / unit) * unit;
       const Vec3<S> r = ref_.relative_sample_position(next);
       length += (r - at).norm();
       at = r;
@@ -398,9 +421,9 @@ class ClosestPointSearch {
   }
   [[nodiscard]] std::int32_t walk_up(std::int32_t k, S& length) const {
     Vec3<S> at = ref_.relative_sample_position(k);
-    while (k <= last_segment_ && length < arc_) {
-      const std::int32_t next =
-          std::min(last_segment_ + 1, (k / reference_super_block_size + 1) * reference_super_block_size);
+    for (int steps = 0; k <= last_segment_ && length < arc_; ++steps) {
+      const std::int32_t unit = walk_unit(steps);
+      const std::int32_t next = std::min(last_segment_ + 1, (k / unit + 1) * unit);
       const Vec3<S> r = ref_.relative_sample_position(next);
       length += (r - at).norm();
       at = r;

@@ -34,6 +34,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace contour {
@@ -56,13 +57,23 @@ template <typename S>
 
 namespace detail {
 
+// std::round(v) (halves away from zero) by a truncating conversion where |v| < 2^30,
+// instead of the library call: v - trunc(v) is exact there.
+template <typename S>
+[[nodiscard]] inline S nearest_integer(S v) {
+  if (!(std::abs(v) < S(1073741824))) return std::round(v);
+  const S whole = static_cast<S>(static_cast<std::int32_t>(v));
+  const S part = v - whole;
+  return part >= S(0.5) ? whole + S(1) : (part <= S(-0.5) ? whole - S(1) : whole);
+}
+
 // q of joint i for the DH angle theta, at the 2 pi turn nearest `near` inside the limits;
 // false when no turn is inside them.
 template <typename S>
 [[nodiscard]] inline bool joint_from_theta(const DhJoint<S>& j, S theta, S near, S& q) {
   const S two_pi = S(2) * pi_v<S>;
   const S raw = (theta - j.offset) * j.sign;  // sign is +-1: its own inverse
-  S best = raw + two_pi * std::round((near - raw) / two_pi);
+  S best = raw + two_pi * nearest_integer((near - raw) / two_pi);
   if (best < j.q_min) best += two_pi;
   if (best > j.q_max) best -= two_pi;
   if (!(best >= j.q_min && best <= j.q_max)) return false;
@@ -100,11 +111,11 @@ template <typename S>
   const S a3 = j[2].a, d4 = j[3].d;
   const S e = -model.sin_alpha[2];
   wp.length = std::sqrt(a3 * a3 + d4 * d4);
-  wp.beta = std::atan2(e * d4, a3);
+  wp.beta = arctan2(e * d4, a3);
   wp.sa1 = model.sin_alpha[0];
   wp.sa4 = model.sin_alpha[3];
   // R_36 at theta_4..6 = 0 is Rx(alpha_4 + alpha_5 + alpha_6) = I for this geometry.
-  wp.base_angle = std::atan2(wp.w.y(), wp.w.x());
+  wp.base_angle = arctan2(wp.w.y(), wp.w.x());
   return wp;
 }
 
@@ -132,13 +143,15 @@ template <typename S>
   const S px = r.dot(x1), py = r.dot(y1);
   const S cos_elbow = (px * px + py * py - wp.a2 * wp.a2 - wp.length * wp.length) / (S(2) * wp.a2 * wp.length);
   if (!(std::abs(cos_elbow) <= S(1) + S(64) * std::numeric_limits<S>::epsilon())) return false;
-  const S elbow = std::acos(std::min(S(1), std::max(S(-1), cos_elbow)));
+  // acos of the clamped cosine as atan2 of its sine: phi's sine and cosine without a
+  // round trip through the angle.
+  const S c_phi = std::min(S(1), std::max(S(-1), cos_elbow));
+  const S sin_elbow = std::sqrt((S(1) - c_phi) * (S(1) + c_phi));
   well_conditioned = std::abs(cos_elbow) <= conditioned_cos;
-  const S phi = up == 0 ? elbow : -elbow;  // theta_3 + beta
+  const S s_phi = up == 0 ? sin_elbow : -sin_elbow;
+  const S phi = arctan2(s_phi, c_phi);  // theta_3 + beta
   const S theta3 = phi - wp.beta;
-  S s_phi, c_phi;
-  sin_cos(phi, s_phi, c_phi);
-  const S theta2 = std::atan2(py, px) - std::atan2(wp.length * s_phi, wp.a2 + wp.length * c_phi);
+  const S theta2 = arctan2(py, px) - arctan2(wp.length * s_phi, wp.a2 + wp.length * c_phi);
   // R_03 = [x_3 y_3 z_3]: in frame 1's plane x_3 = c23 x1 + s23 y1, y'_3 = -s23 x1 + c23 y1,
   // then alpha_3 (cos 0): y_3 = sin(alpha_3) z_1, z_3 = -sin(alpha_3) y'_3.
   S s23, c23;
@@ -152,15 +165,15 @@ template <typename S>
   const S sin_b = std::sqrt(m(0, 2) * m(0, 2) + m(1, 2) * m(1, 2));
   well_conditioned = well_conditioned && sin_b >= conditioned_sin;
   const S sigma = flip == 0 ? S(1) : S(-1);
-  const S b = std::atan2(sigma * sin_b, m(2, 2));
+  const S b = arctan2(sigma * sin_b, m(2, 2));
   S theta4, theta6;
   if (sin_b > S(16) * std::numeric_limits<S>::epsilon()) {
-    theta4 = std::atan2(sigma * m(1, 2), sigma * m(0, 2));
-    theta6 = std::atan2(sigma * m(2, 1), -sigma * m(2, 0));
+    theta4 = arctan2(sigma * m(1, 2), sigma * m(0, 2));
+    theta6 = arctan2(sigma * m(2, 1), -sigma * m(2, 0));
   } else {
     // Wrist singular: only theta_4 + theta_6 (b = 0) is defined; theta_4 stays the seed's.
     theta4 = j[3].sign * seed[3] + j[3].offset;
-    theta6 = std::atan2(m(1, 0), m(0, 0)) - theta4;
+    theta6 = arctan2(m(1, 0), m(0, 0)) - theta4;
   }
   const S theta[6] = {theta1, theta2, theta3, theta4, -wp.sa4 * b, theta6};
   for (int i = 0; i < 6; ++i) {
@@ -174,13 +187,15 @@ template <typename S>
 inline void seed_branch(const SerialChain<S, 6>& model, const WristProblem<S>& wp, const JointVector<S, 6>& seed,
                         int& shoulder, int& up, int& flip) {
   const std::array<DhJoint<S>, 6>& j = model.joints;
-  const auto wrap = [](S angle) { return angle - S(2) * pi_v<S> * std::round(angle / (S(2) * pi_v<S>)); };
+  const auto wrap = [](S angle) { return angle - S(2) * pi_v<S> * nearest_integer(angle / (S(2) * pi_v<S>)); };
   const S theta1_seed = j[0].sign * seed[0] + j[0].offset;
   const S theta3_seed = j[2].sign * seed[2] + j[2].offset;
   const S theta5_seed = j[4].sign * seed[4] + j[4].offset;
   shoulder = std::abs(wrap(theta1_seed - wp.base_angle)) <= pi_v<S> / S(2) ? 0 : 1;
   up = wrap(theta3_seed + wp.beta) >= S(0) ? 0 : 1;
-  flip = std::sin(-wp.sa4 * theta5_seed) >= S(0) ? 0 : 1;
+  S s5, c5;
+  sin_cos(-wp.sa4 * theta5_seed, s5, c5);
+  flip = s5 >= S(0) ? 0 : 1;
 }
 
 // The branch for `seed`: its own where that exists inside the limits (then

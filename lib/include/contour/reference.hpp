@@ -299,12 +299,40 @@ class ReferenceView {
   // convex hull, which holds the segment), without a square root. The box is grown by
   // the roundoff of forming the control points from anchors and offsets.
   [[nodiscard]] S segment_box_distance2(std::int32_t k, const Vec3<S>& x) const {
-    const std::array<Vec3<S>, 4> c = control_points(k);
-    const S grow =
-        S(64) * std::numeric_limits<S>::epsilon() * (c[0].cwiseAbs().maxCoeff() + c[3].cwiseAbs().maxCoeff());
-    const Vec3<S> lo = c[0].cwiseMin(c[1]).cwiseMin(c[2]).cwiseMin(c[3]).array() - grow;
-    const Vec3<S> hi = c[0].cwiseMax(c[1]).cwiseMax(c[2]).cwiseMax(c[3]).array() + grow;
-    return (lo - x).cwiseMax(x - hi).cwiseMax(S(0)).squaredNorm();
+    const Knot a = knot(k), b = knot(k + 1);
+    return knot_box_distance2(a, b, x, std::numeric_limits<S>::infinity());
+  }
+
+  // What the box of a segment needs of each of its two knots: the position relative to
+  // origin(), its largest coordinate magnitude (the box's roundoff margin) and the
+  // velocity. A search that scans consecutive segments forms each knot once.
+  struct Knot {
+    Vec3<S> position;
+    S magnitude;
+    const Vec3<S>* velocity;
+  };
+  [[nodiscard]] Knot knot(std::int32_t k) const {
+    const Vec3<S> p = relative_sample_position(k);
+    return Knot{p, std::max(std::max(std::abs(p[0]), std::abs(p[1])), std::abs(p[2])), &samples_[k].velocity};
+  }
+  // segment_box_distance2 of the segment from knot a to knot b, coordinate by coordinate
+  // in the order of control_points(); it stops, returning the partial sum (already a
+  // lower bound at least `limit`), once that sum reaches `limit`.
+  [[nodiscard]] S knot_box_distance2(const Knot& a, const Knot& b, const Vec3<S>& x, S limit) const {
+    const S third = dt_ / S(3);
+    const S grow = S(64) * std::numeric_limits<S>::epsilon() * (a.magnitude + b.magnitude);
+    S d2 = S(0);
+    for (int i = 0; i < 3; ++i) {
+      const S p0 = a.position[i], p1 = b.position[i];
+      const S c1 = p0 + third * (*a.velocity)[i];
+      const S c2 = p1 - third * (*b.velocity)[i];
+      const S lo = std::min(std::min(p0, c1), std::min(c2, p1)) - grow;
+      const S hi = std::max(std::max(p0, c1), std::max(c2, p1)) + grow;
+      const S d = std::max(std::max(lo - x[i], x[i] - hi), S(0));
+      d2 += d * d;
+      if (d2 >= limit) break;
+    }
+    return d2;
   }
 
   // Segment k's Bezier control points relative to origin(): r_k, r_k + dt v_k / 3,

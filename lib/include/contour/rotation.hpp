@@ -67,8 +67,8 @@ namespace detail {
 // atan2(y, x). Where x > 0 and |y| <= x / 16, as for every angle of a small rotation,
 // by the series of atan(z), z = y / x, to z^13 / 13: an alternating series whose error
 // is below its first omitted term, |z|^15 / 15 <= 1e-18 |z|, under an ulp in float and
-// double; a division and a polynomial instead of the library call (which newlib's
-// atan2f makes costly on the Cortex-M4F). Elsewhere (and for NaN) std::atan2.
+// double; a division and a polynomial, cheaper still than arctan2 (types.hpp), which it
+// falls back to elsewhere (and for NaN: std::atan2 through arctan2).
 template <typename S>
 [[nodiscard]] inline S atan2_small(S y, S x) {
   if (x > S(0) && S(16) * std::abs(y) <= x) {
@@ -77,7 +77,7 @@ template <typename S>
     const S tail = S(1) / S(9) - z2 * (S(1) / S(11) - z2 * (S(1) / S(13)));
     return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7) - z2 * tail))));
   }
-  return std::atan2(y, x);
+  return arctan2(y, x);
 }
 
 }  // namespace detail
@@ -95,7 +95,7 @@ template <typename S>
   const S cos_theta = std::sqrt(r(0, 0) * r(0, 0) + r(1, 0) * r(1, 0));
   const S theta = detail::atan2_small(-r(2, 0), cos_theta);
   if (cos_theta <= S(16) * std::numeric_limits<S>::epsilon()) {
-    return Vec3<S>(S(0), theta, std::atan2(-r(0, 1), r(1, 1)));
+    return Vec3<S>(S(0), theta, arctan2(-r(0, 1), r(1, 1)));
   }
   const S psi = detail::atan2_small(r(1, 0), r(0, 0));
   // cos psi and sin psi from the first column itself: no trigonometry.
@@ -133,11 +133,12 @@ template <typename S>
   const S angle = rotation_vector.norm();
   const S half = S(0.5) * angle;
   // sin(half)/angle; Taylor series below the point where it equals 1/2 to working precision.
+  S sin_half = S(0), cos_half = S(1);
+  sin_cos(half, sin_half, cos_half);
   const S k = angle > std::sqrt(std::numeric_limits<S>::epsilon())
-                  ? std::sin(half) / angle
+                  ? sin_half / angle
                   : S(0.5) - angle * angle / S(48);
-  return Quat<S>(std::cos(half), k * rotation_vector.x(), k * rotation_vector.y(),
-                 k * rotation_vector.z());
+  return Quat<S>(cos_half, k * rotation_vector.x(), k * rotation_vector.y(), k * rotation_vector.z());
 }
 
 // Unit quaternion to rotation vector, angle in [0, pi] (the shorter way round).
@@ -147,22 +148,32 @@ template <typename S>
   if (q.w() < S(0)) q.coeffs() = -q.coeffs();
   const Vec3<S> v = q.vec();
   const S n = v.norm();
-  // angle = 2 atan2(n, w); the factor angle/n stays well conditioned as n -> 0.
+  // angle = 2 atan2(n, w) (by its series for the small angles of errors and
+  // corrections); the factor angle/n stays well conditioned as n -> 0.
   const S k = n > std::sqrt(std::numeric_limits<S>::epsilon())
-                  ? S(2) * std::atan2(n, q.w()) / n
+                  ? S(2) * detail::atan2_small(n, q.w()) / n
                   : S(2) / q.w() * (S(1) - n * n / (S(3) * q.w() * q.w()));
   return k * v;
 }
 
-// SO(3) exponential (Rodrigues), finite and accurate for any angle.
+// SO(3) exponential (Rodrigues), finite and accurate for any angle. The coefficients
+// a = sin(x)/x and b = (1 - cos(x))/x^2: up to x = 1/16 (the errors and corrections of
+// a pass) by their alternating series to x^8, whose first omitted terms x^10 / 11! and
+// x^10 / 12! are below 3e-20; above, from sin and cos of x/2 (sin x = 2 s c,
+// 1 - cos x = 2 s^2).
 template <typename S>
 [[nodiscard]] inline Mat3<S> so3_exp(const Vec3<S>& w) {
-  const S angle = w.norm();
-  S a = S(1), b = S(0.5);  // sin(x)/x and (1 - cos(x))/x^2 = 2 sin^2(x/2)/x^2
-  if (angle > std::sqrt(std::numeric_limits<S>::epsilon())) {
-    const S half_sinc = std::sin(S(0.5) * angle) / (S(0.5) * angle);
-    a = std::sin(angle) / angle;
-    b = S(0.5) * half_sinc * half_sinc;
+  const S x2 = w.squaredNorm();
+  S a, b;
+  if (x2 <= S(1) / S(256)) {
+    a = S(1) - x2 / S(6) * (S(1) - x2 / S(20) * (S(1) - x2 / S(42) * (S(1) - x2 / S(72))));
+    b = S(0.5) * (S(1) - x2 / S(12) * (S(1) - x2 / S(30) * (S(1) - x2 / S(56) * (S(1) - x2 / S(90)))));
+  } else {
+    const S angle = std::sqrt(x2);
+    S s = S(0), c = S(1);
+    sin_cos(S(0.5) * angle, s, c);
+    a = S(2) * s * c / angle;
+    b = S(2) * s * s / x2;
   }
   Mat3<S> k;
   k << S(0), -w.z(), w.y(), w.z(), S(0), -w.x(), -w.y(), w.x(), S(0);

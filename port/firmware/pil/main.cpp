@@ -12,6 +12,10 @@
 // --bench adds the target costs (SysTick counts; deterministic under -icount shift=0):
 //   target_servo_tick_counts N                  median over the first pass of servo.tick()
 //   target_learning_update_per_sample_counts N  the first learning update / samples
+//   target_learning_stage_<fk|cee|so3|ik>_counts N  where a sample of the update goes:
+//       each stage of C4's update timed on its own over the pass (the joint reference
+//       the pass tracked, moved by smooth offsets of 0.1 mrad, as the host's
+//       learning_stage_* figures), per sample, the clock's own cost taken off
 //
 // Memory (what lives where), per learning sample of the contour:
 //   flash  the task reference (48 B: ReferenceSample<float>) and q_d (24 B), generated
@@ -43,6 +47,7 @@
 #include <contour/sim/racer3_setup.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <new>
@@ -442,7 +447,87 @@ void report_pass(int pass, const Figures& f) {
   console::write(f.refused ? " (update refused)\n" : "\n");
 }
 
-void report_bench(std::int32_t n) {
+// Counts of one stage a sample: the clock read around it, less the read's own cost.
+struct StageClock {
+  std::uint64_t total = 0;
+  std::uint64_t started = 0;
+  void start() { started = console::systick_now(); }
+  void stop() { total += console::systick_now() - started; }
+};
+
+struct StageClocks {
+  StageClock fk, cee, so3, ik;
+};
+
+// One sample of the stages below; false when one of them fails (the figures then stop).
+bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<float>& guess, StageClocks& clocks,
+                 float& sink) {
+  const contour::NewtonCeeOptions<float> options;
+  clocks.fk.start();
+  const Status f = contour::forward_kinematics(model, chain_data, q);
+  clocks.fk.stop();
+  if (!f.ok()) return false;
+  const contour::Pose<float> tcp = chain_data.tcp;
+  contour::ContourError<float> e;
+  clocks.cee.start();
+  const Status c = contour::newton_contour_error(ref, k, tcp.position, tcp.rotation, options, e, &guess);
+  clocks.cee.stop();
+  if (!c.ok()) return false;
+  guess = contour::next_guess(ref, e.t_star);
+  contour::Pose<float> target;
+  clocks.so3.start();
+  const contour::Vec3<float> w = contour::so3_log(e.rotation);
+  target.position = tcp.position + e.position;
+  target.rotation.noalias() = contour::so3_exp<float>(w) * tcp.rotation;
+  clocks.so3.stop();
+  Vector solution;
+  clocks.ik.start();
+  const Status s = contour::solve_inverse_kinematics(model, chain_data, target, q, contour::IkOptions<float>{}, solution);
+  clocks.ik.stop();
+  if (s.ok()) sink += solution[0];
+  return true;
+}
+
+// The stages of C4's update (learning.hpp) one by one, sample by sample over the pass:
+// forward kinematics of the measured joints, the Newton CEE from the previous sample's
+// t*, the rotation log of the error and the exp of the correction, the inverse
+// kinematics seeded from the measured joints. The measured joints are the tracked
+// reference plus 1e-4 sin(0.003 k + i) rad, as the host bench's pass.
+void report_stages(Span<const Sample> tracked) {
+  const std::int32_t n = tracked.size();
+  StageClocks clocks;
+  StageClock empty;
+  for (int i = 0; i < 64; ++i) {
+    empty.start();
+    empty.stop();
+  }
+  const std::uint64_t overhead = empty.total / 64u;
+  contour::GridPoint<float> guess = ref.at_sample(0);
+  float sink = 0.0f;
+  for (std::int32_t k = 0; k < n; ++k) {
+    Vector q = tracked[k];
+    for (int i = 0; i < dof; ++i) q[i] += 1e-4f * std::sin(0.003f * static_cast<float>(k) + static_cast<float>(i));
+    if (!time_sample(k, q, guess, clocks, sink)) {
+      console::write_line("pil bench: a stage failed; no stage figures");
+      return;
+    }
+  }
+  const auto line = [&](const char* name, const StageClock& clock) {
+    const std::uint64_t net = clock.total > overhead * static_cast<std::uint64_t>(n)
+                                  ? clock.total - overhead * static_cast<std::uint64_t>(n)
+                                  : 0u;
+    console::write(name);
+    console::write_unsigned((net + static_cast<std::uint64_t>(n) / 2u) / static_cast<std::uint64_t>(n));
+    console::write("\n");
+  };
+  line("target_learning_stage_fk_counts ", clocks.fk);
+  line("target_learning_stage_cee_counts ", clocks.cee);
+  line("target_learning_stage_so3_counts ", clocks.so3);
+  line("target_learning_stage_ik_counts ", clocks.ik);
+  if (sink == 12345.0f) console::write("\n");
+}
+
+void report_bench(std::int32_t n, Span<const Sample> tracked) {
   // What a count is: a loop of 2 x 100000 instructions (subs + bne), timed the same way.
   std::uint32_t loops = 100000u;
   const std::uint64_t loop_start = console::systick_now();
@@ -477,6 +562,7 @@ void report_bench(std::int32_t n) {
   console::write(" over ");
   console::write_int(n);
   console::write(" samples\n");
+  report_stages(tracked);
 }
 
 int run(const Options& o) {
@@ -527,7 +613,7 @@ int run(const Options& o) {
     report_pass(pass, figures[pass]);
   }
   write_summary(o, o.iterations + 1);
-  if (o.bench) report_bench(n);
+  if (o.bench) report_bench(n, learner.tracked);
   return 0;
 }
 

@@ -107,7 +107,7 @@ inline void sin_cos(S x, S& s, S& c) {
 // 2 ulp of 1 for |x| <= 8192 (tests/test_rotation.cpp, against long double); beyond
 // |x| = 8192, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0.
 template <>
-inline void sin_cos<float>(float x, float& s, float& c) {
+[[gnu::always_inline]] inline void sin_cos<float>(float x, float& s, float& c) {
   if (!(std::abs(x) <= 8192.0f)) {
     s = std::sin(x);
     c = std::cos(x);
@@ -131,6 +131,74 @@ inline void sin_cos<float>(float x, float& s, float& c) {
     case 2u: s = -sr; c = -cr; break;
     default: s = -cr; c = sr; break;
   }
+}
+
+// atan2(y, x) in (-pi, pi], as the inverse kinematics and the angle extractions need it:
+// the quotient t = min(|x|, |y|) / max(|x|, |y|) in [0, 1], atan t by Cephes' minimax
+// forms (double: its atan.c's rational form on [0, 0.66] and atan t = pi/4 +
+// atan((t - 1) / (t + 1)) above; float: atanf.c's polynomial on [0, tan(pi/8)] and the
+// same reflection above), then the octant: pi/2 - atan t where |y| > |x|, pi - that
+// where x < 0, and the sign of y. pi/4, pi/2 and pi carry their rounding's remainder.
+// Within 2 ulp of the value in double and 3 ulp in float over every quadrant and scale
+// (tests/test_rotation.cpp, against long double), without the libraries' extra
+// precision (glibc's atan2, newlib's atan2f on the Cortex-M4F). Zeros keep the sign of
+// y; both arguments zero, infinities and NaN go to std::atan2.
+namespace detail {
+
+// atan t for t in [0, 1].
+[[nodiscard]] inline double atan_unit(double t) {
+  double base = 0.0, extra = 0.0;
+  if (t > 0.66) {
+    base = 7.85398163397448309616e-1;  // pi/4 rounded down; extra is the rest
+    extra = 3.061616997868382943065e-17;
+    t = (t - 1.0) / (t + 1.0);
+  }
+  const double z = t * t;
+  const double p =
+      z * ((((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z - 7.500855792314704667340e1) * z -
+            1.228866684490136173410e2) * z - 6.485021904942025371773e1) /
+      (((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z + 4.328810604912902668951e2) * z +
+        4.853903996359136964868e2) * z + 1.945506571482613964425e2);
+  return base + (t * p + extra + t);
+}
+
+[[nodiscard]] inline float atan_unit(float t) {
+  float base = 0.0f, extra = 0.0f;
+  if (t > 0.414213562373095f) {
+    base = 0.785398185f;  // pi/4 rounded up; extra is the rest
+    extra = -2.18556941e-8f;
+    t = (t - 1.0f) / (t + 1.0f);
+  }
+  const float z = t * t;
+  return base + (((((8.05374449538e-2f * z - 1.38776856032e-1f) * z + 1.99777106478e-1f) * z - 3.33329491539e-1f) *
+                      z * t + extra) + t);
+}
+
+template <typename S> struct HalfPi;
+template <> struct HalfPi<double> {
+  static constexpr double hi = 1.57079632679489661923, lo = 6.123233995736765886130e-17;
+};
+template <> struct HalfPi<float> {
+  static constexpr float hi = 1.57079637f, lo = -4.37113883e-8f;
+};
+
+}  // namespace detail
+
+template <typename S>
+[[nodiscard]] inline S arctan2(S y, S x) {
+  const S ay = std::abs(y), ax = std::abs(x);
+  if (!(ax <= std::numeric_limits<S>::max() && ay <= std::numeric_limits<S>::max()) || (ax == S(0) && ay == S(0))) {
+    return std::atan2(y, x);
+  }
+  using half_pi = detail::HalfPi<S>;
+  S a;
+  if (ay <= ax) {
+    a = detail::atan_unit(ay / ax);
+  } else {
+    a = (half_pi::hi - detail::atan_unit(ax / ay)) + half_pi::lo;
+  }
+  if (x < S(0)) a = (S(2) * half_pi::hi - a) + S(2) * half_pi::lo;
+  return std::signbit(y) ? -a : a;
 }
 
 }  // namespace contour
