@@ -397,21 +397,14 @@ class ClosestPointSearch {
     }
   }
 
-  // Knots in whole-block steps down from (up from) knot k, after 16 of them in
-  // whole-super-block steps, until the chords walked since `length` reach arc_ or the
-  // reference ends; adds the chords to length. (Block steps keep what is searched
-  // beyond arc_ short where the grid is coarse; super-block steps make a slow stretch,
-  // as near a cusp on a fine grid, a few steps, not hundreds; what they cover beyond
-  // arc_ is searched too, pruned by the spheres.)
-  [[nodiscard]] static std::int32_t walk_unit(int steps) {
-    return steps < reference_super_block_size / reference_block_size ? reference_block_size
-                                                                     : reference_super_block_size;
-  }
+  // Knots in whole-super-block steps down from (up from) knot k until the chords
+  // walked since `length` reach arc_ or the reference ends; adds the chords to length.
+  // (Coarse steps: a slow stretch, as near a cusp, is a few steps, not hundreds; what
+  // they cover beyond arc_ is searched too, pruned by the super-blocks' spheres.)
   [[nodiscard]] std::int32_t walk_down(std::int32_t k, S& length) const {
     Vec3<S> at = ref_.relative_sample_position(k);
-    for (int steps = 0; k > 0 && length < arc_; ++steps) {
-      const std::int32_t unit = walk_unit(steps);
-      const std::int32_t next = ((k - 1) / unit) * unit;
+    while (k > 0 && length < arc_) {
+      const std::int32_t next = ((k - 1) / reference_super_block_size) * reference_super_block_size;
       const Vec3<S> r = ref_.relative_sample_position(next);
       length += (r - at).norm();
       at = r;
@@ -421,9 +414,9 @@ class ClosestPointSearch {
   }
   [[nodiscard]] std::int32_t walk_up(std::int32_t k, S& length) const {
     Vec3<S> at = ref_.relative_sample_position(k);
-    for (int steps = 0; k <= last_segment_ && length < arc_; ++steps) {
-      const std::int32_t unit = walk_unit(steps);
-      const std::int32_t next = std::min(last_segment_ + 1, (k / unit + 1) * unit);
+    while (k <= last_segment_ && length < arc_) {
+      const std::int32_t next =
+          std::min(last_segment_ + 1, (k / reference_super_block_size + 1) * reference_super_block_size);
       const Vec3<S> r = ref_.relative_sample_position(next);
       length += (r - at).norm();
       at = r;

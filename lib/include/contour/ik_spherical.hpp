@@ -102,7 +102,11 @@ template <typename S>
   const std::array<DhJoint<S>, 6>& j = model.joints;
   WristProblem<S> wp;
   // The flange from the TCP: R_f = R_t R_tool^T, p_f = p_t - R_f p_tool.
-  wp.flange_rotation.noalias() = target.rotation * model.tool.rotation.transpose();
+  if (model.tool.rotation == Mat3<S>::Identity()) {
+    wp.flange_rotation = target.rotation;  // the product's every entry, exactly
+  } else {
+    wp.flange_rotation.noalias() = target.rotation * model.tool.rotation.transpose();
+  }
   const Vec3<S> flange_position = target.position - wp.flange_rotation * model.tool.position;
   wp.w = flange_position - j[5].d * wp.flange_rotation.col(2);
   wp.a1 = j[0].a;
