@@ -219,7 +219,7 @@ TEST_CASE_TEMPLATE("sin_cos: one reduction and Cephes' polynomials, within 2 ulp
   double worst_near = 0, worst_far = 0;
   for (int k = 0; k < n; ++k) {
     const bool near = k % 2 == 0;
-    const S x = near ? rng.uniform<S>(-4, 4) : rng.uniform<S>(-range, range);
+    const S x = near ? rng.uniform<S>(-4, 4) : rng.uniform<S>(-double(range), double(range));
     S s = 0, c = 0;
     contour::sin_cos(x, s, c);
     const long double ts = std::sin(static_cast<long double>(x)), tc = std::cos(static_cast<long double>(x));
@@ -298,13 +298,13 @@ TEST_CASE_TEMPLATE("arctan2: Cephes' forms in every octant, within 2 ulp (double
   }
   MESSAGE("arctan2: worst " << worst << " ulp");
   // The axes and zeros as atan2 gives them; both zero, infinities and NaN from the library.
-  const S pi = contour::pi_v<S>;
+  const S spi = contour::pi_v<S>;
   CHECK(arctan2(S(0), S(1)) == S(0));
   CHECK(std::signbit(arctan2(S(-0.0), S(1))));
-  CHECK(std::abs(arctan2(S(0), S(-1)) - pi) <= eps<S> * pi);
-  CHECK(std::abs(arctan2(S(-0.0), S(-1)) + pi) <= eps<S> * pi);
-  CHECK(std::abs(arctan2(S(1), S(0)) - pi / 2) <= eps<S>);
-  CHECK(std::abs(arctan2(S(-1), S(-0.0)) + pi / 2) <= eps<S>);
+  CHECK(std::abs(arctan2(S(0), S(-1)) - spi) <= eps<S> * spi);
+  CHECK(std::abs(arctan2(S(-0.0), S(-1)) + spi) <= eps<S> * spi);
+  CHECK(std::abs(arctan2(S(1), S(0)) - spi / 2) <= eps<S>);
+  CHECK(std::abs(arctan2(S(-1), S(-0.0)) + spi / 2) <= eps<S>);
   const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
   for (const S y : {S(0), S(-0.0), S(1), inf, -inf, nan}) {
     for (const S x : {S(0), S(-0.0), inf, -inf, nan}) {
