@@ -350,7 +350,8 @@ class ClosestPointSearch {
       S slope_prev = distance_slope(hk, ok, S(0));
       // A minimum at the searched range's first point, or on the knot between this
       // segment and the one before.
-      if ((k == edge_lo_ && slope_prev >= S(0)) || (end_segment_ == k - 1 && end_slope_ <= S(0) && slope_prev >= S(0))) {
+      const bool knot_minimum = end_segment_ == k - 1 && end_slope_ <= S(0);
+      if ((k == edge_lo_ || knot_minimum) && slope_prev >= S(0)) {
         consider(GridPoint<S>{k, S(0)}, S(2) * half_distance2(hk, ok, S(0)));
       }
       for (int i = 1; i <= sub; ++i) {

@@ -148,8 +148,8 @@ template <typename S>
   if (q.w() < S(0)) q.coeffs() = -q.coeffs();
   const Vec3<S> v = q.vec();
   const S n = v.norm();
-  // angle = 2 atan2(n, w) (by its series for the small angles of errors and
-  // corrections); the factor angle/n stays well conditioned as n -> 0.
+  // angle = 2 atan2(n, w) (by its series where n <= w / 16, as for the errors and
+  // corrections of a pass); the factor angle/n stays well conditioned as n -> 0.
   const S k = n > std::sqrt(std::numeric_limits<S>::epsilon())
                   ? S(2) * detail::atan2_small(n, q.w()) / n
                   : S(2) / q.w() * (S(1) - n * n / (S(3) * q.w() * q.w()));
@@ -157,18 +157,22 @@ template <typename S>
 }
 
 // SO(3) exponential (Rodrigues), finite and accurate for any angle. The coefficients
-// a = sin(x)/x and b = (1 - cos(x))/x^2: up to x = 1/16 (the errors and corrections of
-// a pass) by their alternating series to x^8, whose first omitted terms x^10 / 11! and
+// a = sin(x)/x and b = (1 - cos(x))/x^2: 1 and 1/2 below x^2 = eps (their next terms,
+// x^2 / 6 and x^2 / 24, under an ulp); up to x = 1/16 (the errors and corrections of a
+// pass) by their alternating series to x^8, whose first omitted terms x^10 / 11! and
 // x^10 / 12! are below 3e-20; above, from sin and cos of x/2 (sin x = 2 s c,
 // 1 - cos x = 2 s^2).
 template <typename S>
 [[nodiscard]] inline Mat3<S> so3_exp(const Vec3<S>& w) {
   const S x2 = w.squaredNorm();
-  S a, b;
-  if (x2 <= S(1) / S(256)) {
-    a = S(1) - x2 / S(6) * (S(1) - x2 / S(20) * (S(1) - x2 / S(42) * (S(1) - x2 / S(72))));
-    b = S(0.5) * (S(1) - x2 / S(12) * (S(1) - x2 / S(30) * (S(1) - x2 / S(56) * (S(1) - x2 / S(90)))));
-  } else {
+  S a = S(1), b = S(0.5);  // to working precision below x^2 = eps
+  if (x2 > std::numeric_limits<S>::epsilon() && x2 <= S(1) / S(256)) {
+    // (The reciprocals are constants: multiplications, not divisions.)
+    const S r6 = S(1) / S(6), r20 = S(1) / S(20), r42 = S(1) / S(42), r72 = S(1) / S(72);
+    const S r12 = S(1) / S(12), r30 = S(1) / S(30), r56 = S(1) / S(56), r90 = S(1) / S(90);
+    a = S(1) - x2 * r6 * (S(1) - x2 * r20 * (S(1) - x2 * r42 * (S(1) - x2 * r72)));
+    b = S(0.5) * (S(1) - x2 * r12 * (S(1) - x2 * r30 * (S(1) - x2 * r56 * (S(1) - x2 * r90))));
+  } else if (x2 > S(1) / S(256)) {
     const S angle = std::sqrt(x2);
     S s = S(0), c = S(1);
     sin_cos(S(0.5) * angle, s, c);

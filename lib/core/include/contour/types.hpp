@@ -105,7 +105,10 @@ inline void sin_cos(S x, S& s, S& c) {
 // |k| < 2^13, |x| <= 8192), the minimax polynomials of Cephes' sinf and cosf on
 // [-pi/4, pi/4], and the quadrant k mod 4. Within 2 ulp of the value for |x| <= 4 and
 // 2 ulp of 1 for |x| <= 8192 (tests/test_rotation.cpp, against long double); beyond
-// |x| = 8192, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0.
+// |x| = 8192, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0. Always
+// inlined: on the Cortex-M4F a call from the kinematics' link loop spills more than the
+// code costs (on x86, whose float path is only the host's check of the same code, the
+// inlined form is the slower one).
 template <>
 [[gnu::always_inline]] inline void sin_cos<float>(float x, float& s, float& c) {
   if (!(std::abs(x) <= 8192.0f)) {
