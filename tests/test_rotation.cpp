@@ -202,13 +202,15 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: random round trips", S, float, dou
   }
 }
 
-TEST_CASE_TEMPLATE("sin_cos: one reduction and Cephes' polynomials, within 2 ulp", S, float, double) {
+TEST_CASE_TEMPLATE("sin_cos: float by one reduction and Cephes' polynomials, double by the library; within 2 ulp",
+                   S, float, double) {
   contour::test::Rng rng(139);
   const int n = contour::test::cases(20000);
   CONTOUR_RANDOM_INFO(rng, n);
   // Against sin and cos in long double. |x| <= 4 (every joint angle of the chains here):
-  // 2 ulp of the value; to the reduction's range (|x| <= 8192 in float, 2^21 in
-  // double): 2 ulp of 1 absolute (the reduction's own error is far below).
+  // 2 ulp of the value; to the float reduction's range (|x| <= 8192; double, whose pair
+  // is the library's, to 2^21): 2 ulp of 1 absolute (the reduction's own error is far
+  // below).
   const S range = std::is_same<S, float>::value ? S(8192) : S(2097152);
   const auto ulp = [](long double v) {
     int e = 0;

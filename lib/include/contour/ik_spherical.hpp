@@ -25,9 +25,9 @@
 // sample stays on the seed's branch at the cost of one branch; otherwise all eight are
 // solved and the one nearest the seed (largest joint difference) inside the limits is
 // kept. The result is then checked by forward kinematics against the tolerances of
-// IkOptions and, where roundoff near a boundary of the formulas (a stretched arm, acos
-// near +-1; the wrist near sin(theta_5) = 0) leaves it outside them, polished by the
-// damped least squares solver from it.
+// IkOptions and, where roundoff near a boundary of the formulas (a stretched arm,
+// cos(theta_3 + beta) near +-1; the wrist near sin(theta_5) = 0) leaves it outside them,
+// polished by the damped least squares solver from it.
 #pragma once
 
 #include "contour/kinematics.hpp"

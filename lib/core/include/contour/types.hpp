@@ -136,16 +136,17 @@ template <>
   }
 }
 
-// atan2(y, x) in (-pi, pi], as the inverse kinematics and the angle extractions need it:
-// the quotient t = min(|x|, |y|) / max(|x|, |y|) in [0, 1], atan t by Cephes' minimax
-// forms (double: its atan.c's rational form on [0, 0.66] and atan t = pi/4 +
-// atan((t - 1) / (t + 1)) above; float: atanf.c's polynomial on [0, tan(pi/8)] and the
-// same reflection above), then the octant: pi/2 - atan t where |y| > |x|, pi - that
-// where x < 0, and the sign of y. pi/4, pi/2 and pi carry their rounding's remainder.
-// Within 2 ulp of the value in double and 3 ulp in float over every quadrant and scale
-// (tests/test_rotation.cpp, against long double), without the libraries' extra
-// precision (glibc's atan2, newlib's atan2f on the Cortex-M4F). Zeros keep the sign of
-// y; both arguments zero, infinities and NaN go to std::atan2.
+// atan2(y, x) in [-pi, pi] (-pi for y = -0, x < 0, as std::atan2), as the inverse
+// kinematics and the angle extractions need it: the quotient t = min(|x|, |y|) /
+// max(|x|, |y|) in [0, 1], atan t by Cephes' minimax forms (double: its atan.c's
+// rational form on [0, 0.66] and atan t = pi/4 + atan((t - 1) / (t + 1)) above; float:
+// atanf.c's polynomial on [0, tan(pi/8)] and the same reflection above), then the
+// octant: pi/2 - atan t where |y| > |x|, pi - that where x < 0, and the sign of y. pi/4,
+// pi/2 and pi carry their rounding's remainder. Within 2 ulp of the value in double and
+// 3 ulp in float over every quadrant and scale (tests/test_rotation.cpp, against long
+// double), without the libraries' extra precision (glibc's atan2, newlib's atan2f on
+// the Cortex-M4F). Zeros keep the sign of y; both arguments zero, infinities and NaN go
+// to std::atan2.
 namespace detail {
 
 // atan t for t in [0, 1].
