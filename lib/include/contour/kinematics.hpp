@@ -141,15 +141,7 @@ template <typename S, int Dof>
   data.flange.rotation.col(1) = f.y;
   data.flange.rotation.col(2) = f.z;
   data.flange.position = f.o;
-  if (model.tool.rotation == Mat3<S>::Identity()) {
-    // A tool parallel to the flange (the usual spindle): compose() without its rotation
-    // product, whose every entry would be the flange's own, exactly.
-    data.tcp.rotation = data.flange.rotation;
-    data.tcp.position.noalias() = data.flange.rotation * model.tool.position;
-    data.tcp.position += data.flange.position;
-  } else {
-    data.tcp = data.flange.compose(model.tool);
-  }
+  data.tcp = data.flange.compose(model.tool);
   return Status::success();
 }
 

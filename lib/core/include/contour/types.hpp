@@ -29,10 +29,16 @@ struct Pose {
 
   [[nodiscard]] static Pose identity() { return Pose{}; }
 
-  // this * other
+  // this * other. Where other's rotation is the identity (a tool parallel to the
+  // flange, the usual spindle) the rotation product is skipped: its every entry would be
+  // this rotation's own, exactly.
   [[nodiscard]] Pose compose(const Pose& other) const {
     Pose out;
-    out.rotation.noalias() = rotation * other.rotation;
+    if (other.rotation == Mat3<S>::Identity()) {
+      out.rotation = rotation;
+    } else {
+      out.rotation.noalias() = rotation * other.rotation;
+    }
     out.position.noalias() = rotation * other.position;
     out.position += position;
     return out;
