@@ -26,11 +26,14 @@ set(CMAKE_CXX_FLAGS_INIT
   "${CONTOUR_CPU_FLAGS} -fno-exceptions -fno-rtti -fno-threadsafe-statics -fno-use-cxa-atexit -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su")
 set(CMAKE_C_FLAGS_INIT "${CONTOUR_CPU_FLAGS} -ffunction-sections -fdata-sections")
 set(CMAKE_ASM_FLAGS_INIT "${CONTOUR_CPU_FLAGS}")
-# -O2 rather than CMake's -O3 for Release: -O3's unrolling grows flash without a
-# measured gain on an in-order core with no cache. A cache entry, because CMake
-# appends its own -O3 to any *_FLAGS_RELEASE_INIT.
-set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING "Flags of Release builds")
-set(CMAKE_C_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING "Flags of Release builds")
+# -O3 for Release, as CMake's own default: on this in-order core without a cache the
+# image's hot paths are chains of small inline functions (Eigen's fixed-size
+# expressions, the link step), which -O2's inliner leaves as calls; `./run bench`'s
+# target figures give the measured difference. A cache entry, because CMake appends its
+# own -O3 to any *_FLAGS_RELEASE_INIT. -fno-math-errno: the library reads no errno, so
+# sqrtf is the VSQRT instruction alone, without a library call kept for errno.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -fno-math-errno -DNDEBUG" CACHE STRING "Flags of Release builds")
+set(CMAKE_C_FLAGS_RELEASE "-O3 -fno-math-errno -DNDEBUG" CACHE STRING "Flags of Release builds")
 # -nostartfiles: the port brings its own reset handler and C++ start-up (no crt0).
 # nano.specs: newlib-nano and libstdc++_nano (whose internal "throws" call abort()).
 # No nosys.specs and no rdimon.specs on purpose: a call that needs a system call

@@ -76,12 +76,13 @@ struct CompactScales {
   S correction = S(1) / S(1 << 19);   // rad, S^{j+1} - S^j: 1.9 urad, range +-61 mrad
 };
 
-// True when every lsb is finite and > 0.
+// True when every lsb is finite, > 0 and at most 1 (m or rad: a code then never stands
+// for more than 32767, which the Q filter relies on, q_filter.hpp).
 template <typename S>
 [[nodiscard]] inline bool valid(const CompactScales<S>& c) {
   const std::array<S, 4> all{c.position, c.orientation, c.joint_error, c.correction};
   for (const S v : all) {
-    if (!std::isfinite(v) || !(v > S(0))) return false;
+    if (!(v > S(0) && v <= S(1))) return false;  // NaN fails too
   }
   return true;
 }

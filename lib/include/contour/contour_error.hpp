@@ -269,7 +269,7 @@ class ClosestPointSearch {
     }
     if (newton_ok_) {
       best_ = g;
-      best_distance2_ = S(2) * distance_derivatives(h, o, g.tau).j0;
+      best_distance2_ = S(2) * half_distance2(h, o, g.tau);
       best_distance_ = std::sqrt(best_distance2_);
     }
     newton_point_ = g;
@@ -336,13 +336,33 @@ class ClosestPointSearch {
   // polynomials can make -0 at the end of one and +0 at the start of the next: the
   // sign change across the knot is checked too (end_slope_, the previous segment's J_c'
   // at tau = 1, when that segment was scanned just before).
-  void scan_segments(std::int32_t first, std::int32_t last) {
+  //   Before the box, a cheaper bound from the knots' distances D_0, D_1 to p and their
+  // speeds M_0, M_1 (|dr/dtau|): with accel_max A of the block, |r'(tau)| <= M_0 + A tau
+  // and <= M_1 + A (1 - tau), so the point at tau is at least D_0 - M_0 tau - A tau^2 / 2
+  // and D_1 - M_1 (1 - tau) - A (1 - tau)^2 / 2 from p, and so at least their mean,
+  //     (D_0 + D_1 - max(M_0, M_1) - A / 2) / 2.
+  // Where that is beyond the best distance (less the box's roundoff margin) the segment
+  // is skipped. D_i and M_i are formed once a knot.
+  void scan_segments(std::int32_t first, std::int32_t last, S accel_max) {
     using Knot = typename ReferenceView<S>::Knot;
     Knot next = ref_.knot(first);
+    S next_distance = (next.position - p_).norm();
+    S next_speed = dt_ * next.velocity->norm();
     for (std::int32_t k = first; k <= last; ++k) {
       const Knot at = next;
+      const S at_distance = next_distance, at_speed = next_speed;
       next = ref_.knot(k + 1);
-      if (best_distance_ < huge && ref_.knot_box_distance2(at, next, p_, best_distance2_) >= best_distance2_) continue;
+      next_distance = (next.position - p_).norm();
+      next_speed = dt_ * next.velocity->norm();
+      if (best_distance_ < huge) {
+        // |r_k|_inf <= |p|_inf + D_k: a margin at least the box's own, without the knots'
+        // magnitudes.
+        const S grow = ReferenceView<S>::box_margin(S(2) * p_magnitude_ + at_distance + next_distance);
+        const S lower =
+            S(0.5) * (at_distance + next_distance - std::max(at_speed, next_speed) - S(0.5) * accel_max) - grow;
+        if (lower >= best_distance_) continue;
+        if (ref_.knot_box_distance2(at, next, p_, grow, best_distance2_) >= best_distance2_) continue;
+      }
       const HermiteSegment<S> hk = ref_.segment(k);
       const Vec3<S> ok = (hk.anchor - p_) + hk.start;
       constexpr int sub = 4;
@@ -392,7 +412,7 @@ class ClosestPointSearch {
         if (convex) {
           monotone_range(first, last);
         } else {
-          scan_segments(first, last);
+          scan_segments(first, last, ref_.block_bound(b).accel_max);
         }
       }
     }
@@ -502,6 +522,7 @@ class ClosestPointSearch {
 
   const ReferenceView<S>& ref_;
   const Vec3<S> p_;
+  const S p_magnitude_ = p_.cwiseAbs().maxCoeff();
   const GridPoint<S> start_;
   const NewtonCeeOptions<S>& options_;
   const std::int32_t last_segment_;
@@ -594,6 +615,37 @@ template <typename S>
   return commit_result(result, sample, out);
 }
 
+namespace detail {
+
+// invalid_argument unless every option of `options` is usable.
+template <typename S>
+[[nodiscard]] inline Status check_cee_options(const NewtonCeeOptions<S>& options) {
+  if (!(options.step_size > S(0)) || !(options.tolerance > S(0)) || options.max_iterations < 0 ||
+      !(options.window > S(0)) || !std::isfinite(options.window) || !(options.arc_min >= S(0)) ||
+      !std::isfinite(options.arc_min) || !(options.arc_factor >= S(0)) || !std::isfinite(options.arc_factor)) {
+    return Status(StatusCode::invalid_argument);
+  }
+  return Status::success();
+}
+
+// newton_contour_error after its checks of the input, for a caller that made them: the
+// options by check_cee_options, `guess` on the reference (or null), p and the rotation
+// finite and p within the range check_cee_input allows (forward kinematics of finite
+// joints gives that).
+template <typename S>
+[[nodiscard, gnu::flatten]] inline Status newton_estimate(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
+                                            const Mat3<S>& actual_rotation, const NewtonCeeOptions<S>& options,
+                                            ContourError<S>& out, const GridPoint<S>* guess) {
+  // Relative to the origin, where a float keeps the digits of the contour's extent;
+  // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
+  const Vec3<S> p_relative = p - ref.origin();
+  const ClosestPoint<S> closest = closest_point(ref, p_relative, ref.at_sample(sample), options, guess);
+  const Vec3<S> position = ref.segment(closest.at.segment).offset_from(p_relative, closest.at.tau);
+  return finish_estimate(ref, sample, closest.at, position, closest.outcome, closest.iterations, actual_rotation, out);
+}
+
+}  // namespace detail
+
 // The 6-DOF synchronized contouring error of sample `sample` (eqs. 4-11): eps_p from
 // the closest point r_p(t*), and the orientation error against the reference
 // orientation at that same t* (eq. 11). On error `out` is not written.
@@ -610,17 +662,8 @@ template <typename S>
       (guess->segment < 0 || guess->segment >= ref.segments() || !(guess->tau >= S(0) && guess->tau <= S(1)))) {
     return Status(StatusCode::invalid_argument, sample);
   }
-  if (!(options.step_size > S(0)) || !(options.tolerance > S(0)) || options.max_iterations < 0 ||
-      !(options.window > S(0)) || !std::isfinite(options.window) || !(options.arc_min >= S(0)) ||
-      !std::isfinite(options.arc_min) || !(options.arc_factor >= S(0)) || !std::isfinite(options.arc_factor)) {
-    return Status(StatusCode::invalid_argument);
-  }
-  // Relative to the origin, where a float keeps the digits of the contour's extent;
-  // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
-  const Vec3<S> p_relative = p - ref.origin();
-  const ClosestPoint<S> closest = closest_point(ref, p_relative, ref.at_sample(sample), options, guess);
-  const Vec3<S> position = ref.segment(closest.at.segment).offset_from(p_relative, closest.at.tau);
-  return finish_estimate(ref, sample, closest.at, position, closest.outcome, closest.iterations, actual_rotation, out);
+  CONTOUR_TRY(detail::check_cee_options(options));
+  return detail::newton_estimate(ref, sample, p, actual_rotation, options, out, guess);
 }
 
 // The Newton start for the sample after one whose closest point is `t_star`: one grid

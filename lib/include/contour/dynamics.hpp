@@ -100,7 +100,7 @@ template <typename S, int Dof>
 // (dh_step of kinematics.hpp, as forward_kinematics); with_inertia also rotates
 // each link's inertia into the base frame, I_base = R I R^T.
 template <typename S, int Dof>
-inline void sweep(const RigidBodyModel<S, Dof>& model, DynamicsData<S, Dof>& data,
+[[gnu::flatten]] inline void sweep(const RigidBodyModel<S, Dof>& model, DynamicsData<S, Dof>& data,
                   const JointVector<S, Dof>& q, bool with_inertia) {
   LinkFrame<S> f;
   data.origin[0] = f.o;

@@ -39,20 +39,11 @@
 
 namespace contour {
 
-// Whether the chain has the geometry above (to 1e-6 in the twists' sines and cosines and
-// the joint signs, 1e-9 m in the lengths).
+// Whether the chain has the geometry above, as SerialChain::make() found it
+// (spherical_wrist_geometry, kinematics.hpp).
 template <typename S>
 [[nodiscard]] inline bool has_spherical_wrist(const SerialChain<S, 6>& model) {
-  const S tol = S(1e-6);
-  const auto right = [&](int i) { return std::abs(std::abs(model.sin_alpha[i]) - S(1)) <= tol && std::abs(model.cos_alpha[i]) <= tol; };
-  const auto zero_twist = [&](int i) { return std::abs(model.sin_alpha[i]) <= tol && model.cos_alpha[i] > S(0); };
-  const auto zero = [&](S v) { return std::abs(v) <= S(1e-9); };
-  const std::array<DhJoint<S>, 6>& j = model.joints;
-  return right(0) && zero_twist(1) && right(2) && right(3) && right(4) &&
-         std::abs(model.sin_alpha[3] + model.sin_alpha[4]) <= tol && zero_twist(5) && zero(j[1].d) && zero(j[2].d) &&
-         zero(j[4].d) && zero(j[3].a) && zero(j[4].a) && zero(j[5].a) && std::abs(j[1].a) > S(1e-6) &&
-         std::all_of(j.begin(), j.end(),
-                     [&](const DhJoint<S>& joint) { return std::abs(std::abs(joint.sign) - S(1)) <= tol; });
+  return model.spherical_wrist;
 }
 
 namespace detail {
@@ -95,6 +86,7 @@ struct WristProblem {
   S length = S(0), beta = S(0);  // the forearm from joint 3 to W: |(a3, d4)| and its angle
   S sa1 = S(0), sa4 = S(0);
   S base_angle = S(0);  // atan2(W_y, W_x)
+  S base_cos = S(1), base_sin = S(0);  // its cosine and sine, (W_x, W_y) / |(W_x, W_y)|
 };
 
 template <typename S>
@@ -120,6 +112,11 @@ template <typename S>
   wp.sa4 = model.sin_alpha[3];
   // R_36 at theta_4..6 = 0 is Rx(alpha_4 + alpha_5 + alpha_6) = I for this geometry.
   wp.base_angle = arctan2(wp.w.y(), wp.w.x());
+  const S radial = std::sqrt(wp.w.x() * wp.w.x() + wp.w.y() * wp.w.y());
+  if (radial > S(0)) {  // else W on the base axis: the angle 0 atan2 gives there
+    wp.base_cos = wp.w.x() / radial;
+    wp.base_sin = wp.w.y() / radial;
+  }
   return wp;
 }
 
@@ -137,8 +134,8 @@ template <typename S>
   const S conditioned_cos = std::sqrt(S(1) - S(0.01));
   const S conditioned_sin = S(0.1);
   const S theta1 = wp.base_angle + (shoulder == 1 ? pi_v<S> : S(0));
-  S s1, c1;
-  sin_cos(theta1, s1, c1);
+  const S c1 = shoulder == 1 ? -wp.base_cos : wp.base_cos;
+  const S s1 = shoulder == 1 ? -wp.base_sin : wp.base_sin;
   // Frame 1: x_1 = (c1, s1, 0), y_1 = sin(alpha_1) z_0, z_1 = -sin(alpha_1) (-s1, c1, 0).
   const Vec3<S> x1(c1, s1, S(0));
   const Vec3<S> y1(S(0), S(0), wp.sa1);
@@ -155,7 +152,11 @@ template <typename S>
   const S s_phi = up == 0 ? sin_elbow : -sin_elbow;
   const S phi = arctan2(s_phi, c_phi);  // theta_3 + beta
   const S theta3 = phi - wp.beta;
-  const S theta2 = arctan2(py, px) - arctan2(wp.length * s_phi, wp.a2 + wp.length * c_phi);
+  // theta_2 = atan2(py, px) - atan2(B, A), the second the shoulder-to-W direction in the
+  // two-link arm (A = a_2 + L cos phi, B = L sin phi), as one angle: the difference's
+  // sine and cosine (the joint's 2 pi turn is chosen below).
+  const S arm_x = wp.a2 + wp.length * c_phi, arm_y = wp.length * s_phi;
+  const S theta2 = arctan2(py * arm_x - px * arm_y, px * arm_x + py * arm_y);
   // R_03 = [x_3 y_3 z_3]: in frame 1's plane x_3 = c23 x1 + s23 y1, y'_3 = -s23 x1 + c23 y1,
   // then alpha_3 (cos 0): y_3 = sin(alpha_3) z_1, z_3 = -sin(alpha_3) y'_3.
   S s23, c23;
@@ -197,9 +198,8 @@ inline void seed_branch(const SerialChain<S, 6>& model, const WristProblem<S>& w
   const S theta5_seed = j[4].sign * seed[4] + j[4].offset;
   shoulder = std::abs(wrap(theta1_seed - wp.base_angle)) <= pi_v<S> / S(2) ? 0 : 1;
   up = wrap(theta3_seed + wp.beta) >= S(0) ? 0 : 1;
-  S s5, c5;
-  sin_cos(-wp.sa4 * theta5_seed, s5, c5);
-  flip = s5 >= S(0) ? 0 : 1;
+  // The sign of sin(-sin(alpha_4) theta_5): its angle wrapped into [-pi, pi] is >= 0.
+  flip = wrap(-wp.sa4 * theta5_seed) >= S(0) ? 0 : 1;
 }
 
 // The branch for `seed`: its own where that exists inside the limits (then

@@ -37,16 +37,51 @@ struct DhJoint {
 };
 
 template <typename S, int Dof>
+struct SerialChain;
+
+// Whether a chain has the geometry of ik_spherical.hpp's closed form (6 joints;
+// |alpha_1| = |alpha_3| = |alpha_4| = pi/2, alpha_2 = 0, alpha_5 = -alpha_4, alpha_6 = 0;
+// d_2 = d_3 = d_5 = 0; a_4 = a_5 = a_6 = 0; a_2 != 0; signs +-1), to 1e-6 in the twists'
+// sines and cosines and the joint signs, 1e-9 m in the lengths. SerialChain::make()
+// stores it.
+template <typename S, int Dof>
+[[nodiscard]] inline bool spherical_wrist_geometry(const SerialChain<S, Dof>& model) {
+  if constexpr (Dof != 6) {
+    return false;
+  } else {
+    const S tol = S(1e-6);
+    const auto right = [&](int i) {
+      return std::abs(std::abs(model.sin_alpha[i]) - S(1)) <= tol && std::abs(model.cos_alpha[i]) <= tol;
+    };
+    const auto zero_twist = [&](int i) { return std::abs(model.sin_alpha[i]) <= tol && model.cos_alpha[i] > S(0); };
+    const auto zero = [&](S v) { return std::abs(v) <= S(1e-9); };
+    const auto& j = model.joints;
+    bool signs = true;
+    for (int i = 0; i < 6; ++i) signs = signs && std::abs(std::abs(j[i].sign) - S(1)) <= tol;
+    return right(0) && zero_twist(1) && right(2) && right(3) && right(4) &&
+           std::abs(model.sin_alpha[3] + model.sin_alpha[4]) <= tol && zero_twist(5) && zero(j[1].d) &&
+           zero(j[2].d) && zero(j[4].d) && zero(j[3].a) && zero(j[4].a) && zero(j[5].a) &&
+           std::abs(j[1].a) > S(1e-6) && signs;
+  }
+}
+
+template <typename S, int Dof>
 struct SerialChain {
   static_assert(Dof >= 1 && Dof <= 12, "a serial chain has 1 to 12 joints");
   std::array<DhJoint<S>, Dof> joints{};
   Pose<S> tool{};  // flange to TCP
 
-  // cos/sin of each twist, so forward kinematics evaluates only the joint's own trig.
+  // Derived from the rows by make(), once, not at every call of the algorithms: the
+  // cos/sin of each twist, so forward kinematics evaluates only the joint's own trig,
+  // and whether the geometry is that of a 6R arm with a spherical wrist, which the
+  // closed-form inverse kinematics needs (ik_spherical.hpp; false for other chains and
+  // for a chain assembled by hand without make()). A change of a row's a, d, alpha or
+  // sign after make() needs a new make(); the joint limits and offsets may change.
   std::array<S, Dof> cos_alpha{};
   std::array<S, Dof> sin_alpha{};
+  bool spherical_wrist = false;
 
-  // Build from DH rows and a tool; the twist trig is precomputed here.
+  // Build from DH rows and a tool.
   [[nodiscard]] static SerialChain make(const std::array<DhJoint<S>, Dof>& rows, const Pose<S>& tool) {
     SerialChain chain;
     chain.joints = rows;
@@ -55,6 +90,7 @@ struct SerialChain {
       chain.cos_alpha[i] = std::cos(rows[i].alpha);
       chain.sin_alpha[i] = std::sin(rows[i].alpha);
     }
+    chain.spherical_wrist = spherical_wrist_geometry(chain);
     return chain;
   }
 
@@ -127,7 +163,7 @@ inline void dh_step(const DhJoint<S>& j, S q, S ca, S sa, LinkFrame<S>& f) {
 // Forward kinematics of flange and TCP, F(q) of eq. (2), by dh_step link by link.
 // Writes data.axis, data.origin, data.flange and data.tcp.
 template <typename S, int Dof>
-[[nodiscard]] inline Status forward_kinematics(const SerialChain<S, Dof>& model,
+[[nodiscard, gnu::flatten]] inline Status forward_kinematics(const SerialChain<S, Dof>& model,
                                                ChainData<S, Dof>& data,
                                                const JointVector<S, Dof>& q) {
   CONTOUR_TRY(check_joints(q));

@@ -214,6 +214,7 @@ template <typename S>
                   std::isfinite(o.orientation_floor) && o.orientation_floor >= S(0) &&
                   std::isfinite(o.joint_limit_margin) && o.joint_limit_margin >= S(0) &&
                   o.max_joint_step > S(0) && o.pad >= 0 && o.lead >= 0 && o.learning_window >= S(0) &&
+                  std::isfinite(o.learning_window) &&
                   o.time_shift_removal >= S(0) && o.time_shift_removal <= S(1) &&
                   (o.form == LearningForm::increment || o.form == LearningForm::accumulated) &&
                   (o.q_edge == QEdge::reflect || o.q_edge == QEdge::zero);
@@ -275,6 +276,9 @@ template <typename S>
 class CompactWork {
  public:
   using Sample = LearningSample<S>;
+  // Every value get() returns is a code (|c| <= 32767) times an error lsb of
+  // CompactScales, which valid() bounds by 1: finite and within the Q filter's range.
+  static constexpr bool bounded_samples = true;
   CompactWork(const CompactPassLog<S, learning_dof>& log, const Sample* base, const CompactScales<S>& scales)
       : codes_(log.codes),
         size_(log.size),
@@ -361,7 +365,7 @@ template <typename S>
     if (spec.learning_window > S(0)) options.window = spec.learning_window;
     options.arc_min = S(0);
     options.arc_factor = S(0);
-    CONTOUR_TRY(newton_contour_error(ref, k, tcp.position, tcp.rotation, options, local, &newton_start));
+    CONTOUR_TRY(detail::newton_estimate(ref, k, tcp.position, tcp.rotation, options, local, &newton_start));
     est = &local;
   }
   e.template head<3>() = est->position;
@@ -383,6 +387,10 @@ template <typename S, typename Work, typename Visitor>
                                          IndexAccumulator<S>& acc, Visitor& visit, std::int32_t& unstored) {
   unstored = -1;
   const std::int32_t n = ref.size();
+  // The options once for the pass (refused at the first sample, as newton_contour_error
+  // would), and the pose of each sample from forward kinematics of finite joints: the
+  // estimate without newton_contour_error's per-call checks.
+  if (!check_cee_options(cee).ok()) return Status(StatusCode::invalid_argument, 0);
   LearningSample<S> e = LearningSample<S>::Zero();
   // The Newton search of each sample starts from the previous sample's t* one step on
   // (the first from its own time): same closest points, fewer iterations.
@@ -394,7 +402,7 @@ template <typename S, typename Work, typename Visitor>
     const Pose<S> tcp = data.tcp;
     ContourError<S> score;
     const GridPoint<S> newton_start = guess;
-    const Status s = newton_contour_error(ref, k, tcp.position, tcp.rotation, cee, score, &newton_start);
+    const Status s = newton_estimate(ref, k, tcp.position, tcp.rotation, cee, score, &newton_start);
     if (!s.ok()) return Status(s.code(), k);
     guess = next_guess(ref, score.t_star);
     if (k >= ref.metric_begin() && k < ref.metric_end()) acc.add(score);

@@ -79,6 +79,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 
 namespace contour {
 
@@ -202,8 +203,17 @@ namespace detail {
 // The filter's input check: every sample finite and within sqrt(max) (1e154 in double,
 // 1.8e19 in float): with zeta >= 1e-3 the zero-phase gain is below 1e6 at any frequency,
 // so nothing overflows on the way.
+// A store whose samples meet it by construction (compact codes, whose values are at most
+// 32767 lsb with lsb <= 1) declares `static constexpr bool bounded_samples = true` and
+// is not read for the check.
+template <typename Data, typename = void>
+struct BoundedSamples : std::false_type {};
+template <typename Data>
+struct BoundedSamples<Data, std::enable_if_t<Data::bounded_samples>> : std::true_type {};
+
 template <typename S, typename Data>
 [[nodiscard]] inline Status check_filter_input(const Data& data) {
+  if constexpr (BoundedSamples<Data>::value) return Status::success();
   const S limit = std::sqrt(std::numeric_limits<S>::max());
   for (std::int32_t k = 0; k < data.size(); ++k) {
     const auto& x = data.get(k);  // a reference, or a temporary kept alive
@@ -216,7 +226,7 @@ template <typename S, typename Data>
 // QEdge::zero: both passes start at rest on zeros; the forward pass runs on into the
 // pad, whose output the backward pass starts from.
 template <typename S, int C, typename Data>
-[[nodiscard]] inline Status zero_phase_zero_edge(const Biquad<S>& q, Data& data,
+[[nodiscard, gnu::flatten]] inline Status zero_phase_zero_edge(const Biquad<S>& q, Data& data,
                                                  Span<Eigen::Matrix<S, C, 1>> scratch) {
   using Sample = Eigen::Matrix<S, C, 1>;
   const std::int32_t n = data.size();
@@ -240,7 +250,7 @@ template <typename S, int C, typename Data>
 // but the recursion then works on the signal's deviation from a line instead of its
 // full magnitude. Each end is padded by point reflection (2 x[end] - x[mirror]).
 template <typename S, int C, typename Data>
-[[nodiscard]] inline Status zero_phase_reflect_edge(const Biquad<S>& q, Data& data,
+[[nodiscard, gnu::flatten]] inline Status zero_phase_reflect_edge(const Biquad<S>& q, Data& data,
                                                     Span<Eigen::Matrix<S, C, 1>> scratch) {
   using Sample = Eigen::Matrix<S, C, 1>;
   const std::int32_t n = data.size();

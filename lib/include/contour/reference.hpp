@@ -300,27 +300,29 @@ class ReferenceView {
   // the roundoff of forming the control points from anchors and offsets.
   [[nodiscard]] S segment_box_distance2(std::int32_t k, const Vec3<S>& x) const {
     const Knot a = knot(k), b = knot(k + 1);
-    return knot_box_distance2(a, b, x, std::numeric_limits<S>::infinity());
+    return knot_box_distance2(a, b, x, box_margin(magnitude(a) + magnitude(b)), std::numeric_limits<S>::infinity());
   }
 
   // What the box of a segment needs of each of its two knots: the position relative to
-  // origin(), its largest coordinate magnitude (the box's roundoff margin) and the
-  // velocity. A search that scans consecutive segments forms each knot once.
+  // origin() and the velocity. A search that scans consecutive segments forms each knot
+  // once.
   struct Knot {
     Vec3<S> position;
-    S magnitude;
     const Vec3<S>* velocity;
   };
-  [[nodiscard]] Knot knot(std::int32_t k) const {
-    const Vec3<S> p = relative_sample_position(k);
-    return Knot{p, std::max(std::max(std::abs(p[0]), std::abs(p[1])), std::abs(p[2])), &samples_[k].velocity};
+  [[nodiscard]] Knot knot(std::int32_t k) const { return Knot{relative_sample_position(k), &samples_[k].velocity}; }
+  // A knot's largest coordinate magnitude, and the box's roundoff margin for knots whose
+  // magnitudes sum to at most `magnitudes`.
+  [[nodiscard]] static S magnitude(const Knot& k) {
+    return std::max(std::max(std::abs(k.position[0]), std::abs(k.position[1])), std::abs(k.position[2]));
   }
-  // segment_box_distance2 of the segment from knot a to knot b, coordinate by coordinate
-  // in the order of control_points(); it stops, returning the partial sum (already a
-  // lower bound at least `limit`), once that sum reaches `limit`.
-  [[nodiscard]] S knot_box_distance2(const Knot& a, const Knot& b, const Vec3<S>& x, S limit) const {
+  [[nodiscard]] static S box_margin(S magnitudes) { return S(64) * std::numeric_limits<S>::epsilon() * magnitudes; }
+  // segment_box_distance2 of the segment from knot a to knot b with the margin `grow`
+  // (box_margin of their magnitudes or more), coordinate by coordinate in the order of
+  // control_points(); it stops, returning the partial sum (already a lower bound at
+  // least `limit`), once that sum reaches `limit`.
+  [[nodiscard]] S knot_box_distance2(const Knot& a, const Knot& b, const Vec3<S>& x, S grow, S limit) const {
     const S third = dt_ / S(3);
-    const S grow = S(64) * std::numeric_limits<S>::epsilon() * (a.magnitude + b.magnitude);
     S d2 = S(0);
     for (int i = 0; i < 3; ++i) {
       const S p0 = a.position[i], p1 = b.position[i];
