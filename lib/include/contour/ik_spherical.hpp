@@ -111,9 +111,11 @@ template <typename S>
   wp.sa1 = model.sin_alpha[0];
   wp.sa4 = model.sin_alpha[3];
   // R_36 at theta_4..6 = 0 is Rx(alpha_4 + alpha_5 + alpha_6) = I for this geometry.
-  wp.base_angle = arctan2(wp.w.y(), wp.w.x());
+  // W on the base axis (a shoulder singularity: any theta_1 places it) keeps the angle 0
+  // with its cosine 1 and sine 0, whatever the signs of the zeros.
   const S radial = std::sqrt(wp.w.x() * wp.w.x() + wp.w.y() * wp.w.y());
-  if (radial > S(0)) {  // else W on the base axis: the angle 0 atan2 gives there
+  if (radial > S(0)) {
+    wp.base_angle = arctan2(wp.w.y(), wp.w.x());
     wp.base_cos = wp.w.x() / radial;
     wp.base_sin = wp.w.y() / radial;
   }

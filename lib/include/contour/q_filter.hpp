@@ -200,25 +200,26 @@ struct BiquadState {
 
 namespace detail {
 
-// The filter's input check: every sample finite and within sqrt(max) (1e154 in double,
-// 1.8e19 in float): with zeta >= 1e-3 the zero-phase gain is below 1e6 at any frequency,
-// so nothing overflows on the way.
-// A store whose samples meet it by construction (compact codes, whose values are at most
-// 32767 lsb with lsb <= 1) declares `static constexpr bool bounded_samples = true` and
-// is not read for the check.
+// A store whose samples are finite and within the filter's range by construction
+// (compact codes, whose values are at most 32767 lsb with lsb <= 1) declares
+// `static constexpr bool bounded_samples = true`.
 template <typename Data, typename = void>
 struct BoundedSamples : std::false_type {};
 template <typename Data>
 struct BoundedSamples<Data, std::enable_if_t<Data::bounded_samples>> : std::true_type {};
 
+// The filter's input check: every sample finite and within sqrt(max) (1e154 in double,
+// 1.8e19 in float): with zeta >= 1e-3 the zero-phase gain is below 1e6 at any frequency,
+// so nothing overflows on the way. A bounded store is not read for it.
 template <typename S, typename Data>
 [[nodiscard]] inline Status check_filter_input(const Data& data) {
-  if constexpr (BoundedSamples<Data>::value) return Status::success();
-  const S limit = std::sqrt(std::numeric_limits<S>::max());
-  for (std::int32_t k = 0; k < data.size(); ++k) {
-    const auto& x = data.get(k);  // a reference, or a temporary kept alive
-    if (!all_finite(x)) return Status(StatusCode::non_finite_input, k);
-    if (!(x.cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
+  if constexpr (!BoundedSamples<Data>::value) {
+    const S limit = std::sqrt(std::numeric_limits<S>::max());
+    for (std::int32_t k = 0; k < data.size(); ++k) {
+      const auto& x = data.get(k);  // a reference, or a temporary kept alive
+      if (!all_finite(x)) return Status(StatusCode::non_finite_input, k);
+      if (!(x.cwiseAbs().maxCoeff() <= limit)) return Status(StatusCode::out_of_range, k);
+    }
   }
   return Status::success();
 }
