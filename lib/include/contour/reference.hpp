@@ -300,7 +300,8 @@ class ReferenceView {
   // the roundoff of forming the control points from anchors and offsets.
   [[nodiscard]] S segment_box_distance2(std::int32_t k, const Vec3<S>& x) const {
     const Knot a = knot(k), b = knot(k + 1);
-    return knot_box_distance2(a, b, x, box_margin(magnitude(a) + magnitude(b)), std::numeric_limits<S>::infinity());
+    const S magnitudes = a.position.cwiseAbs().maxCoeff() + b.position.cwiseAbs().maxCoeff();
+    return knot_box_distance2(a, b, x, box_margin(magnitudes), std::numeric_limits<S>::infinity());
   }
 
   // What the box of a segment needs of each of its two knots: the position relative to
@@ -311,11 +312,8 @@ class ReferenceView {
     const Vec3<S>* velocity;
   };
   [[nodiscard]] Knot knot(std::int32_t k) const { return Knot{relative_sample_position(k), &samples_[k].velocity}; }
-  // A knot's largest coordinate magnitude, and the box's roundoff margin for knots whose
-  // magnitudes sum to at most `magnitudes`.
-  [[nodiscard]] static S magnitude(const Knot& k) {
-    return std::max(std::max(std::abs(k.position[0]), std::abs(k.position[1])), std::abs(k.position[2]));
-  }
+  // The box's roundoff margin for knots whose largest coordinate magnitudes sum to at
+  // most `magnitudes`.
   [[nodiscard]] static S box_margin(S magnitudes) { return S(64) * std::numeric_limits<S>::epsilon() * magnitudes; }
   // segment_box_distance2 of the segment from knot a to knot b with the margin `grow`
   // (box_margin of their magnitudes or more), coordinate by coordinate in the order of
