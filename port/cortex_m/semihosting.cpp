@@ -28,6 +28,34 @@ void semihosting_write0(const char* text) {
   static_cast<void>(semihosting_call(SemihostingOp::write0, text));
 }
 
+std::int32_t semihosting_open_read(const char* path) {
+  std::uint32_t length = 0;
+  while (path[length] != '\0') ++length;
+  constexpr std::uint32_t mode_rb = 1;  // fopen modes in the order r, rb, r+, r+b, w, ...
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the call takes addresses as words
+  const std::uint32_t block[3] = {reinterpret_cast<std::uint32_t>(path), mode_rb, length};
+  return static_cast<std::int32_t>(semihosting_call(SemihostingOp::open, block));
+}
+
+std::int32_t semihosting_read(std::int32_t handle, char* buffer, std::int32_t length) {
+  if (length <= 0) return 0;
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the call takes addresses as words
+  const std::uint32_t block[3] = {static_cast<std::uint32_t>(handle), reinterpret_cast<std::uint32_t>(buffer),
+                                  static_cast<std::uint32_t>(length)};
+  const auto not_read = static_cast<std::int32_t>(semihosting_call(SemihostingOp::read, block));
+  return not_read < 0 || not_read > length ? -1 : length - not_read;
+}
+
+bool semihosting_seek(std::int32_t handle, std::int32_t position) {
+  const std::uint32_t block[2] = {static_cast<std::uint32_t>(handle), static_cast<std::uint32_t>(position)};
+  return semihosting_call(SemihostingOp::seek, block) == 0;
+}
+
+void semihosting_close(std::int32_t handle) {
+  const std::uint32_t block[1] = {static_cast<std::uint32_t>(handle)};
+  static_cast<void>(semihosting_call(SemihostingOp::close, block));
+}
+
 void semihosting_exit(int status) {
   const std::uint32_t block[2] = {application_exit, static_cast<std::uint32_t>(status)};
   static_cast<void>(semihosting_call(SemihostingOp::exit_extended, block));

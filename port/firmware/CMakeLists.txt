@@ -10,6 +10,20 @@ contour_add_firmware(fk_check SOURCES fk_check/main.cpp)
 # The feasibility check of a joint reference in float, one case per check, compared on
 # the host.
 contour_add_firmware(feasibility_check SOURCES feasibility_check/main.cpp)
+target_include_directories(feasibility_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# A contour received at run time (a CSV file over semihosting): checked by the library's
+# reader, its joint reference by inverse kinematics and the feasibility check, in float;
+# compared with the host in tests/firmware. RAM: 72 bytes a sample (task reference 48,
+# q_d 24).
+set(CONTOUR_LOAD_CAPACITY 1024 CACHE STRING "Samples of a contour the contour_load image holds")
+contour_add_firmware(contour_load
+  SOURCES contour_load/main.cpp
+          ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp
+          ${contour_SOURCE_DIR}/port/cortex_m/semihosting_file.cpp
+  LIBRARIES contour::sim_plant)
+target_include_directories(contour_load PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(contour_load PRIVATE CONTOUR_LOAD_CAPACITY=${CONTOUR_LOAD_CAPACITY})
 
 # Processor-in-the-loop: whole passes of a paper case (servo, lumped plant, score,
 # learning) in float, as sim_host's experiment runs them; port/pil/run_pil.sh runs it.

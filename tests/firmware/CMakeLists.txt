@@ -53,6 +53,14 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
     COMMAND feasibility_matches_host ${images}/feasibility_check.elf ${qemu_command})
   set_tests_properties(firmware_feasibility_matches_host PROPERTIES TIMEOUT 120 LABELS firmware)
 
+  # A contour read at run time: the target and the host refuse each bad file at the
+  # same line and column, and each contour the arm cannot follow at the same sample.
+  add_executable(contour_load_matches_host contour_load_matches_host.cpp)
+  target_link_libraries(contour_load_matches_host PRIVATE contour_sim_host contour_build_flags)
+  add_test(NAME firmware_contour_load_matches_host
+    COMMAND contour_load_matches_host 1024 ${images}/contour_load.elf ${qemu_command})
+  set_tests_properties(firmware_contour_load_matches_host PROPERTIES TIMEOUT 300 LABELS firmware)
+
   # Processor-in-the-loop: three passes of Newton-ILC on the astroid in QEMU against
   # the host contour_sim in float with the float plant, every index within 1 %.
   add_executable(pil_matches_host pil_matches_host.cpp)

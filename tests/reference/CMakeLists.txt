@@ -6,4 +6,5 @@ contour_add_suite(test_reference_suite LIBRARIES contour_sim_host TESTS
   test_reference_paper_cases test_paper_cases.cpp
   test_reference_sampled test_sampled_reference.cpp
   test_reference_csv test_csv_reference.cpp
+  test_reference_contour_csv test_contour_csv.cpp
   test_reference_errors test_reference_errors.cpp)

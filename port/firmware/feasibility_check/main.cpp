@@ -10,6 +10,7 @@
 // (code: the StatusCode as a number, check: the FeasibilityCheck as a number, value: the
 // refused value as console::write_float prints it, its bits then the decimal.)
 #include "feasibility_cases.hpp"
+#include "report_fields.hpp"
 
 #include <contour/port/console.hpp>
 
@@ -30,13 +31,6 @@ contour::DynamicsData<float, dof> dynamics_data;
 Vector q_d[cases::max_samples];
 // NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
 
-void write_field(const char* key, std::int32_t value) {
-  console::write(" ");
-  console::write(key);
-  console::write(" ");
-  console::write_int(value);
-}
-
 void run_case(int i) {
   const cases::Case& c = cases::cases[i];
   const contour::FeasibilityReport<float> r = cases::check_case(c, chain, body, chain_data, dynamics_data, q_d);
@@ -44,13 +38,7 @@ void run_case(int i) {
   console::write_int(i);
   console::write(" ");
   console::write(c.name);
-  write_field("status", static_cast<std::int32_t>(r.status.code()));
-  write_field("sample", r.sample);
-  write_field("joint", r.joint);
-  write_field("check", static_cast<std::int32_t>(r.check));
-  console::write(" value ");
-  console::write_float(r.value);
-  write_field("overload", r.torque_overload_samples);
+  contour::firmware::write_feasibility_fields(r);
   console::write("\n");
 }
 
