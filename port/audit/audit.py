@@ -18,7 +18,10 @@ For one image (the ELF, its .map and the .su/.ci files beside its objects) it re
   * every heap symbol (malloc & co., operator new/delete, _sbrk, _r variants, and their
     __wrap_/__real_ forms) defined or referenced in the image (nm);
   * the RAM slope per learning sample between two links that differ only in the sample
-    capacity (port/audit/probe/: the pil image when the project has it, and a probe).
+    capacity (port/audit/probe/: the pil image when the project has it, and a probe);
+  * the RAM a contour read at run time would cost a pil image that held it
+    (runtime_contour: the contour_load image's slope, its reference and q_d, plus the
+    pil's S and log) and the longest such contour that fits (max_runtime_samples).
 and checks it against the part (STM32F405 class: 1 MB flash, 128 KB SRAM).
 
   audit.py --build build/cortex-m4f --source . --out out/audit [--probe-build DIR]
@@ -767,6 +770,31 @@ def slope_of(tools, build, kind, ns, targets, jobs, log):
     }
 
 
+def runtime_contour(pil, slope_pil, slope_load):
+    """A pil image that held its contour in RAM, read at run time: the task reference and
+    q_d a sample as the contour_load image holds them, S and the pass log as the pil
+    does, beside the pil's fixed RAM (the intercept of its two slope builds: RAM(n) =
+    fixed + n x learning) and its reserved stack. None without the pil image and both
+    slopes."""
+    if not (pil and slope_pil and slope_load):
+        return None
+    learning = slope_pil["ram_bytes_per_sample"]
+    contour = slope_load["ram_bytes_per_sample"]
+    per_sample = learning + contour
+    fixed = slope_pil["ram_bytes"][0] - learning * slope_pil["capacities"][0]
+    free = RAM_SIZE - pil["stack_reserved_bytes"] - fixed
+    samples = int(free // per_sample) if per_sample > 0 and free > 0 else 0
+    return {
+        "reference_and_q_d_bytes_per_sample": contour,
+        "learning_bytes_per_sample": learning,
+        "ram_bytes_per_runtime_sample": per_sample,
+        "pil_fixed_ram_bytes": fixed,
+        "stack_reserved_bytes": pil["stack_reserved_bytes"],
+        "max_runtime_samples": samples,
+        "max_runtime_seconds_at_500_hz": (samples - 1) / 500.0 if samples > 1 else 0.0,
+    }
+
+
 # --- checks ---------------------------------------------------------------------------------
 
 def check_image(img):
@@ -853,6 +881,14 @@ def table(report):
     other = p.get("ram_slope_probe")
     if other and other is not s:
         lines.append(f"  probe (SampledReference + TaskIlc + Servo log): {other['ram_bytes_per_sample']:.2f} B a sample")
+    rt = p.get("runtime_contour")
+    if rt:
+        lines.append(f"  a contour read at run time, in RAM beside the pil's learning: "
+                     f"{rt['ram_bytes_per_runtime_sample']:.2f} B a sample (reference + q_d "
+                     f"{rt['reference_and_q_d_bytes_per_sample']:.2f}, S + log {rt['learning_bytes_per_sample']:.2f}); "
+                     f"the longest that fits: {rt['max_runtime_samples']} samples "
+                     f"({rt['max_runtime_seconds_at_500_hz']:.2f} s at 500 Hz) beside {rt['pil_fixed_ram_bytes']:.0f} B "
+                     f"of fixed RAM and {rt['stack_reserved_bytes']} B of stack")
     lines.append("")
     if len(p["images"]) > 1:
         lines.append(f"  {'image':<18} {'flash B':>9} {'ram B':>8} {'stack rsv':>9} {'stack worst':>11}  heap")
@@ -938,7 +974,7 @@ def audit(args, tools):
     if not images:
         raise AuditError(f"no image in {fw}: build the cortex-m4f preset first")
 
-    slope_pil = slope_probe = None
+    slope_pil = slope_probe = slope_load = None
     probe_images = {}
     if not args.no_slope:
         args.probe_build = args.probe_build or build + "-audit"
@@ -959,6 +995,9 @@ def audit(args, tools):
             if m[0] == "pil" and slope_pil is None:
                 lo, hi = (int(x) for x in m[1].split(":"))
                 slope_pil = slope_of(tools, pbuild, "pil", [lo, hi], [m[2], m[3]], args.jobs, log)
+            if m[0] == "load" and slope_load is None:
+                lo, hi = (int(x) for x in m[1].split(":"))
+                slope_load = slope_of(tools, pbuild, "contour_load", [lo, hi], [m[2], m[3]], args.jobs, log)
 
     if args.image:
         primary = images.get(args.image) or probe_images.get(args.image)
@@ -980,6 +1019,10 @@ def audit(args, tools):
     report["ram_slope"] = slope
     report["ram_slope_probe"] = slope_probe
     report["ram_slope_pil"] = slope_pil
+    report["ram_slope_contour_load"] = slope_load
+    report["runtime_contour"] = runtime_contour(images.get("pil"), slope_pil, slope_load)
+    for key in ("ram_bytes_per_runtime_sample", "max_runtime_samples"):
+        report[key] = report["runtime_contour"][key] if report["runtime_contour"] else None
     report["images"] = {n: {k: img[k] for k in (
         "elf", "flash_bytes", "ram_bytes", "stack_reserved_bytes", "flash_bytes_by_module", "ram_bytes_by_module",
         "stack_bytes_servo_tick", "stack_bytes_learning_update", "stack_bytes_main", "stack_bytes_worst",

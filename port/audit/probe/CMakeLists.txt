@@ -6,6 +6,9 @@
 #   audit_probe_<N>  main.cpp here, -DCONTOUR_AUDIT_CAPACITY=N, N in CONTOUR_AUDIT_CAPACITIES
 #   audit_pil_<N>    a copy of the `pil` image (port/firmware/pil/) with
 #                    -DCONTOUR_PIL_CAPACITY=N, when the project defines that target
+#   audit_load_<N>   the `contour_load` image (port/firmware/contour_load/) with
+#                    -DCONTOUR_LOAD_CAPACITY=N: what a contour read at run time costs in
+#                    RAM (its task reference and q_d), when the project defines it
 #   audit_heap_probe an object with heap references, for the checker's own test
 #                    (only with -DCONTOUR_AUDIT_HEAP_PROBE=<source>)
 #
@@ -24,6 +27,32 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 
+# The sources of `target` as absolute paths.
+function(absolute_sources target out)
+  get_target_property(dir ${target} SOURCE_DIR)
+  get_target_property(listed ${target} SOURCES)
+  set(result)
+  foreach(src IN LISTS listed)
+    if(NOT IS_ABSOLUTE ${src})
+      set(src ${dir}/${src})
+    endif()
+    list(APPEND result ${src})
+  endforeach()
+  set(${out} ${result} PARENT_SCOPE)
+endfunction()
+
+# The libraries `target` links beyond what contour_add_firmware() gives every image.
+function(extra_libraries target out)
+  get_target_property(listed ${target} LINK_LIBRARIES)
+  set(result)
+  foreach(l IN LISTS listed)
+    if(NOT l MATCHES "^(contour_port_cortex_m4f|contour::contour|contour_build_flags)$")
+      list(APPEND result ${l})
+    endif()
+  endforeach()
+  set(${out} ${result} PARENT_SCOPE)
+endfunction()
+
 set(manifest "")
 foreach(n IN LISTS CONTOUR_AUDIT_CAPACITIES)
   contour_add_firmware(audit_probe_${n} SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
@@ -34,15 +63,7 @@ endforeach()
 # The pil image, twice, with only its capacity changed: its sources, include folders,
 # definitions (CONTOUR_PIL_CAPACITY replaced), options, libraries and stack size.
 if(TARGET pil)
-  get_target_property(pil_dir pil SOURCE_DIR)
-  get_target_property(pil_sources pil SOURCES)
-  set(sources)
-  foreach(src IN LISTS pil_sources)
-    if(NOT IS_ABSOLUTE ${src})
-      set(src ${pil_dir}/${src})
-    endif()
-    list(APPEND sources ${src})
-  endforeach()
+  absolute_sources(pil sources)
   # Its capacity: a definition on the target, else a #define in one of its sources.
   set(pil_capacity "")
   get_target_property(pil_definitions pil COMPILE_DEFINITIONS)
@@ -84,7 +105,6 @@ if(TARGET pil)
 
   get_target_property(pil_includes pil INCLUDE_DIRECTORIES)
   get_target_property(pil_options pil COMPILE_OPTIONS)
-  get_target_property(pil_libraries pil LINK_LIBRARIES)
   get_target_property(pil_link_options pil LINK_OPTIONS)
   set(stack_size 8192)
   set(link_options)
@@ -95,12 +115,7 @@ if(TARGET pil)
       list(APPEND link_options ${o})
     endif()
   endforeach()
-  set(libraries)
-  foreach(l IN LISTS pil_libraries)
-    if(NOT l MATCHES "^(contour_port_cortex_m4f|contour::contour|contour_build_flags)$")
-      list(APPEND libraries ${l})
-    endif()
-  endforeach()
+  extra_libraries(pil libraries)
   set(pil_built)
   foreach(pair IN LISTS pil_pairs)
     string(REPLACE ":" ";" pair ${pair})
@@ -127,6 +142,21 @@ if(TARGET pil)
     list(GET pair 1 hi)
     string(APPEND manifest "pil ${lo}:${hi} audit_pil_${lo} audit_pil_${hi}\n")
   endforeach()
+endif()
+
+# The contour_load image at its capacity and 256 samples fewer: the RAM of a contour
+# held at run time (reference and q_d), a sample.
+if(TARGET contour_load AND CONTOUR_LOAD_CAPACITY GREATER 256)
+  absolute_sources(contour_load sources)
+  extra_libraries(contour_load libraries)
+  get_target_property(load_includes contour_load INCLUDE_DIRECTORIES)
+  math(EXPR load_lo "${CONTOUR_LOAD_CAPACITY} - 256")
+  foreach(n ${load_lo} ${CONTOUR_LOAD_CAPACITY})
+    contour_add_firmware(audit_load_${n} SOURCES ${sources} LIBRARIES ${libraries})
+    target_include_directories(audit_load_${n} PRIVATE ${load_includes})
+    target_compile_definitions(audit_load_${n} PRIVATE CONTOUR_LOAD_CAPACITY=${n})
+  endforeach()
+  string(APPEND manifest "load ${load_lo}:${CONTOUR_LOAD_CAPACITY} audit_load_${load_lo} audit_load_${CONTOUR_LOAD_CAPACITY}\n")
 endif()
 
 if(CONTOUR_AUDIT_HEAP_PROBE)
