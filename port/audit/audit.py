@@ -732,16 +732,24 @@ def link(build, targets, jobs):
     return p.returncode == 0, p.stdout
 
 
-def slope_of(tools, build, kind, ns, targets, jobs, log):
-    ok, out = link(build, targets, jobs)
+def slope_of(tools, build, kind, ns, targets, jobs, log, shipped=None):
+    """The RAM slope between the links of `targets` (in the probe build) at capacities
+    ns. shipped = (index, path without extension): that one is the image of the main
+    build, linked already with the same toolchain and flags, so only the other is built."""
+    paths = [os.path.join(build, "firmware", t) for t in targets]
+    to_link = list(targets)
+    if shipped:
+        paths[shipped[0]] = shipped[1]
+        to_link = [t for i, t in enumerate(targets) if i != shipped[0]]
+    ok, out = link(build, to_link, jobs)
     if not ok:
         errors = [l for l in out.splitlines() if "error" in l.lower() and not l.startswith("gmake")][:6]
-        log.append(f"{kind}: build of {' '.join(targets)} failed: " + ("\n  ".join(errors) or out[-2000:]))
+        log.append(f"{kind}: build of {' '.join(to_link)} failed: " + ("\n  ".join(errors) or out[-2000:]))
         return None
     rams, elfs, syms = [], [], []
-    for t in targets:
-        elf = os.path.join(build, "firmware", t + ".elf")
-        out_sections, in_sections, _ = parse_map(os.path.join(build, "firmware", t + ".map"))
+    for path in paths:
+        elf = path + ".elf"
+        out_sections, in_sections, _ = parse_map(path + ".map")
         ram = sum(s["size"] for s in out_sections if s["name"] != ".stack" and s["size"] and
                   region_of(s["address"]) == "ram")
         rams.append(ram)
@@ -768,6 +776,20 @@ def slope_of(tools, build, kind, ns, targets, jobs, log):
         "per_sample_by_symbol": [{"symbol": s, "demangled": dem[s], "bytes_per_sample": b}
                                  for s, b in sorted(growth.items(), key=lambda kv: -kv[1])],
     }
+
+
+def shipped_image(build, name, cache_key, ns):
+    """(index in ns, path without extension) of the main build's image `name` when its
+    capacity (the cache entry cache_key) is one of ns, else None."""
+    path = os.path.join(build, "firmware", name)
+    try:
+        with open(os.path.join(build, "CMakeCache.txt")) as f:
+            m = re.search(rf"^{cache_key}:\w+=(\d+)$", f.read(), re.M)
+    except OSError:
+        return None
+    if not m or not os.path.exists(path + ".map") or int(m.group(1)) not in ns:
+        return None
+    return ns.index(int(m.group(1))), path
 
 
 def runtime_contour(pil, slope_pil, slope_load):
@@ -994,10 +1016,12 @@ def audit(args, tools):
         for m in manifest:
             if m[0] == "pil" and slope_pil is None:
                 lo, hi = (int(x) for x in m[1].split(":"))
-                slope_pil = slope_of(tools, pbuild, "pil", [lo, hi], [m[2], m[3]], args.jobs, log)
+                slope_pil = slope_of(tools, pbuild, "pil", [lo, hi], [m[2], m[3]], args.jobs, log,
+                                     shipped_image(build, "pil", "CONTOUR_PIL_CAPACITY", [lo, hi]))
             if m[0] == "load" and slope_load is None:
                 lo, hi = (int(x) for x in m[1].split(":"))
-                slope_load = slope_of(tools, pbuild, "contour_load", [lo, hi], [m[2], m[3]], args.jobs, log)
+                slope_load = slope_of(tools, pbuild, "contour_load", [lo, hi], [m[2], m[3]], args.jobs, log,
+                                      shipped_image(build, "contour_load", "CONTOUR_LOAD_CAPACITY", [lo, hi]))
 
     if args.image:
         primary = images.get(args.image) or probe_images.get(args.image)

@@ -1,8 +1,8 @@
 // A contour from CSV text into a SampledReference: the rules a file must meet, the same
 // on the host (sim_host's load_csv_reference) and on the controller (a file read over a
 // link at run time). No heap: the text comes a line at a time from a byte source
-// (byte_source.hpp), which a port implements (semihosting file I/O under QEMU; a UART or fieldbus driver on a
-// controller).
+// (byte_source.hpp), which a port implements (semihosting file I/O under QEMU; a UART
+// or fieldbus driver on a controller).
 //
 // Format: the exact header line
 //     t,x,y,z,qw,qx,qy,qz
@@ -40,7 +40,8 @@ namespace contour {
 
 inline constexpr char csv_contour_header[] = "t,x,y,z,qw,qx,qy,qz";
 inline constexpr int csv_contour_columns = 8;
-// A line's characters, its end and the terminating NUL included.
+// The reader's line buffer: a line holds at most csv_line_capacity - 1 characters (a
+// '\r' before its '\n' counted, the '\n' not), so the buffer keeps the NUL too.
 inline constexpr std::int32_t csv_line_capacity = 256;
 
 // The header name of column i (0..7), or "" for any other i.

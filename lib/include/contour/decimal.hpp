@@ -13,9 +13,10 @@
 // does not depend on the compiler contracting expressions). For |e| <= 44, 10^|e| is
 // exact in double-double and the result is the correctly rounded double except within
 // ~1e-30 relative of a halfway point between two doubles, so a number printed with
-// %.17g between about 1e-27 and 1e+44 reads back to its own bits. Beyond that range one
-// more rounding per factor 1e22 is made (a few units in the last place). A result that overflows, or underflows to zero from a
-// non-zero digit string, is reported non-finite (out of the range of double).
+// %.17g between about 1e-28 and 1e+60 reads back to its own bits. Beyond that range one
+// more rounding per factor 1e22 is made (a few units in the last place). A result that
+// overflows, or underflows to zero from a non-zero digit string, is reported non-finite
+// (out of the range of double).
 #pragma once
 
 #include <cstdint>

@@ -3,8 +3,9 @@
 // it line by line with the library's reader (contour/contour_csv.hpp, the rules of the
 // host's `./run sim --case FILE.csv`), builds its task reference, its joint reference
 // q_d by inverse kinematics warm-started from the Racer3's contour seed, and runs the
-// feasibility check (contour/feasibility.hpp) with the Racer3's limits and the experiments' payload (sim_host's racer3_setup.hpp), in float, before
-// anything would move. tests/firmware/contour_load_matches_host.cpp runs it on good and
+// feasibility check (contour/feasibility.hpp) with the Racer3's limits and the
+// experiments' payload (sim_host's racer3_setup.hpp), in float, before anything would
+// move. tests/firmware/contour_load_matches_host.cpp runs it on good and
 // bad files and checks that the host gives the same verdict at the same line, column,
 // sample and joint.
 //
