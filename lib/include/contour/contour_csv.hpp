@@ -440,8 +440,9 @@ CsvContourResult store_rows(Lines& lines, SampledReference<S, N>& out, double t0
 }  // namespace csv_detail
 
 // Checks the contour in `source` (see the top of this file) and, when every rule holds,
-// stores it in `out` (reset to the file's grid, velocities fitted, finalized). On any
-// problem `out` is left as it was.
+// stores it in `out` (reset to the file's grid, velocities fitted, finalized). On a
+// problem the checks find, `out` is left as it was; if the source changes between the
+// passes (not_stored), `out` is emptied.
 template <typename Source, typename S, std::int32_t N>
 [[nodiscard]] CsvContourResult read_csv_contour(Source& source, SampledReference<S, N>& out,
                                                 const CsvContourOptions& options = {}) {
