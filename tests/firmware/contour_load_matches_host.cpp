@@ -307,12 +307,13 @@ int main(int argc, char** argv) {
     const Verdict t = parse_target(text, ended);
     const Verdict h = host_verdict(path);
     double worst_q = 0;
-    const bool ok = ran && ended && exit_status == (t.accepted ? 0 : 1) && same(t, h, worst_q) && as_written(c, h);
+    const bool agree = same(t, h, worst_q);
+    const bool ok = ran && ended && exit_status == (t.accepted ? 0 : 1) && agree && as_written(c, h);
     std::printf("%s %-14s host: problem %d line %d column %d samples %d ik %d@%d feasibility %d@%d joint %d "
                 "check %d %s; target the same%s (q_d within %.2g rad)\n",
                 ok ? "ok  " : "FAIL", c.name, h.problem, h.line, h.column, h.samples, h.ik_status, h.ik_sample,
                 h.feasibility_status, h.feasibility_sample, h.joint, h.check, h.accepted ? "accepted" : "refused",
-                same(t, h, worst_q) ? "" : " NOT", worst_q);
+                agree ? "" : " NOT", worst_q);
     if (!ok) {
       ++failures;
       std::printf("  target (exit %d):\n%s", exit_status, text.c_str());
