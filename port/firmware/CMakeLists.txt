@@ -14,8 +14,8 @@ target_include_directories(feasibility_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
 
 # A contour received at run time (a CSV file over semihosting): checked by the library's
 # reader, its joint reference by inverse kinematics and the feasibility check, in float;
-# compared with the host in tests/firmware. RAM: 72 bytes a sample (task reference 48,
-# q_d 24).
+# compared with the host in tests/firmware. RAM a sample: the float task reference (48)
+# with its share of the block search bounds, and q_d (24); ./run audit measures it.
 set(CONTOUR_LOAD_CAPACITY 1024 CACHE STRING "Samples of a contour the contour_load image holds")
 contour_add_firmware(contour_load
   SOURCES contour_load/main.cpp
