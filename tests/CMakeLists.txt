@@ -16,7 +16,7 @@ target_link_libraries(contour_doctest_main PUBLIC contour::contour contour_build
 #   fuzz      the libFuzzer harnesses (tests/fuzz, the sanitizer build)
 
 # contour_add_suite(<executable> [LABEL unit|sim] [NO_HEAP] [LIBRARIES <target>...]
-#                   TESTS <test> <file> [<test> <file>...])
+#                   TESTS <test> <file> [<test> <file>...] [ARGS <doctest option>...])
 # The suites of one area of the library in one doctest executable, compiled as ONE
 # translation unit: a generated file holds every suite's #include lines, then each suite
 # file included inside a namespace of its own (their file-local helpers cannot clash).
@@ -26,9 +26,10 @@ target_link_libraries(contour_doctest_main PUBLIC contour::contour contour_build
 # no test case fails (FAIL_REGULAR_EXPRESSION), so a renamed file cannot pass unseen.
 # NO_HEAP: Eigen's runtime malloc check and the counting allocator of tests/support (under
 # the sanitizers only operator new/delete are counted: the C allocator is theirs).
-# LABEL sim suites are left out of the sanitizer build.
+# LABEL sim suites are left out of the sanitizer build. ARGS go to every test's command
+# line (a doctest filter, e.g. --test-suite-exclude=long).
 function(contour_add_suite exe)
-  cmake_parse_arguments(PARSE_ARGV 1 arg "NO_HEAP" "LABEL" "TESTS;LIBRARIES")
+  cmake_parse_arguments(PARSE_ARGV 1 arg "NO_HEAP" "LABEL" "TESTS;LIBRARIES;ARGS")
   if(NOT arg_LABEL)
     set(arg_LABEL unit)
   endif()
@@ -84,7 +85,7 @@ function(contour_add_suite exe)
   foreach(i RANGE 0 ${last})
     list(GET names ${i} test)
     list(GET files ${i} name)
-    add_test(NAME ${test} COMMAND ${exe} --source-file=*/${name})
+    add_test(NAME ${test} COMMAND ${exe} --source-file=*/${name} ${arg_ARGS})
     set_tests_properties(${test} PROPERTIES LABELS ${arg_LABEL} FAIL_REGULAR_EXPRESSION "test cases: +0 [|]")
   endforeach()
 endfunction()

@@ -14,6 +14,10 @@
 //  * the encoder formula of hal.hpp recomputed in long double;
 //  * sample statistics of the noise and disturbance streams.
 //
+// The test cases of the suite "long" simulate seconds to tens of seconds of the plant
+// (energy, statics, the noise's statistics): ctest runs them as test_plant_long (label
+// sim, the host build), the rest as test_plant (label unit, also under the sanitizers).
+//
 // Tolerances are stated at each check. Float runs use the same model; its state is
 // resolved to ~1e-7 rad, so its bounds are wider where stated.
 #include "contour/sim/plant.hpp"
@@ -116,7 +120,7 @@ static_assert(contour::hal::is_tick_source_v<contour::sim::PlantClock<float>, fl
 // Energy
 // ---------------------------------------------------------------------------------
 
-TEST_CASE_TEMPLATE("energy: conserved in free motion, and changed by exactly the input work", S, float, double) {
+TEST_CASE_TEMPLATE("energy: conserved in free motion, and changed by exactly the input work" * doctest::test_suite("long"), S, float, double) {
   // Friction, damping, disturbance and noise off; drives enabled. Start away from
   // equilibrium (random q, q', motor rates and deflections) and run 1 s (5000 ticks).
   const PlantParameters<S, 6> p = conservative<S>(1.5);
@@ -191,7 +195,7 @@ TEST_CASE_TEMPLATE("energy: conserved in free motion, and changed by exactly the
 // Statics
 // ---------------------------------------------------------------------------------
 
-TEST_CASE_TEMPLATE("static gravity load: G(q) holds the arm, deflection G/K", S, float, double) {
+TEST_CASE_TEMPLATE("static gravity load: G(q) holds the arm, deflection G/K" * doctest::test_suite("long"), S, float, double) {
   // Full parameters (friction and damping on), disturbance and noise off.
   PlantParameters<S, 6> p = contour::sim::racer3::plant_parameters<S>(S(2));
   p.disturbance_rms.setZero();
@@ -441,7 +445,7 @@ TEST_CASE_TEMPLATE("encoders: quantized to within half a count of the motor angl
   CHECK(c == 12345);
 }
 
-TEST_CASE_TEMPLATE("noise and disturbance: seeded, replayable, of the documented size", S, float, double) {
+TEST_CASE_TEMPLATE("noise and disturbance: seeded, replayable, of the documented size" * doctest::test_suite("long"), S, float, double) {
   PlantParameters<S, 6> p = contour::sim::racer3::plant_parameters<S>();
   p.encoder_noise_counts = V6<S>::Constant(S(3));  // 3 counts: quantization adds only 1/12 count^2
   p.brake_when_disabled = true;                     // motors held still: the noise alone moves the counts
