@@ -8,8 +8,8 @@
 //
 //   pil_make_tables <grid rate Hz> <out.cpp> <out.hpp>
 //
-// The reference samples are dumped as the raw words of ReferenceSample<float> (48 bytes
-// with its alignment padding, identical on x86-64 and the Cortex-M4F, checked by
+// The reference samples are dumped as the raw words of ReferenceSample<float> (40 bytes,
+// no padding, identical on x86-64 and the Cortex-M4F, checked by
 // static_asserts in pil_views.hpp), so the firmware's view reads them in place.
 #include <contour/kinematics.hpp>
 #include <contour/learning.hpp>

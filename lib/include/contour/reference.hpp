@@ -2,9 +2,9 @@
 // uniform time grid t_k = t0 + k dt, k = 0 .. size-1.
 //
 // Storage per sample: position r_p(t_k), velocity r_p'(t_k) and orientation as a unit
-// quaternion (10 scalars; ReferenceSample<float> is 48 bytes, because Eigen aligns the
-// quaternion to 16 bytes and so pads the two vectors' 24 bytes to 32), plus one anchor
-// point per block of block_size samples. A position is stored as its offset from its
+// quaternion (10 scalars, unpadded: ReferenceSample<float> is 40 bytes; the quaternion is
+// kept unaligned, Eigen::DontAlign, which an aligned one would pad to 48, and read as an
+// aligned Quat), plus one anchor point per block of block_size samples. A position is stored as its offset from its
 // block's anchor, and anchors relative to the reference's origin (its first sample).
 // So in float a position's resolution is that of its block's extent, not of its
 // distance to the robot base (ulp 6e-8 m at 0.55 m): near a cusp, where segments
@@ -54,8 +54,9 @@ template <typename S>
 struct ReferenceSample {
   Vec3<S> local_position = Vec3<S>::Zero();  // r_p(t_k) - origin - its block's anchor, m
   Vec3<S> velocity = Vec3<S>::Zero();  // r_p'(t_k), m/s
-  Quat<S> orientation = Quat<S>::Identity();
+  Eigen::Quaternion<S, Eigen::DontAlign> orientation = Eigen::Quaternion<S, Eigen::DontAlign>::Identity();
 };
+static_assert(sizeof(ReferenceSample<float>) == 10 * sizeof(float), "ReferenceSample<float>: 10 floats, no padding");
 
 // r_p and its first two time derivatives at one point of the reference.
 template <typename S>
@@ -235,7 +236,7 @@ class ReferenceView {
     return anchors_[k / reference_block_size] + samples_[k].local_position;
   }
   [[nodiscard]] const Vec3<S>& sample_velocity(std::int32_t k) const { return samples_[k].velocity; }
-  [[nodiscard]] const Quat<S>& sample_orientation(std::int32_t k) const { return samples_[k].orientation; }
+  [[nodiscard]] Quat<S> sample_orientation(std::int32_t k) const { return Quat<S>(samples_[k].orientation); }
   // r_p(t_j) - r_p(t_i), with the precision of the offsets where both share a block.
   [[nodiscard]] Vec3<S> displacement(std::int32_t i, std::int32_t j) const {
     const std::int32_t bi = i / reference_block_size, bj = j / reference_block_size;
@@ -277,8 +278,8 @@ class ReferenceView {
 
   // Reference orientation at a grid point by eq. (11).
   [[nodiscard]] Quat<S> orientation(const GridPoint<S>& g) const {
-    if (g.tau <= S(0)) return samples_[g.segment].orientation;
-    return slerp(samples_[g.segment].orientation, samples_[g.segment + 1].orientation, g.tau);
+    if (g.tau <= S(0)) return sample_orientation(g.segment);
+    return slerp(sample_orientation(g.segment), sample_orientation(g.segment + 1), g.tau);
   }
 
   // The grid point of sample k (the last sample is the end of the last segment).
@@ -525,7 +526,7 @@ template <typename S>
         !all_finite(sample.local_position) || !all_finite(sample.velocity) || !all_finite(sample.orientation.coeffs())) {
       return Status(StatusCode::non_finite_input, k);
     }
-    if (!is_unit(sample.orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
+    if (!is_unit(Quat<S>(sample.orientation), unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
   }
   return Status::success();
 }

@@ -5,9 +5,9 @@
 // stack of Servo<...>::tick and TaskIlc<...>::update is read from the same images.
 //
 // Held per sample (float, six joints):
-//   SampledReference<float, N>    the task-space reference            48 B
+//   SampledReference<float, N>    the task-space reference            40 B
 //                                 (+ an anchor and a bound a block of 16 and one a
-//                                 super-block of 256: 50.3 B in all)
+//                                 super-block of 256: 42.3 B in all)
 //   TaskIlc<float, N>             the joint reference S^j              24 B
 //   Servo<float, 6, N, ...>       the pass log (the update's work)     24 B
 // The servo interpolates S^j itself through a JointReferenceView of the ILC's buffer

@@ -18,7 +18,7 @@ struct CaseTable {
   float t0;
   float dt;
   float origin[3];
-  const float* samples;       // size x ReferenceSample<float> (12 floats, 48 bytes)
+  const float* samples;       // size x ReferenceSample<float> (10 floats, 40 bytes)
   const float* anchors;       // reference_anchor_count(size) x Vec3<float>
   const float* bounds;        // blocks x BlockBound<float> (6 floats)
   const float* super_bounds;  // super_blocks x BlockBound<float>

@@ -16,7 +16,7 @@ namespace contour::pil {
 
 // The flash tables are the raw words of these types (sim_host/tools/pil_make_tables.cpp): same layout on
 // the host that wrote them and on the target.
-static_assert(sizeof(ReferenceSample<float>) == 12 * sizeof(float), "ReferenceSample<float>: 12 floats (48 bytes)");
+static_assert(sizeof(ReferenceSample<float>) == 10 * sizeof(float), "ReferenceSample<float>: 10 floats (40 bytes)");
 static_assert(alignof(ReferenceSample<float>) <= 16, "the sample table is 16-byte aligned");
 static_assert(sizeof(Vec3<float>) == 3 * sizeof(float) && alignof(Vec3<float>) == alignof(float), "Vec3<float>");
 static_assert(sizeof(BlockBound<float>) == 6 * sizeof(float) && alignof(BlockBound<float>) == alignof(float),
