@@ -19,9 +19,9 @@ For one image (the ELF, its .map and the .su/.ci files beside its objects) it re
     __wrap_/__real_ forms) defined or referenced in the image (nm);
   * the RAM slope per learning sample between two links that differ only in the sample
     capacity (port/audit/probe/: the pil image when the project has it, and a probe);
-  * the RAM a contour read at run time would cost a pil image that held it
-    (runtime_contour: the contour_load image's slope, its reference and q_d, plus the
-    pil's S and log) and the longest such contour that fits (max_runtime_samples).
+  * the RAM a contour learned at run time costs (runtime_contour: the pil_load image's
+    slope, its task reference, q_d, S and log) and the longest such contour that fits
+    beside its fixed RAM and stack (max_runtime_samples).
 and checks it against the part (STM32F405 class: 1 MB flash, 128 KB SRAM).
 
   audit.py --build build/cortex-m4f --source . --out out/audit [--probe-build DIR]
@@ -778,6 +778,16 @@ def slope_of(tools, build, kind, ns, targets, jobs, log, shipped=None):
     }
 
 
+def cache_value(build, cache_key):
+    """The whole number of the main build's cache entry cache_key, or None."""
+    try:
+        with open(os.path.join(build, "CMakeCache.txt")) as f:
+            m = re.search(rf"^{cache_key}:\w+=(\d+)$", f.read(), re.M)
+    except OSError:
+        return None
+    return int(m.group(1)) if m else None
+
+
 def shipped_image(build, name, cache_key, ns):
     """(index in ns, path without extension) of the main build's image `name` when its
     capacity (the cache entry cache_key) is one of ns, else None."""
@@ -792,26 +802,27 @@ def shipped_image(build, name, cache_key, ns):
     return ns.index(int(m.group(1))), path
 
 
-def runtime_contour(pil, slope_pil, slope_load):
-    """A pil image that held its contour in RAM, read at run time: the task reference and
-    q_d a sample as the contour_load image holds them, S and the pass log as the pil
-    does, beside the pil's fixed RAM (the intercept of its two slope builds: RAM(n) =
-    fixed + n x learning) and its reserved stack. None without the pil image and both
-    slopes."""
-    if not (pil and slope_pil and slope_load):
+def runtime_contour(load, slope_pil, slope_load, capacity):
+    """The pil_load image, which learns a contour read at run time and so holds it in RAM:
+    its RAM a sample (the slope of its two builds: task reference, q_d, S and the log;
+    less the pil's slope, S and the log, for the contour's own share), its fixed RAM (the
+    intercept: RAM(n) = fixed + n x per sample), its reserved stack, and the longest
+    contour that fits beside them. None without the image and both slopes."""
+    if not (load and slope_pil and slope_load):
         return None
     learning = slope_pil["ram_bytes_per_sample"]
-    contour = slope_load["ram_bytes_per_sample"]
-    per_sample = learning + contour
-    fixed = slope_pil["ram_bytes"][0] - learning * slope_pil["capacities"][0]
-    free = RAM_SIZE - pil["stack_reserved_bytes"] - fixed
+    per_sample = slope_load["ram_bytes_per_sample"]
+    fixed = slope_load["ram_bytes"][0] - per_sample * slope_load["capacities"][0]
+    free = RAM_SIZE - load["stack_reserved_bytes"] - fixed
     samples = int(free // per_sample) if per_sample > 0 and free > 0 else 0
     return {
-        "reference_and_q_d_bytes_per_sample": contour,
+        "image": "pil_load",
+        "image_capacity_samples": capacity,
+        "reference_and_q_d_bytes_per_sample": per_sample - learning,
         "learning_bytes_per_sample": learning,
         "ram_bytes_per_runtime_sample": per_sample,
-        "pil_fixed_ram_bytes": fixed,
-        "stack_reserved_bytes": pil["stack_reserved_bytes"],
+        "fixed_ram_bytes": fixed,
+        "stack_reserved_bytes": load["stack_reserved_bytes"],
         "max_runtime_samples": samples,
         "max_runtime_seconds_at_500_hz": (samples - 1) / 500.0 if samples > 1 else 0.0,
     }
@@ -905,11 +916,11 @@ def table(report):
         lines.append(f"  probe (SampledReference + TaskIlc + Servo log): {other['ram_bytes_per_sample']:.2f} B a sample")
     rt = p.get("runtime_contour")
     if rt:
-        lines.append(f"  a contour read at run time, in RAM beside the pil's learning: "
+        lines.append(f"  a contour learned at run time (pil_load, capacity {rt['image_capacity_samples']}): "
                      f"{rt['ram_bytes_per_runtime_sample']:.2f} B a sample (reference + q_d "
                      f"{rt['reference_and_q_d_bytes_per_sample']:.2f}, S + log {rt['learning_bytes_per_sample']:.2f}); "
                      f"the longest that fits: {rt['max_runtime_samples']} samples "
-                     f"({rt['max_runtime_seconds_at_500_hz']:.2f} s at 500 Hz) beside {rt['pil_fixed_ram_bytes']:.0f} B "
+                     f"({rt['max_runtime_seconds_at_500_hz']:.2f} s at 500 Hz) beside {rt['fixed_ram_bytes']:.0f} B "
                      f"of fixed RAM and {rt['stack_reserved_bytes']} B of stack")
     lines.append("")
     if len(p["images"]) > 1:
@@ -1020,8 +1031,8 @@ def audit(args, tools):
                                      shipped_image(build, "pil", "CONTOUR_PIL_CAPACITY", [lo, hi]))
             if m[0] == "load" and slope_load is None:
                 lo, hi = (int(x) for x in m[1].split(":"))
-                slope_load = slope_of(tools, pbuild, "contour_load", [lo, hi], [m[2], m[3]], args.jobs, log,
-                                      shipped_image(build, "contour_load", "CONTOUR_LOAD_CAPACITY", [lo, hi]))
+                slope_load = slope_of(tools, pbuild, "pil_load", [lo, hi], [m[2], m[3]], args.jobs, log,
+                                      shipped_image(build, "pil_load", "CONTOUR_PIL_LOAD_CAPACITY", [lo, hi]))
 
     if args.image:
         primary = images.get(args.image) or probe_images.get(args.image)
@@ -1043,8 +1054,9 @@ def audit(args, tools):
     report["ram_slope"] = slope
     report["ram_slope_probe"] = slope_probe
     report["ram_slope_pil"] = slope_pil
-    report["ram_slope_contour_load"] = slope_load
-    report["runtime_contour"] = runtime_contour(images.get("pil"), slope_pil, slope_load)
+    report["ram_slope_pil_load"] = slope_load
+    report["runtime_contour"] = runtime_contour(images.get("pil_load"), slope_pil, slope_load,
+                                                cache_value(build, "CONTOUR_PIL_LOAD_CAPACITY"))
     for key in ("ram_bytes_per_runtime_sample", "max_runtime_samples"):
         report[key] = report["runtime_contour"][key] if report["runtime_contour"] else None
     report["images"] = {n: {k: img[k] for k in (

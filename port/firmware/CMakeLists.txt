@@ -14,7 +14,7 @@ target_include_directories(feasibility_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
 
 # A contour received at run time (a CSV file over semihosting): checked by the library's
 # reader, its joint reference by inverse kinematics and the feasibility check, in float;
-# compared with the host in tests/firmware. RAM a sample: the float task reference (48)
+# compared with the host in tests/firmware. RAM a sample: the float task reference (40)
 # with its share of the block search bounds, and q_d (24); ./run audit measures it.
 set(CONTOUR_LOAD_CAPACITY 1024 CACHE STRING "Samples of a contour the contour_load image holds")
 contour_add_firmware(contour_load
@@ -66,5 +66,24 @@ contour_add_firmware(pil
           ${contour_SOURCE_DIR}/port/cortex_m/systick.cpp
   LIBRARIES contour::sim_plant
   STACK_SIZE 16384)
-target_include_directories(pil PRIVATE pil ${pil_gen})
+# The case source (pil/flash/pil_case_source.hpp): the generated tables.
+target_include_directories(pil PRIVATE pil/flash pil ${pil_gen} ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(pil PRIVATE CONTOUR_PIL_CAPACITY=${CONTOUR_PIL_CAPACITY})
+
+# The same passes on a contour received at run time: pil/main.cpp with the case source
+# pil/file/pil_case_source.hpp, which reads a CSV file over semihosting, checks it, and
+# builds the task reference and q_d in RAM on the target. RAM a sample: the reference
+# and q_d beside the pil's S and log (./run audit measures it); the stack reserved is
+# the pil's worst-case bound with the reader's and the inverse kinematics' frames and a
+# margin (the audit checks it).
+set(CONTOUR_PIL_LOAD_CAPACITY 1008 CACHE STRING "Samples of a run-time contour the pil_load image learns")
+contour_add_firmware(pil_load
+  SOURCES pil/main.cpp
+          ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp
+          ${contour_SOURCE_DIR}/port/cortex_m/number_text.cpp
+          ${contour_SOURCE_DIR}/port/cortex_m/systick.cpp
+          ${contour_SOURCE_DIR}/port/cortex_m/semihosting_file.cpp
+  LIBRARIES contour::sim_plant
+  STACK_SIZE 12288)
+target_include_directories(pil_load PRIVATE pil/file pil ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(pil_load PRIVATE CONTOUR_PIL_CAPACITY=${CONTOUR_PIL_LOAD_CAPACITY})

@@ -3,16 +3,21 @@
 # (STM32F405 class, netduinoplus2) and writes DIR/summary.json in the format of
 # `contour_sim` (sim_host/include/contour/sim/report.hpp), precision "float".
 #
-#   port/pil/run_pil.sh --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc
+#   port/pil/run_pil.sh --case astroid|ellipse|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc
 #                       --iterations N --out DIR [--seed S] [--bench] [--elf FILE]
+#
+# The paper's cases run on `pil`, which holds them in flash; a CSV file (the format of
+# `./run sim --case FILE.csv`) runs on `pil_load`, which reads it at run time over
+# semihosting, checks it, and builds its reference and q_d on the target (its capacity,
+# CONTOUR_PIL_LOAD_CAPACITY samples, is printed with a refusal).
 #
 # --bench runs QEMU with -icount shift=0 (deterministic SysTick) and also prints the
 # target costs, `target_servo_tick_counts N`, `target_learning_update_per_sample_counts N`
 # and the update's stages `target_learning_stage_<fk|cee|so3|ik>_counts N` (also written
 # to DIR/target_counts.txt). Needs a learning controller and N >= 1 for all but the first.
 #
-# Expects the cortex-m4f build (override with --elf or CONTOUR_PIL_ELF):
-#   cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil
+# Expects the cortex-m4f build (override with --elf, CONTOUR_PIL_ELF or CONTOUR_PIL_LOAD_ELF):
+#   cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil pil_load
 # The host equivalent of a run is
 #   contour_sim ... --precision float --plant-precision float --grid-rate 500
 # Exit status: 0 done, 1 the run failed (message on stderr), 2 usage.
@@ -20,13 +25,13 @@ set -uo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
-elf=${CONTOUR_PIL_ELF:-$root/build/cortex-m4f/firmware/pil.elf}
+elf=""
 case_name="" controller="" iterations="" out="" seed=1 bench=0
 timeout_s=${CONTOUR_PIL_TIMEOUT:-1800}
 
 usage() {
   echo "run_pil.sh: $1" >&2
-  echo "usage: run_pil.sh --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--bench] [--elf FILE]" >&2
+  echo "usage: run_pil.sh --case astroid|ellipse|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--bench] [--elf FILE]" >&2
   exit 2
 }
 die() {
@@ -47,7 +52,21 @@ while [ $# -gt 0 ]; do
     *) usage "unknown argument '$1'" ;;
   esac
 done
-case "$case_name" in astroid|ellipse) ;; *) usage "--case is astroid or ellipse" ;; esac
+case "$case_name" in
+  astroid|ellipse)
+    image=pil
+    [ -n "$elf" ] || elf=${CONTOUR_PIL_ELF:-$root/build/cortex-m4f/firmware/pil.elf}
+    ;;
+  "") usage "--case is astroid, ellipse or a CSV file" ;;
+  *)
+    image=pil_load
+    [ -f "$case_name" ] || usage "--case: no file '$case_name' (astroid, ellipse or a CSV file)"
+    case_name=$(realpath "$case_name")
+    # The image reads its command line as words separated by spaces.
+    [[ "$case_name" != *" "* ]] || usage "--case: the path '$case_name' holds a space"
+    [ -n "$elf" ] || elf=${CONTOUR_PIL_LOAD_ELF:-$root/build/cortex-m4f/firmware/pil_load.elf}
+    ;;
+esac
 case "$controller" in pid|joint-ilc|ccilc|newton-ilc) ;; *) usage "--controller is pid, joint-ilc, ccilc or newton-ilc" ;; esac
 [[ "$iterations" =~ ^[0-9]+$ ]] && [ "$iterations" -le 63 ] || usage "--iterations is a whole number 0..63 (the image keeps 64 passes)"
 [[ "$seed" =~ ^[0-9]+$ ]] || usage "--seed is a whole number >= 0"
@@ -55,7 +74,7 @@ case "$controller" in pid|joint-ilc|ccilc|newton-ilc) ;; *) usage "--controller 
 
 command -v qemu-system-arm >/dev/null || die "qemu-system-arm not found (apt-get install qemu-system-arm)"
 [ -f "$elf" ] || die "no firmware image at $elf; build it with:
-  cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil"
+  cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target $image"
 mkdir -p "$out" || die "cannot create $out"
 
 args="--case $case_name --controller $controller --iterations $iterations --seed $seed"
@@ -74,10 +93,10 @@ if [ $rc -eq 124 ]; then
 fi
 if [ $rc -ne 0 ]; then
   grep -E "^pil: |^FAULT|^ABORT|^ASSERT" "$log" >&2
-  die "the pil image exited with status $rc; console in $log"
+  die "the $image image exited with status $rc; console in $log"
 fi
 if ! grep -q "^pil summary end$" "$log"; then
-  die "the pil image printed no complete summary; console in $log"
+  die "the $image image printed no complete summary; console in $log"
 fi
 sed -n '/^pil summary begin$/,/^pil summary end$/p' "$log" | sed '1d;$d' >"$out/summary.json.tmp" &&
   mv "$out/summary.json.tmp" "$out/summary.json" || die "cannot write $out/summary.json"
@@ -85,4 +104,4 @@ if [ "$bench" = 1 ]; then
   grep -E "^target_(servo_tick|learning_update_per_sample|learning_stage_[a-z0-9]+)_counts [0-9]+$" "$log" | tee "$out/target_counts.txt"
 fi
 passes=$(grep -c '"iteration":' "$out/summary.json")
-echo "$case_name $controller (pil, cortex-m4f): $passes passes; wrote $out/summary.json"
+echo "$case_name $controller ($image, cortex-m4f): $passes passes; wrote $out/summary.json"

@@ -1,6 +1,10 @@
 // run_experiment() with the firmware's storage (the library in float, the servo's compact
-// log), the plant in double or float; and the entry point that picks the combination.
+// log), the plant in double or float; the entry point that picks the combination; and
+// the writer of a case as a contour file.
 #include "experiment_impl.hpp"
+
+#include <fstream>
+#include <memory>
 
 namespace contour::sim {
 
@@ -24,6 +28,14 @@ ExperimentResult run_experiment(const ExperimentOptions& opt) {
     return detail::run_experiment_compact(opt);
   }
   return opt.use_float ? detail::run_experiment_float(opt) : detail::run_experiment_double(opt);
+}
+
+std::string write_case_csv(const std::string& name, double rate_hz, const std::string& path) {
+  auto ref = std::make_unique<SampledReference<double, host_grid_capacity>>();
+  if (std::string e = load_case(name, rate_hz, *ref); !e.empty()) return e;
+  std::ofstream out(path, std::ios::binary);
+  if (!out.is_open() || !write_csv_reference<double>(*ref, out)) return "cannot write " + path;
+  return "";
 }
 
 }  // namespace contour::sim

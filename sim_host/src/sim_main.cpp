@@ -12,6 +12,10 @@
 //   [--learning paper|default] [--gain L] [--q-cutoff HZ] [--q-zeta Z] [--form increment|accumulated]
 //   [--lead SECONDS] [--time-shift-removal F] [--normal-projection on|off] [--learning-window SECONDS] [--learning-passes N]
 //   studies (not the parameter set): [--pid-bandwidth HZ] [--disturbance-scale F] [--noise-scale F]
+//   contour_sim --case ellipse|astroid|FILE.csv [--grid-rate HZ] --write-csv OUT.csv
+//   writes the case's task reference on the grid as a contour file (the format of
+//   --case FILE.csv) and exits: the contour as a cell controller would send it to the
+//   drive (`./run pil --case OUT.csv` learns it on the target from the file).
 // Exit status: 0 done, 1 the experiment could not run (message on stderr), 2 usage.
 #include <contour/sim/experiment.hpp>
 
@@ -25,7 +29,8 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "contour_sim: %s\nusage: contour_sim --case ellipse|astroid|FILE.csv --controller "
                "pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--precision float|double] "
-               "[--grid-rate HZ] [--plant-precision float|double] [--log dense|compact] [--no-plots] [--quiet]\n",
+               "[--grid-rate HZ] [--plant-precision float|double] [--log dense|compact] [--no-plots] [--quiet]\n"
+               "       contour_sim --case ellipse|astroid|FILE.csv [--grid-rate HZ] --write-csv OUT.csv\n",
                why);
   return 2;
 }
@@ -43,6 +48,7 @@ bool parse_int(const std::string& s, long long lo, long long hi, long long& out)
 int main(int argc, char** argv) {
   contour::sim::ExperimentOptions opt;
   bool have_case = false, have_controller = false, have_iterations = false, have_out = false;
+  std::string write_csv;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto value = [&](std::string& out) {
@@ -100,6 +106,8 @@ int main(int argc, char** argv) {
     } else if (a == "--log") {
       if (!value(v) || (v != "dense" && v != "compact")) return usage("--log is dense or compact");
       opt.compact_log = v == "compact";
+    } else if (a == "--write-csv") {
+      if (!value(write_csv) || write_csv.empty()) return usage("--write-csv needs a file");
     } else if (a == "--no-plots") {
       opt.plots = false;
     } else if (a == "--quiet") {
@@ -114,6 +122,14 @@ int main(int argc, char** argv) {
     } else {
       return usage(("unknown argument '" + a + "'").c_str());
     }
+  }
+  if (have_case && !write_csv.empty()) {
+    if (const std::string e = contour::sim::write_case_csv(opt.case_name, opt.grid_rate_hz, write_csv); !e.empty()) {
+      std::fprintf(stderr, "contour_sim: %s\n", e.c_str());
+      return 1;
+    }
+    std::printf("%s at %g Hz: wrote %s\n", opt.case_name.c_str(), opt.grid_rate_hz, write_csv.c_str());
+    return 0;
   }
   if (!have_case || !have_controller || !have_iterations || !have_out) {
     return usage("--case, --controller, --iterations and --out are required");

@@ -1,8 +1,9 @@
 # Firmware checks, run from the HOST build:
 #
 # 1. The images of the cortex-m4f preset (build folder CONTOUR_FIRMWARE_DIR), run in
-#    QEMU: firmware_port_smoke, firmware_fk_matches_host, firmware_feasibility_matches_host
-#    and firmware_pil_matches_host. Registered whenever
+#    QEMU: firmware_port_smoke, firmware_fk_matches_host, firmware_feasibility_matches_host,
+#    firmware_contour_load_matches_host, firmware_pil_matches_host and
+#    firmware_pil_load_matches_host. Registered whenever
 #    CONTOUR_FIRMWARE_DIR is set; `./run test` builds the preset before ctest, and a
 #    missing image fails its test with the command that builds it.
 # 2. The link audit, memory budget and fault probes (probes/), built by a throw-away
@@ -69,6 +70,14 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
     COMMAND pil_matches_host ${contour_SOURCE_DIR}/port/pil/run_pil.sh ${images}/pil.elf
             $<TARGET_FILE:contour_sim> ${CMAKE_CURRENT_BINARY_DIR}/pil_compare)
   set_tests_properties(firmware_pil_matches_host PROPERTIES TIMEOUT 600 LABELS firmware COST 36)
+  # The same for contours the pil_load image reads at run time (Case 2 as a file, one of
+  # the test's own), and the contours it must refuse before anything moves. 1008: the
+  # image's CONTOUR_PIL_LOAD_CAPACITY (port/firmware/CMakeLists.txt), which its refusal of
+  # a longer file must name.
+  add_test(NAME firmware_pil_load_matches_host
+    COMMAND pil_matches_host --file ${contour_SOURCE_DIR}/port/pil/run_pil.sh ${images}/pil_load.elf
+            $<TARGET_FILE:contour_sim> ${CMAKE_CURRENT_BINARY_DIR}/pil_load_compare 1008)
+  set_tests_properties(firmware_pil_load_matches_host PROPERTIES TIMEOUT 600 LABELS firmware COST 30)
 
   # The port: start-up, FPU, Eigen, and the console's exact formatting.
   contour_expect_test(NAME firmware_port_smoke EXIT 0

@@ -7,6 +7,17 @@
 // (relative).
 //
 //   pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>
+//   pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity>
+//
+// --file: the same comparison for contours the `pil_load` image reads at run time from a
+// CSV file (three passes each): Case 2 at 500 Hz as a cell controller would send it
+// (`contour_sim --write-csv`), and a contour of this test's own (a circle from rest to
+// rest, the tool tilting). Then contours the image must refuse before anything moves,
+// each derived from how it was written and refused by the host too (except the one
+// longer than the image's capacity, which the host's larger capacity takes): a 20 mm
+// jump (joint speed, sample 299, joint 2), a pose out of reach (sample 200), a spacing
+// of 1.5 ms (not a whole number of servo ticks), and capacity + 92 rows (its length and
+// the capacity named).
 //
 // Why the float plant on the host: the image runs LumpedPlant<float, 6>, whose noise
 // and disturbance come from other words of the same random stream than the double
@@ -34,10 +45,10 @@ constexpr int key_count = 5;
 constexpr double tolerance = 0.01;
 // Case 2 three passes (the check), Case 1 two (it fits the image too).
 struct Case {
-  const char* name;
+  std::string name;  // the work directory's
+  std::string argument;  // --case
   int iterations;
 };
-constexpr Case cases[] = {{"astroid", 2}, {"ellipse", 1}};
 
 struct Pass {
   int iteration = -1;
@@ -83,11 +94,16 @@ bool read_summary(const std::string& path, std::vector<Pass>& passes, double& gr
 }
 
 // The feasibility check's figures of q_d (summary.json "feasibility"), which the image
-// computes on its flash tables before pass 0 and the host on its own q_d: the same
-// float computation on two FPUs, compared within 1e-3 relative (the joint reference's
-// own differences between the two are ~1e-7 rad; the figures are its finite
-// differences over dt, so 1e-3 leaves a hundred times room), the count of samples over
-// the torque bound within 1 (a sample at the bound may fall either side).
+// computes on its own q_d (the flash tables', or its inverse kinematics of the file) before
+// pass 0 and the host on its own: the same float computation on two FPUs, compared within
+// 1e-3 relative, and for the acceleration and torque figures (uses of the limits, from
+// second differences of q_d) also within what a difference dq of q_d between the two
+// makes of them: 4 dq / dt^2 against the smallest acceleration limit (171 rad/s^2, joint
+// 1), twice that for the torque (the links' inertia beside the reflected one the limit is
+// made of), with dq = 2.4e-7 rad, a float ulp of a joint angle between 2 and 4 rad (the
+// two float IKs agree to about that: 1.2e-7 rad measured on a circle,
+// contour_load_matches_host): 1.4e-3 and 2.8e-3 at 500 Hz. The count of samples over the
+// torque bound within 1 (a sample at the bound may fall either side).
 constexpr const char* feasibility_keys[] = {"worst_speed", "worst_acceleration", "worst_torque",
                                             "least_position_margin_rad", "least_singular_value",
                                             "torque_overload_samples"};
@@ -109,16 +125,19 @@ bool read_feasibility(const std::string& path, double (&out)[feasibility_count])
   return true;
 }
 
-int compare_feasibility(const std::string& dir, const char* name) {
+int compare_feasibility(const std::string& dir, const char* name, double grid_rate_hz) {
   double target[feasibility_count] = {}, host[feasibility_count] = {};
   if (!read_feasibility(dir + "/pil/summary.json", target) || !read_feasibility(dir + "/host/summary.json", host)) {
     return 1;
   }
+  const double dq = 2.4e-7, least_acceleration_limit = 171;
+  const double acceleration_use = 4 * dq * grid_rate_hz * grid_rate_hz / least_acceleration_limit;
   int outside = 0;
   for (int k = 0; k < feasibility_count; ++k) {
     const bool count = k == feasibility_count - 1;
     const double diff = std::abs(target[k] - host[k]);
-    const bool ok = count ? diff <= 1.0 : (host[k] > 0 && diff <= 1e-3 * host[k]);
+    const double from_q_d = k == 1 ? acceleration_use : k == 2 ? 2 * acceleration_use : 0.0;
+    const bool ok = count ? diff <= 1.0 : (host[k] > 0 && diff <= 1e-3 * host[k] + from_q_d);
     std::printf("%s %s feasibility %-24s %.9g %.9g\n", ok ? "ok  " : "FAIL", name, feasibility_keys[k], target[k],
                 host[k]);
     if (!ok) ++outside;
@@ -137,7 +156,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
              const Case& c, int& failures) {
   const std::string it = std::to_string(c.iterations);
   const std::string dir = work + "/" + c.name;
-  if (run("bash " + quoted(script) + " --case " + c.name + " --controller newton-ilc --iterations " + it +
+  if (run("bash " + quoted(script) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
           " --seed 1 --elf " + quoted(elf) + " --out " + quoted(dir + "/pil")) != 0) {
     std::cerr << "FAIL: the PIL run failed\n";
     return false;
@@ -146,7 +165,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   double target_rate = 0, host_rate = 0;
   if (!read_summary(dir + "/pil/summary.json", target, target_rate)) return false;
   const long rate = std::lround(target_rate);
-  if (run(quoted(sim) + " --case " + c.name + " --controller newton-ilc --iterations " + it +
+  if (run(quoted(sim) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
           " --seed 1 --precision float --plant-precision float --log compact --learning paper --grid-rate " + std::to_string(rate) +
           " --no-plots --quiet --out " + quoted(dir + "/host")) != 0) {
     std::cerr << "FAIL: the host run failed\n";
@@ -164,7 +183,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   }
   double worst = 0;
   int outside = 0;
-  std::printf("%s, grid %.6g Hz; pass index: target host relative difference (tolerance %.0f %%)\n", c.name,
+  std::printf("%s, grid %.6g Hz; pass index: target host relative difference (tolerance %.0f %%)\n", c.name.c_str(),
               host_rate, 100 * tolerance);
   for (std::size_t p = 0; p < host.size(); ++p) {
     if (target[p].iteration != host[p].iteration) {
@@ -176,37 +195,160 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
       const double rel = std::abs(t - h) / std::abs(h);
       const bool ok = std::isfinite(t) && std::isfinite(h) && h != 0 && rel <= tolerance;
       worst = std::max(worst, rel);
-      std::printf("%s %s pass %d %-16s %.9g %.9g %.3e\n", ok ? "ok  " : "FAIL", c.name, host[p].iteration, keys[k], t,
+      std::printf("%s %s pass %d %-16s %.9g %.9g %.3e\n", ok ? "ok  " : "FAIL", c.name.c_str(), host[p].iteration, keys[k], t,
                   h, rel);
       if (!ok) ++outside;
     }
   }
-  std::printf("%s: largest relative difference %.3e; %d of %d indexes outside %.0f %%\n", c.name, worst, outside,
+  std::printf("%s: largest relative difference %.3e; %d of %d indexes outside %.0f %%\n", c.name.c_str(), worst, outside,
               key_count * static_cast<int>(host.size()), 100 * tolerance);
-  failures += outside + compare_feasibility(dir, c.name);
+  failures += outside + compare_feasibility(dir, c.name.c_str(), host_rate);
   return true;
+}
+
+// --- contours read at run time (--file) ------------------------------------------------
+
+constexpr double pi = 3.14159265358979323846;
+
+std::string csv_row(double t, double x, double y, double z, double qw, double qx, double qy, double qz) {
+  char line[200];
+  std::snprintf(line, sizeof line, "%.6f,%.9f,%.9f,%.9f,%.12f,%.12f,%.12f,%.12f\n", t, x, y, z, qw, qx, qy, qz);
+  return line;
+}
+
+const std::string csv_header = "t,x,y,z,qw,qx,qy,qz\n";
+
+bool write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  return bool(out);
+}
+
+// This test's own contour: a circle of 30 mm radius about (0.45, 0, 0.25) m, once round
+// in 1.6 s with a minimum-jerk phase (from rest to rest, 0.1 s held at each end), the
+// tool pointing down and tilting by 0.05 sin(phase) rad about the base x axis: 901
+// samples at 500 Hz.
+std::string rest_circle() {
+  std::string text = csv_header;
+  const double dt = 0.002;
+  for (int k = 0; k <= 900; ++k) {
+    const double tau = std::min(std::max((k * dt - 0.1) / 1.6, 0.0), 1.0);
+    const double phase = 2 * pi * tau * tau * tau * (10 - 15 * tau + 6 * tau * tau);
+    // Tool down (qy = 1: 180 deg about y), then tilted about the base x axis.
+    const double half = 0.5 * 0.05 * std::sin(phase);
+    const double c = std::cos(half), sn = std::sin(half);
+    // q = (c, sn, 0, 0) * (0, 0, 1, 0) = (0, 0, c, sn)
+    text += csv_row(k * dt, 0.45 + 0.03 * std::cos(phase), 0.03 * std::sin(phase), 0.25, 0, 0, c, sn);
+  }
+  return text;
+}
+
+// The slow line (2 mm/s along x, far inside every limit) at `dt`, n rows; `edit` may
+// move row k's x.
+template <typename Edit>
+std::string slow_line(int n, double dt, Edit edit) {
+  std::string text = csv_header;
+  for (int k = 0; k < n; ++k) text += csv_row(k * dt, edit(k, 0.45 + 0.002 * k * dt), 0, 0.2, 0, 0, 1, 0);
+  return text;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+struct Refusal {
+  std::string name;
+  std::string text;
+  std::string target_says;  // what the image's refusal must contain
+  std::string host_says;    // the host's, or "" when the host accepts the contour
+};
+
+// One contour the image must refuse: it exits non-zero with its message before any pass,
+// and the host refuses it with the same sample (or accepts it, host_says empty).
+int check_refusal(const std::string& script, const std::string& elf, const std::string& sim, const std::string& work,
+                  const Refusal& r) {
+  const std::string dir = work + "/" + r.name;
+  const std::string file = work + "/" + r.name + ".csv";
+  if (!write_text(file, r.text)) {
+    std::printf("FAIL %s: cannot write %s\n", r.name.c_str(), file.c_str());
+    return 1;
+  }
+  const int target_rc = run("bash " + quoted(script) + " --case " + quoted(file) +
+                            " --controller newton-ilc --iterations 1 --elf " + quoted(elf) + " --out " +
+                            quoted(dir + "/pil") + " > " + quoted(dir + ".target.txt") + " 2>&1");
+  const std::string target = read_text(dir + ".target.txt");
+  const bool target_ok = target_rc != 0 && target.find(r.target_says) != std::string::npos &&
+                         target.find("pil pass") == std::string::npos;
+  const int host_rc = run(quoted(sim) + " --case " + quoted(file) +
+                          " --controller newton-ilc --iterations 0 --precision float --plant-precision float --log "
+                          "compact --learning paper --no-plots --quiet --out " + quoted(dir + "/host") + " > " +
+                          quoted(dir + ".host.txt") + " 2>&1");
+  const std::string host = read_text(dir + ".host.txt");
+  const bool host_ok = r.host_says.empty() ? host_rc == 0 : host_rc != 0 && host.find(r.host_says) != std::string::npos;
+  std::printf("%s %s: target refuses with '%s': %s; host %s '%s': %s\n", target_ok && host_ok ? "ok  " : "FAIL",
+              r.name.c_str(), r.target_says.c_str(), target_ok ? "yes" : "no", r.host_says.empty() ? "accepts" : "refuses with",
+              r.host_says.c_str(), host_ok ? "yes" : "no");
+  if (!target_ok) std::printf("  target said:\n%s", target.c_str());
+  if (!host_ok) std::printf("  host said:\n%s", host.c_str());
+  return target_ok && host_ok ? 0 : 1;
+}
+
+int run_files(const std::string& script, const std::string& elf, const std::string& sim, const std::string& work,
+              int capacity) {
+  if (run("mkdir -p " + quoted(work)) != 0) return 1;
+  const std::string astroid = work + "/astroid_500hz.csv", circle = work + "/rest_circle.csv";
+  if (run(quoted(sim) + " --case astroid --grid-rate 500 --write-csv " + quoted(astroid)) != 0 ||
+      !write_text(circle, rest_circle())) {
+    std::cerr << "FAIL: cannot write the contours\n";
+    return 1;
+  }
+  int failures = 0;
+  for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_rest_circle", circle, 2}}) {
+    if (!compare(script, elf, sim, work, c, failures)) return 1;
+  }
+  const auto same = [](int, double x) { return x; };
+  const std::vector<Refusal> refusals = {
+      {"jump", slow_line(400, 1e-3, [](int k, double x) { return k >= 300 ? x + 0.02 : x; }),
+       "infeasible contour: sample 299, joint 2: joint speed", "infeasible contour: sample 299 "},
+      {"out_of_reach", slow_line(300, 2e-3, [](int k, double x) { return k == 200 ? 1.5 : x; }),
+       "unreachable contour: sample 200:", "unreachable contour: sample 200 "},
+      {"spacing", slow_line(400, 1.5e-3, same), "sample spacing 1.50000001e-03 s is not a whole number",
+       "sample spacing 0.001500 s is not a whole number"},
+      {"too_long", slow_line(capacity + 92, 2e-3, same),
+       "line " + std::to_string(capacity + 2) + ": more samples than the capacity (" + std::to_string(capacity + 92) +
+           " samples, capacity " + std::to_string(capacity) + ")",
+       ""},
+  };
+  for (const Refusal& r : refusals) failures += check_refusal(script, elf, sim, work, r);
+  return failures == 0 ? 0 : 1;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 5) {
-    std::cerr << "usage: pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>\n";
+  const bool files = argc > 1 && std::string(argv[1]) == "--file";
+  if ((!files && argc != 5) || (files && argc != 7)) {
+    std::cerr << "usage: pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>\n"
+                 "       pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity>\n";
     return 2;
   }
-  const std::string script = argv[1], elf = argv[2], sim = argv[3], work = argv[4];
+  const int first = files ? 2 : 1;
+  const std::string script = argv[first], elf = argv[first + 1], sim = argv[first + 2], work = argv[first + 3];
   {
     std::ifstream probe(elf);
     if (!probe) {
       std::cerr << "no firmware image " << elf
-                << "; build it with: cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil\n";
+                << "; build it with: cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil pil_load\n";
       return 1;
     }
   }
+  if (files) return run_files(script, elf, sim, work, std::atoi(argv[6]));
   int failures = 0;
-  for (const Case& c : cases) {
+  for (const Case& c : {Case{"astroid", "astroid", 2}, Case{"ellipse", "ellipse", 1}}) {
     if (!compare(script, elf, sim, work, c, failures)) return 1;
   }
   return failures == 0 ? 0 : 1;
 }
-

@@ -197,3 +197,38 @@ TEST_CASE("read_csv_contour: a failing link is an error, the reference untouched
   CHECK(ref->size() == 0);
   CHECK(ref->dt() == 0.5);
 }
+
+TEST_CASE("read_csv_contour: a contour longer than the reference says its length and the capacity") {
+  // 64 samples held; files of 65 and 200 data rows, the second with a line too long and
+  // a row that is not a number among the rows beyond the capacity (counted, not
+  // checked) and blank lines at the end (not counted).
+  auto ref = std::make_unique<SampledReference<double, 64>>();
+  REQUIRE(ref->reset(0.0, 0.5).ok());
+  const std::string just_over = contour_text(65);
+  std::string long_file = contour_text(200);
+  long_file += std::string(static_cast<std::size_t>(contour::csv_line_capacity) * 2, 'x') + "\n";
+  long_file += "abc\n\n  \n";
+  for (const auto& file : {std::pair<std::string, int>{just_over, 65}, {long_file, 202}}) {
+    const std::string& text = file.first;
+    const int rows = file.second;
+    for (const std::int32_t chunk : {7, 128}) {
+      INFO("rows ", rows, " chunk ", chunk);
+      MemorySource source(text, chunk);
+      const CsvContourResult r = contour::read_csv_contour(source, *ref);
+      CHECK(r.problem == CsvProblem::too_many_rows);
+      CHECK(r.status.code() == StatusCode::capacity_exceeded);
+      CHECK(r.status.index() == 64);
+      CHECK(r.count == 64);
+      CHECK(r.line == 66);  // the header, then the 65th row
+      CHECK(r.samples == rows);
+      CHECK(ref->size() == 0);
+    }
+  }
+  SUBCASE("the link fails while the rest is counted: the length is unknown (0)") {
+    MemorySource source(long_file, 16);
+    source.fail_at = static_cast<std::int32_t>(long_file.size() - 20);
+    const CsvContourResult r = contour::read_csv_contour(source, *ref);
+    CHECK(r.problem == CsvProblem::too_many_rows);
+    CHECK(r.samples == 0);
+  }
+}

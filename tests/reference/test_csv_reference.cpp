@@ -141,6 +141,34 @@ TEST_CASE_TEMPLATE("CSV round trip of Case 2 at 200 Hz", S, float, double) {
   CHECK(worst_v <= (std::is_same_v<S, double> ? 2e-8 : 1e-4));
 }
 
+TEST_CASE_TEMPLATE("write_csv_reference: a reference written as a file reads back to its samples", S, float, double) {
+  // Case 2 sampled at 500 Hz in S, written at 17 significant digits (more than S holds)
+  // and read back: every sample's position and orientation is the written one to the
+  // rounding of S (a position is rebuilt from the new reference's anchors: 2 ulps of its
+  // ~0.6 m; a quaternion coefficient 2 ulps), and the grid is the same.
+  auto ref = std::make_unique<SampledReference<S, 1100>>();
+  REQUIRE(contour::paper::sample_reference(contour::paper::Case2Astroid<double>{}, S(500), *ref).ok());
+  std::ostringstream out;
+  REQUIRE(contour::sim::write_csv_reference<S>(*ref, out));
+  auto back = std::make_unique<SampledReference<S, 1100>>();
+  const CsvReferenceReport r = load(out.str(), *back);
+  INFO(r.message);
+  REQUIRE(r.ok());
+  REQUIRE(back->size() == ref->size());
+  CHECK(back->t0() == ref->t0());
+  CHECK(back->dt() == ref->dt());
+  const S eps = std::numeric_limits<S>::epsilon();
+  S worst_p = 0, worst_q = 0;
+  for (std::int32_t k = 0; k < ref->size(); ++k) {
+    worst_p = std::max(worst_p, (back->sample_position(k) - ref->sample_position(k)).cwiseAbs().maxCoeff());
+    worst_q = std::max(worst_q, (back->sample_orientation(k).coeffs() - ref->sample_orientation(k).coeffs()).cwiseAbs().maxCoeff());
+  }
+  MESSAGE(std::string(std::is_same_v<S, double> ? "double" : "float"), ": position ", double(worst_p), " m, quaternion ",
+          double(worst_q));
+  CHECK(worst_p <= 2 * eps * S(0.6));
+  CHECK(worst_q <= 2 * eps);
+}
+
 TEST_CASE_TEMPLATE("CSV errors name the line and the column", S, float, double) {
   SUBCASE("empty file") { check_error<S>("", StatusCode::empty_input, 1, ""); }
   SUBCASE("missing header") { check_error<S>(rows(3), StatusCode::malformed_input, 1, ""); }

@@ -35,6 +35,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 namespace contour {
 
@@ -71,7 +72,9 @@ enum class CsvProblem : std::uint8_t {
   step_not_uniform,     // value[0]: the step, value[1]: the first step
   off_grid,             // value[0]: t, value[1]: its offset from the grid, value[2]: dt
   too_few_rows,         // count: the data rows (fewer than 2)
-  too_many_rows,        // count: the capacity
+  too_many_rows,        // count: the capacity; samples: the data rows of the whole file
+                        // (those beyond the capacity counted, not checked; 0 when the
+                        // source failed while they were counted)
   not_stored,           // the reference refused a checked sample (status says why)
 };
 
@@ -117,7 +120,7 @@ struct CsvContourResult {
   std::int32_t count = 0;   // see CsvProblem
   double value[3] = {};     // see CsvProblem
   char field[24] = {};      // the field's text (truncated to 23 characters), NUL-terminated
-  std::int32_t samples = 0; // on success: the samples read
+  std::int32_t samples = 0; // on success: the samples read (too_many_rows: the file's)
   double t0 = 0;            // on success: the grid
   double dt = 0;
   [[nodiscard]] bool ok() const { return status.ok(); }
@@ -359,6 +362,31 @@ CsvContourResult each_row(Lines& lines, std::int32_t& last_line, Row&& row) {
   return CsvContourResult{};
 }
 
+// The data rows from where `lines` stands to the end of the source (every line that is
+// not blank, whatever it holds; a line too long for the buffer counted once), for the
+// length of a contour beyond the capacity; -1 when the source fails.
+// Counting stops at `limit` rows.
+template <typename Lines>
+std::int32_t count_remaining_rows(Lines& lines, std::int32_t limit) {
+  char text[csv_line_capacity];
+  std::int32_t length = 0;
+  std::int32_t rows = 0;
+  bool continued = false;  // the rest of a line that was too long
+  while (rows < limit) {
+    const LineRead got = lines.next(text, length);
+    if (got == LineRead::end) return rows;
+    if (got == LineRead::failed) return -1;
+    if (got == LineRead::too_long) {
+      if (!continued) ++rows;
+      continued = true;
+      continue;
+    }
+    if (!continued && !is_blank_line(text, length)) ++rows;
+    continued = false;
+  }
+  return rows;
+}
+
 // Pass 1: every line's own rules, the time steps, the capacity.
 template <typename S, typename Lines>
 CsvContourResult check_lines(Lines& lines, std::int32_t capacity, double tolerance, TimeCheck& times,
@@ -375,6 +403,11 @@ CsvContourResult check_lines(Lines& lines, std::int32_t capacity, double toleran
     }
     return times.add(values[0], line, tolerance);
   });
+  if (r.problem == CsvProblem::too_many_rows) {
+    // The length is at most INT32_MAX (a longer file is said to have that many rows).
+    const std::int32_t rest = count_remaining_rows(lines, std::numeric_limits<std::int32_t>::max() - capacity - 1);
+    r.samples = rest >= 0 ? capacity + 1 + rest : 0;
+  }
   if (!r.ok()) return r;
   if (last_line == 0) return problem(StatusCode::empty_input, CsvProblem::empty_file, 1);
   if (times.rows < 2) {

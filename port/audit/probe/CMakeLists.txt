@@ -6,9 +6,9 @@
 #   audit_probe_<N>  main.cpp here, -DCONTOUR_AUDIT_CAPACITY=N, N in CONTOUR_AUDIT_CAPACITIES
 #   audit_pil_<N>    a copy of the `pil` image (port/firmware/pil/) with
 #                    -DCONTOUR_PIL_CAPACITY=N, when the project defines that target
-#   audit_load_<N>   the `contour_load` image (port/firmware/contour_load/) with
-#                    -DCONTOUR_LOAD_CAPACITY=N: what a contour read at run time costs in
-#                    RAM (its task reference and q_d), when the project defines it
+#   audit_pil_load_<N>  a copy of the `pil_load` image (the pil's passes on a contour
+#                    read at run time) with -DCONTOUR_PIL_CAPACITY=N: what such a contour
+#                    costs in RAM (task reference, q_d, S and log), when the project defines it
 #   audit_heap_probe an object with heap references, for the checker's own test
 #                    (only with -DCONTOUR_AUDIT_HEAP_PROBE=<source>)
 #
@@ -53,6 +53,45 @@ function(extra_libraries target out)
   set(${out} ${result} PARENT_SCOPE)
 endfunction()
 
+# A copy of `target` named `name` that holds `n` samples: its sources, include folders,
+# definitions (`key`=... replaced by `key`=n), options, libraries and stack size.
+function(capacity_copy target key n name)
+  absolute_sources(${target} sources)
+  extra_libraries(${target} libraries)
+  get_target_property(definitions ${target} COMPILE_DEFINITIONS)
+  get_target_property(includes ${target} INCLUDE_DIRECTORIES)
+  get_target_property(options ${target} COMPILE_OPTIONS)
+  get_target_property(target_link_options ${target} LINK_OPTIONS)
+  set(kept)
+  foreach(d IN LISTS definitions)
+    if(NOT d MATCHES "^${key}")
+      list(APPEND kept ${d})
+    endif()
+  endforeach()
+  set(stack_size 8192)
+  set(link_options)
+  foreach(o IN LISTS target_link_options)
+    if(o MATCHES "__stack_size=([0-9]+)")
+      set(stack_size ${CMAKE_MATCH_1})
+    elseif(NOT o MATCHES "^-Wl,-Map=")
+      list(APPEND link_options ${o})
+    endif()
+  endforeach()
+  contour_add_firmware(${name} SOURCES ${sources} STACK_SIZE ${stack_size} LIBRARIES ${libraries})
+  # Sources generated in the image's own folder (the pil's tables) are made by its build.
+  add_dependencies(${name} ${target})
+  target_compile_definitions(${name} PRIVATE ${kept} ${key}=${n})
+  if(includes)
+    target_include_directories(${name} PRIVATE ${includes})
+  endif()
+  if(options)
+    target_compile_options(${name} PRIVATE ${options})
+  endif()
+  if(link_options)
+    target_link_options(${name} PRIVATE ${link_options})
+  endif()
+endfunction()
+
 set(manifest "")
 foreach(n IN LISTS CONTOUR_AUDIT_CAPACITIES)
   contour_add_firmware(audit_probe_${n} SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
@@ -60,8 +99,7 @@ foreach(n IN LISTS CONTOUR_AUDIT_CAPACITIES)
   string(APPEND manifest "probe ${n} audit_probe_${n}\n")
 endforeach()
 
-# The pil image, twice, with only its capacity changed: its sources, include folders,
-# definitions (CONTOUR_PIL_CAPACITY replaced), options, libraries and stack size.
+# The pil image, twice, with only its capacity changed (capacity_copy).
 if(TARGET pil)
   absolute_sources(pil sources)
   # Its capacity: a definition on the target, else a #define in one of its sources.
@@ -70,12 +108,9 @@ if(TARGET pil)
   if(NOT pil_definitions)
     set(pil_definitions)
   endif()
-  set(definitions)
   foreach(d IN LISTS pil_definitions)
     if(d MATCHES "^CONTOUR_PIL_CAPACITY=([0-9]+)$")
       set(pil_capacity ${CMAKE_MATCH_1})
-    elseif(NOT d MATCHES "^CONTOUR_PIL_CAPACITY")
-      list(APPEND definitions ${d})
     endif()
   endforeach()
   if(NOT pil_capacity)
@@ -103,19 +138,6 @@ if(TARGET pil)
   math(EXPR hi2 "${pil_capacity} + 64")
   set(pil_pairs "${lo1}:${pil_capacity}" "${pil_capacity}:${hi2}")
 
-  get_target_property(pil_includes pil INCLUDE_DIRECTORIES)
-  get_target_property(pil_options pil COMPILE_OPTIONS)
-  get_target_property(pil_link_options pil LINK_OPTIONS)
-  set(stack_size 8192)
-  set(link_options)
-  foreach(o IN LISTS pil_link_options)
-    if(o MATCHES "__stack_size=([0-9]+)")
-      set(stack_size ${CMAKE_MATCH_1})
-    elseif(NOT o MATCHES "^-Wl,-Map=")
-      list(APPEND link_options ${o})
-    endif()
-  endforeach()
-  extra_libraries(pil libraries)
   set(pil_built)
   foreach(pair IN LISTS pil_pairs)
     string(REPLACE ":" ";" pair ${pair})
@@ -124,19 +146,7 @@ if(TARGET pil)
         continue()
       endif()
       list(APPEND pil_built ${n})
-      contour_add_firmware(audit_pil_${n} SOURCES ${sources} STACK_SIZE ${stack_size} LIBRARIES ${libraries})
-      # Sources generated in the pil's own folder (its tables) are made by its build.
-      add_dependencies(audit_pil_${n} pil)
-      target_compile_definitions(audit_pil_${n} PRIVATE ${definitions} CONTOUR_PIL_CAPACITY=${n})
-      if(pil_includes)
-        target_include_directories(audit_pil_${n} PRIVATE ${pil_includes})
-      endif()
-      if(pil_options)
-        target_compile_options(audit_pil_${n} PRIVATE ${pil_options})
-      endif()
-      if(link_options)
-        target_link_options(audit_pil_${n} PRIVATE ${link_options})
-      endif()
+      capacity_copy(pil CONTOUR_PIL_CAPACITY ${n} audit_pil_${n})
     endforeach()
     list(GET pair 0 lo)
     list(GET pair 1 hi)
@@ -144,19 +154,15 @@ if(TARGET pil)
   endforeach()
 endif()
 
-# The contour_load image at its capacity and 256 samples fewer: the RAM of a contour
-# held at run time (reference and q_d), a sample.
-if(TARGET contour_load AND CONTOUR_LOAD_CAPACITY GREATER 256)
-  absolute_sources(contour_load sources)
-  extra_libraries(contour_load libraries)
-  get_target_property(load_includes contour_load INCLUDE_DIRECTORIES)
-  math(EXPR load_lo "${CONTOUR_LOAD_CAPACITY} - 256")
-  foreach(n ${load_lo} ${CONTOUR_LOAD_CAPACITY})
-    contour_add_firmware(audit_load_${n} SOURCES ${sources} LIBRARIES ${libraries})
-    target_include_directories(audit_load_${n} PRIVATE ${load_includes})
-    target_compile_definitions(audit_load_${n} PRIVATE CONTOUR_LOAD_CAPACITY=${n})
+# The pil_load image at its capacity and 256 samples fewer: the RAM of a contour learned
+# at run time (its task reference and q_d, S and the log), a sample, and its fixed RAM.
+if(TARGET pil_load AND CONTOUR_PIL_LOAD_CAPACITY GREATER 256)
+  math(EXPR load_lo "${CONTOUR_PIL_LOAD_CAPACITY} - 256")
+  foreach(n ${load_lo} ${CONTOUR_PIL_LOAD_CAPACITY})
+    capacity_copy(pil_load CONTOUR_PIL_CAPACITY ${n} audit_pil_load_${n})
   endforeach()
-  string(APPEND manifest "load ${load_lo}:${CONTOUR_LOAD_CAPACITY} audit_load_${load_lo} audit_load_${CONTOUR_LOAD_CAPACITY}\n")
+  string(APPEND manifest
+    "load ${load_lo}:${CONTOUR_PIL_LOAD_CAPACITY} audit_pil_load_${load_lo} audit_pil_load_${CONTOUR_PIL_LOAD_CAPACITY}\n")
 endif()
 
 if(CONTOUR_AUDIT_HEAP_PROBE)

@@ -71,34 +71,7 @@ void write_read(const contour::CsvContourResult& r) {
   write_field("count", r.count);
   write_field("samples", r.samples);
   console::write("\nmessage ");
-  if (r.ok()) {
-    console::write("ok, ");
-    console::write_int(r.samples);
-    console::write_line(" samples");
-    return;
-  }
-  if (r.line > 0) {
-    console::write("line ");
-    console::write_int(r.line);
-  } else {
-    console::write("file");
-  }
-  if (r.column >= 0) {
-    console::write(", column ");
-    console::write(contour::csv_column_name(r.column));
-  }
-  console::write(": ");
-  console::write(contour::csv_problem_name(r.problem));
-  if (r.field[0] != '\0') {
-    console::write(" ('");
-    console::write(r.field);
-    console::write("')");
-  }
-  if (r.count > 0) {
-    console::write(" (");
-    console::write_int(r.count);
-    console::write(")");
-  }
+  contour::firmware::write_csv_message(r);
   console::write("\n");
 }
 

@@ -1,14 +1,20 @@
-// pil: processor-in-the-loop run of one simulated experiment on the Cortex-M4F, in
-// float, exactly as the host runs it (sim_host/include/contour/sim/experiment.hpp):
-// per pass, from rest, servo ticks at 5 kHz against the lumped-model plant compiled for
-// the target (LumpedPlant<float, 6>, the racer3 parameter set and payload, the seed),
-// the pass log, then the score (Newton CEE) and the learning update (pid: none,
-// joint-ilc: JointIlc, ccilc / newton-ilc: TaskIlc). It prints summary.json's content
-// and exits 0 (1 when the experiment could not run, 2 for a bad command line).
+// pil, pil_load: processor-in-the-loop run of one simulated experiment on the
+// Cortex-M4F, in float, exactly as the host runs it
+// (sim_host/include/contour/sim/experiment.hpp): per pass, from rest, servo ticks at
+// 5 kHz against the lumped-model plant compiled for the target (LumpedPlant<float, 6>,
+// the racer3 parameter set and payload, the seed), the pass log, then the score (Newton
+// CEE) and the learning update (pid: none, joint-ilc: JointIlc, ccilc / newton-ilc:
+// TaskIlc). It prints summary.json's content and exits 0 (1 when the experiment could not
+// run or the contour was refused, 2 for a bad command line).
+//
+// The two images are this file with two sources of the contour (pil_case_source.hpp,
+// chosen by the image's include path): `pil` learns the paper's cases from tables
+// generated into flash at build time (flash/); `pil_load` reads a CSV file at run time,
+// checks it, and builds its task reference and q_d in RAM on the target (file/).
 //
 // Command line (semihosting SYS_GET_CMDLINE; qemu -append "..."):
-//   --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc --iterations N
-//   [--seed S] [--bench]
+//   --case astroid|ellipse (pil) or FILE.csv (pil_load)
+//   --controller pid|joint-ilc|ccilc|newton-ilc --iterations N [--seed S] [--bench]
 // --bench adds the target costs (SysTick counts; deterministic under -icount shift=0):
 //   target_servo_tick_counts N                  median over the first pass of servo.tick()
 //   target_learning_update_per_sample_counts N  the first learning update / samples
@@ -18,17 +24,16 @@
 //       learning_stage_* figures), per sample, the clock's own cost taken off
 //
 // Memory (what lives where), per learning sample of the contour:
-//   flash  the task reference (48 B: ReferenceSample<float>) and q_d (24 B), generated
-//          at build time by sim_host/tools/pil_make_tables.cpp;
+//   the contour  pil: the task reference (ReferenceSample<float>) and q_d (24 B) in flash,
+//          generated at build time by sim_host/tools/pil_make_tables.cpp; pil_load: the
+//          same in RAM (file/pil_case_source.hpp);
 //   RAM    the learning controller's joint reference S^j (24 B, float), which the servo
 //          tracks directly through a view (no per-pass copy), and the servo's compact
 //          pass log (12 B: 16-bit codes of q - S^j[k], compact_log.hpp), which the
 //          learning update consumes in place as its work buffer (the error, then the
-//          correction, as codes): 36 B. Both paper cases fit at 500 Hz.
+//          correction, as codes): 36 B.
 // Output between the lines "pil summary begin" and "pil summary end" is summary.json.
-#include "pil_tables.hpp"
-#include "pil_tables_size.hpp"
-#include "pil_views.hpp"
+#include "pil_case_source.hpp"
 
 #include <contour/dynamics.hpp>
 #include <contour/feasibility.hpp>
@@ -72,7 +77,6 @@ constexpr std::int32_t capacity = CONTOUR_PIL_CAPACITY;
 constexpr std::int32_t pad_capacity = 64;
 constexpr float tick_rate_hz = 5000.0f;
 constexpr int max_passes = 64;
-static_assert(capacity >= pil::astroid_samples, "the image must hold at least Case 2 (the astroid)");
 
 using Sample = contour::LearningSample<float>;
 using Vector = contour::JointVector<float, dof>;
@@ -86,7 +90,7 @@ using sim::Controller;
 using sim::controller_name;
 
 struct Options {
-  const pil::CaseTable* table = nullptr;
+  bool have_case = false;
   Controller controller = Controller::newton_ilc;
   bool have_controller = false;
   int iterations = -1;
@@ -108,6 +112,8 @@ const contour::SerialChain<float, dof> model = contour::racer3::model<float>();
 contour::ChainData<float, dof> chain_data;
 Gravity gravity(contour::racer3::rigid_body_model<float>(sim::racer3::payload_kg<float>()));
 ServoType servo(gravity);
+// The contour: the paper's cases in flash (pil), or a file read at run time (pil_load).
+pil::CaseSource<capacity> case_source;
 // The case's task reference, read in flash, and the joint reference the servo tracks,
 // read where the learning controller keeps it (or q_d in flash for pid).
 contour::ReferenceView<float> ref;
@@ -143,9 +149,9 @@ bool parse_uint(const char* s, std::uint64_t limit, std::uint64_t& out) {
 int usage(const char* why) {
   console::write("pil: ");
   console::write_line(why);
-  console::write_line(
-      "usage: pil --case astroid|ellipse --controller pid|joint-ilc|ccilc|newton-ilc --iterations N [--seed S] "
-      "[--bench]");
+  console::write("usage: pil --case ");
+  console::write(pil::CaseSource<capacity>::words());
+  console::write_line(" --controller pid|joint-ilc|ccilc|newton-ilc --iterations N [--seed S] [--bench]");
   return 2;
 }
 
@@ -165,13 +171,8 @@ int split_words(char* line, const char** words, int max) {
 // advancing i: 0, or usage()'s exit code.
 int parse_option(const char* a, const char* v, int& i, Options& o) {
   if (std::strcmp(a, "--case") == 0 && v != nullptr) {
-    if (std::strcmp(v, "astroid") == 0) {
-      o.table = &pil::astroid_table;
-    } else if (std::strcmp(v, "ellipse") == 0) {
-      o.table = &pil::ellipse_table;
-    } else {
-      return usage("--case is astroid or ellipse");
-    }
+    if (!case_source.choose(v)) return usage("unknown --case");
+    o.have_case = true;
     ++i;
   } else if (std::strcmp(a, "--controller") == 0 && v != nullptr) {
     bool found = false;
@@ -208,7 +209,7 @@ int parse(Options& o) {
   for (int i = 1; i < count; ++i) {
     if (const int rc = parse_option(words[i], i + 1 < count ? words[i + 1] : nullptr, i, o); rc != 0) return rc;
   }
-  if (o.table == nullptr || !o.have_controller || o.iterations < 0) {
+  if (!o.have_case || !o.have_controller || o.iterations < 0) {
     return usage("--case, --controller and --iterations are required");
   }
   return 0;
@@ -289,16 +290,16 @@ int refuse_contour() {
   return 1;
 }
 
-void write_summary(const Options& o, int passes) {
+void write_summary(const Options& o, int passes, float dt) {
   console::write_line("pil summary begin");
   console::write("{\n  \"case\": \"");
-  console::write(o.table->name);
+  console::write(case_source.name());
   console::write("\",\n  \"controller\": \"");
   console::write(controller_name(o.controller));
   console::write("\",\n  \"precision\": \"float\",\n  \"plant_precision\": \"float\",\n  \"seed\": ");
   console::write_unsigned(o.seed);
   console::write(",\n  \"grid_rate_hz\": ");
-  console::write_scientific9(1.0 / static_cast<double>(o.table->dt));
+  console::write_scientific9(1.0 / static_cast<double>(dt));
   console::write(",\n  \"tick_rate_hz\": 5000,\n  \"target\": \"cortex-m4f (qemu netduinoplus2)\",\n");
   write_feasibility();
   console::write("  \"iterations\": [\n");
@@ -618,18 +619,6 @@ void report_bench(std::int32_t n, Span<const Sample> tracked) {
   report_stages(tracked);
 }
 
-// A case longer than the image's capacity: its length and the capacity.
-int refuse_length(const pil::CaseTable& table) {
-  console::write("pil: error: case ");
-  console::write(table.name);
-  console::write(" has ");
-  console::write_int(table.size);
-  console::write(" grid samples; this image holds ");
-  console::write_int(capacity);
-  console::write(" (CONTOUR_PIL_CAPACITY)\n");
-  return 1;
-}
-
 // q_d within the arm's limits (feasibility.hpp), as the host runner checks it; 0, or 1
 // after the refusal's message.
 int check_contour(Span<const Sample> q_d, float dt) {
@@ -643,20 +632,19 @@ int check_contour(Span<const Sample> q_d, float dt) {
 }
 
 int run(const Options& o) {
-  const pil::CaseTable& table = *o.table;
-  const std::int32_t n = table.size;
-  if (n > capacity) return refuse_length(table);
-  // 1. The original task reference and q_d: flash. The tables are checked before use:
-  // a sample or a search bound that does not hold would go on unnoticed.
-  if (const Status s = ref.attach(pil::table_storage(table)); !s.ok()) {
-    return fail("the case's flash tables are not a valid reference (samples, grid or search bounds)", s);
-  }
-  const Span<const Sample> q_d = pil::table_q_d(table);
-  // 2. Before anything moves: q_d within the arm's limits.
-  if (const int rc = check_contour(q_d, table.dt); rc != 0) return rc;
-  const float ticks_real = table.dt * tick_rate_hz;
-  // ticks_real > 0 (checked table, positive rate): + 0.5 then truncation rounds to nearest.
+  // 1. The original task reference and q_d (pil_case_source.hpp: flash tables, or a file
+  // read, checked and inverted at run time).
+  Span<const Sample> q_d;
+  float dt = 0.0f;
+  if (const int rc = case_source.load(model, chain_data, tick_rate_hz, ref, q_d, dt); rc != 0) return rc;
+  const std::int32_t n = q_d.size();
+  // A whole number of servo ticks a grid sample (the flash tables' 500 Hz; a file's
+  // spacing is checked when it is read).
+  const float ticks_real = dt * tick_rate_hz;
+  // ticks_real > 0 (a checked reference, positive rate): + 0.5 then truncation rounds to nearest.
   const std::int32_t ticks_per_sample = static_cast<std::int32_t>(ticks_real + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+  // 2. Before anything moves: q_d within the arm's limits.
+  if (const int rc = check_contour(q_d, dt); rc != 0) return rc;
 
   // 3. The plant, the servo and the learning state: one parameter set for everything.
   const sim::PlantParameters<float, dof> plant_parameters =
@@ -682,7 +670,7 @@ int run(const Options& o) {
     if (const int rc = score_or_learn(o, pass, learner, q_d, learning); rc != 0) return rc;
     report_pass(pass, figures[pass]);
   }
-  write_summary(o, o.iterations + 1);
+  write_summary(o, o.iterations + 1, dt);
   if (o.bench) report_bench(n, learner.tracked);
   return 0;
 }

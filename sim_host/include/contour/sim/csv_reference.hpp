@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <fstream>
 #include <istream>
+#include <ostream>
 #include <string>
 #include <string_view>
 
@@ -90,6 +91,10 @@ inline std::string csv_what(const CsvContourResult& r) {
     case CsvProblem::too_few_rows:
       return "end of file after " + std::to_string(r.count) + " data rows; a reference needs at least 2";
     case CsvProblem::too_many_rows:
+      if (r.samples > 0) {
+        return std::to_string(r.samples) + " samples, more than " + std::to_string(r.count) +
+               ", the capacity of the reference";
+      }
       return "more than " + std::to_string(r.count) + " samples, the capacity of the reference";
     case CsvProblem::not_stored: return std::string("internal error: ") + r.status.message();
     default: return csv_problem_name(r.problem);
@@ -134,6 +139,24 @@ template <typename S, std::int32_t N>
     return r;
   }
   return read_csv_reference(in, out, options);
+}
+
+// Write `ref`'s samples as a contour file (the header, then t,x,y,z,qw,qx,qy,qz a row
+// at 17 significant digits: read_csv_reference gives the samples back to the rounding of
+// S); velocities are not written (the reader fits them). False when the stream fails.
+template <typename S>
+[[nodiscard]] bool write_csv_reference(const ReferenceView<S>& ref, std::ostream& out) {
+  out << csv_reference_header << "\n";
+  char line[256];
+  for (std::int32_t k = 0; k < ref.size(); ++k) {
+    const Vec3<S> p = ref.sample_position(k);
+    const Quat<S> q = ref.sample_orientation(k);
+    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", double(ref.time(k)),
+                  double(p.x()), double(p.y()), double(p.z()), double(q.w()), double(q.x()), double(q.y()),
+                  double(q.z()));
+    out << line;
+  }
+  return bool(out);
 }
 
 }  // namespace contour::sim

@@ -223,4 +223,9 @@ inline constexpr std::int32_t host_grid_capacity = 60001;
 // sim_host/src/experiment_*.cpp.
 ExperimentResult run_experiment(const ExperimentOptions& opt);
 
+// Writes the task reference of case `name` (ellipse, astroid or a CSV file) at the grid
+// `rate_hz` to `path` as a contour file (csv_reference.hpp): what a cell controller would
+// send the drive. An error message, or "" when written.
+std::string write_case_csv(const std::string& name, double rate_hz, const std::string& path);
+
 }  // namespace contour::sim

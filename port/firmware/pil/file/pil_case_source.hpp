@@ -1,0 +1,103 @@
+// Where the pil_load image's contour comes from: a CSV file read at run time over
+// semihosting (the port's SemihostingFile; a UART or fieldbus driver implements the same
+// byte source), checked by the library's reader with the rules of the host's
+// `./run sim --case FILE.csv`, its task reference built in RAM and its joint reference
+// q_d by inverse kinematics on the target, warm-started from the Racer3's contour seed as
+// the host does. The image's main (../main.cpp) is the pil's: the same passes.
+//
+// RAM per sample of Capacity: the float task reference (40 B, with its share of the
+// block search bounds) and q_d (24 B), beside the learning state of main.cpp (36 B).
+#pragma once
+
+#include "report_fields.hpp"
+
+#include <contour/contour_csv.hpp>
+#include <contour/kinematics.hpp>
+#include <contour/learning.hpp>
+#include <contour/port/console.hpp>
+#include <contour/port/number_text.hpp>
+#include <contour/port/semihosting_file.hpp>
+#include <contour/racer3.hpp>
+#include <contour/reference.hpp>
+#include <contour/span.hpp>
+
+#include <cmath>
+#include <cstdint>
+
+namespace contour::pil {
+
+template <std::int32_t Capacity>
+class CaseSource {
+ public:
+  using Sample = LearningSample<float>;
+
+  // The --case values the image takes, for its usage line.
+  [[nodiscard]] static const char* words() { return "FILE.csv"; }
+
+  // The --case word: a path as the debugger's host sees it.
+  [[nodiscard]] bool choose(const char* word) {
+    if (word == nullptr || *word == '\0') return false;
+    path_ = word;
+    return true;
+  }
+  [[nodiscard]] const char* name() const { return path_; }
+
+  // Reads the file into the task reference, builds q_d by inverse kinematics, and
+  // attaches `ref` to the reference: 0, or 1 after a message that names the file's line
+  // and column (the reader's problem) or the sample (inverse kinematics).
+  // The spacing must be a whole number of ticks of `tick_rate_hz`, as the host runner
+  // requires (to 1e-3 of a tick).
+  [[nodiscard]] int load(const SerialChain<float, learning_dof>& model, ChainData<float, learning_dof>& data,
+                         float tick_rate_hz, ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt) {
+    if (!file_.open(path_)) {
+      port::write("pil: error: cannot open ");
+      port::write_line(path_);
+      return 1;
+    }
+    const CsvContourResult r = read_csv_contour(file_, reference_);
+    file_.close();
+    if (!r.ok()) {
+      port::write("pil: error: contour refused: ");
+      firmware::write_csv_message(r);
+      port::write("; nothing moved\n");
+      return 1;
+    }
+    const float ticks = reference_.dt() * tick_rate_hz;
+    if (!(ticks >= 0.5f) || std::abs(ticks - std::round(ticks)) > 1e-3f) {
+      port::write("pil: error: contour refused: sample spacing ");
+      port::write_scientific9(static_cast<double>(reference_.dt()));
+      port::write(" s is not a whole number of ");
+      port::write_scientific9(1e3 / static_cast<double>(tick_rate_hz));
+      port::write_line(" ms servo ticks; nothing moved");
+      return 1;
+    }
+    const Span<Sample> joints(q_d_, reference_.size());
+    const Status ik = joint_reference_by_ik(model, data, reference_, racer3::contour_seed<float>(), IkOptions<float>{},
+                                            joints);
+    if (!ik.ok()) {
+      port::write("pil: error: unreachable contour: sample ");
+      port::write_int(ik.index());
+      port::write(": ");
+      port::write(ik.message());
+      port::write("; nothing moved\n");
+      return 1;
+    }
+    if (const Status s = ref.attach(reference_.storage()); !s.ok()) {
+      port::write("pil: error: the contour's reference: ");
+      firmware::write_status(s);
+      port::write("\n");
+      return 1;
+    }
+    q_d = Span<const Sample>(q_d_, reference_.size());
+    dt = reference_.dt();
+    return 0;
+  }
+
+ private:
+  const char* path_ = nullptr;
+  port::SemihostingFile file_;
+  SampledReference<float, Capacity> reference_;
+  Sample q_d_[Capacity];
+};
+
+}  // namespace contour::pil

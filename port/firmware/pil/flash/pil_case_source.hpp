@@ -1,0 +1,75 @@
+// Where the pil image's contour comes from: the paper's two cases, whose task reference
+// and q_d were generated at build time into constant tables in flash
+// (sim_host/tools/pil_make_tables.cpp). The tables are checked before use (attach()):
+// a sample or a search bound that does not hold would go on unnoticed.
+#pragma once
+
+#include "pil_tables.hpp"
+#include "pil_tables_size.hpp"
+#include "pil_views.hpp"
+#include "report_fields.hpp"
+
+#include <contour/kinematics.hpp>
+#include <contour/learning.hpp>
+#include <contour/port/console.hpp>
+#include <contour/reference.hpp>
+#include <contour/span.hpp>
+
+#include <cstdint>
+#include <cstring>
+
+namespace contour::pil {
+
+template <std::int32_t Capacity>
+class CaseSource {
+ public:
+  using Sample = LearningSample<float>;
+  static_assert(Capacity >= astroid_samples, "the image must hold at least Case 2 (the astroid)");
+
+  // The --case values the image takes, for its usage line.
+  [[nodiscard]] static const char* words() { return "astroid|ellipse"; }
+
+  [[nodiscard]] bool choose(const char* word) {
+    if (word == nullptr) return false;
+    if (std::strcmp(word, "astroid") == 0) {
+      table_ = &astroid_table;
+    } else if (std::strcmp(word, "ellipse") == 0) {
+      table_ = &ellipse_table;
+    } else {
+      return false;
+    }
+    return true;
+  }
+  [[nodiscard]] const char* name() const { return table_->name; }
+
+  // Attaches `ref` to the case's flash tables and points q_d at its joint reference: 0,
+  // or 1 after the message (a case longer than Capacity, tables that do not check).
+  [[nodiscard]] int load(const SerialChain<float, learning_dof>&, ChainData<float, learning_dof>&, float,
+                         ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt) const {
+    const CaseTable& table = *table_;
+    if (table.size > Capacity) {
+      port::write("pil: error: case ");
+      port::write(table.name);
+      port::write(" has ");
+      port::write_int(table.size);
+      port::write(" grid samples; this image holds ");
+      port::write_int(Capacity);
+      port::write(" (CONTOUR_PIL_CAPACITY)\n");
+      return 1;
+    }
+    if (const Status s = ref.attach(table_storage(table)); !s.ok()) {
+      port::write("pil: error: the case's flash tables are not a valid reference (samples, grid or search bounds): ");
+      firmware::write_status(s);
+      port::write("\n");
+      return 1;
+    }
+    q_d = table_q_d(table);
+    dt = table.dt;
+    return 0;
+  }
+
+ private:
+  const CaseTable* table_ = nullptr;
+};
+
+}  // namespace contour::pil
