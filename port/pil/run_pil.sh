@@ -62,8 +62,9 @@ case "$case_name" in
     image=pil_load
     [ -f "$case_name" ] || usage "--case: no file '$case_name' (astroid, ellipse or a CSV file)"
     case_name=$(realpath "$case_name")
-    # The image reads its command line as words separated by spaces.
-    [[ "$case_name" != *" "* ]] || usage "--case: the path '$case_name' holds a space"
+    # The image reads its command line as words separated by spaces, and writes the path
+    # into summary.json as it is.
+    [[ "$case_name" != *[\ \"\\]* ]] || usage "--case: the path '$case_name' holds a space, a quote or a backslash"
     [ -n "$elf" ] || elf=${CONTOUR_PIL_LOAD_ELF:-$root/build/cortex-m4f/firmware/pil_load.elf}
     ;;
 esac
@@ -78,6 +79,8 @@ command -v qemu-system-arm >/dev/null || die "qemu-system-arm not found (apt-get
 mkdir -p "$out" || die "cannot create $out"
 
 args="--case $case_name --controller $controller --iterations $iterations --seed $seed"
+# The image receives "<elf> <args>" (semihosting SYS_GET_CMDLINE) in a 256-byte buffer.
+[ $((${#elf} + 1 + ${#args} + 8)) -lt 256 ] || usage "the image path and the arguments are too long for the image's 255-character command line (a shorter path to the file)"
 qemu=(qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none
       -semihosting-config enable=on,target=native)
 if [ "$bench" = 1 ]; then

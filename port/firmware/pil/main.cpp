@@ -114,8 +114,9 @@ Gravity gravity(contour::racer3::rigid_body_model<float>(sim::racer3::payload_kg
 ServoType servo(gravity);
 // The contour: the paper's cases in flash (pil), or a file read at run time (pil_load).
 pil::CaseSource<capacity> case_source;
-// The case's task reference, read in flash, and the joint reference the servo tracks,
-// read where the learning controller keeps it (or q_d in flash for pid).
+// The case's task reference, read where the case source keeps it (flash, or RAM for a
+// file), and the joint reference the servo tracks, read where the learning controller
+// keeps it (or q_d itself for pid).
 contour::ReferenceView<float> ref;
 contour::JointReferenceView<float, dof> joint_reference;
 // The plant (constructed with the run's seed) and the one learning controller the run
