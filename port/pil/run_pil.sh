@@ -64,7 +64,7 @@ case "$case_name" in
     case_name=$(realpath "$case_name")
     # The image reads its command line as words separated by spaces, and writes the path
     # into summary.json as it is.
-    [[ "$case_name" != *[\ \"\\]* ]] || usage "--case: the path '$case_name' holds a space, a quote or a backslash"
+    [[ "$case_name" != *[[:space:][:cntrl:]\"\\]* ]] || usage "--case: the path '$case_name' holds a space, a control character, a quote or a backslash"
     [ -n "$elf" ] || elf=${CONTOUR_PIL_LOAD_ELF:-$root/build/cortex-m4f/firmware/pil_load.elf}
     ;;
 esac
@@ -79,8 +79,13 @@ command -v qemu-system-arm >/dev/null || die "qemu-system-arm not found (apt-get
 mkdir -p "$out" || die "cannot create $out"
 
 args="--case $case_name --controller $controller --iterations $iterations --seed $seed"
-# The image receives "<elf> <args>" (semihosting SYS_GET_CMDLINE) in a 256-byte buffer.
-[ $((${#elf} + 1 + ${#args} + 8)) -lt 256 ] || usage "the image path and the arguments are too long for the image's 255-character command line (a shorter path to the file)"
+# The image receives "<kernel> <args>" (semihosting SYS_GET_CMDLINE) in a 256-byte
+# buffer; QEMU runs in the image's folder, so <kernel> is the file's name alone. Bytes,
+# not characters, count (LC_ALL=C).
+elf=$(realpath "$elf")
+elf_dir=$(dirname "$elf") elf_name=$(basename "$elf")
+bytes=$(LC_ALL=C; echo $((${#elf_name} + 1 + ${#args} + 8)))
+[ "$bytes" -lt 256 ] || usage "the arguments are too long for the image's 255-byte command line (a shorter path to the file)"
 qemu=(qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none
       -semihosting-config enable=on,target=native)
 if [ "$bench" = 1 ]; then
@@ -89,7 +94,7 @@ if [ "$bench" = 1 ]; then
 fi
 log="$out/pil_console.log"
 # The semihosting console arrives on QEMU's stderr; main's return value is QEMU's status.
-timeout "$timeout_s" "${qemu[@]}" -kernel "$elf" -append "$args" >"$out/pil_qemu_stdout.log" 2>"$log"
+(cd "$elf_dir" && timeout "$timeout_s" "${qemu[@]}" -kernel "$elf_name" -append "$args") >"$out/pil_qemu_stdout.log" 2>"$log"
 rc=$?
 if [ $rc -eq 124 ]; then
   die "QEMU did not finish within ${timeout_s} s (CONTOUR_PIL_TIMEOUT); console in $log"

@@ -35,6 +35,8 @@ std::string write_case_csv(const std::string& name, double rate_hz, const std::s
   if (std::string e = load_case(name, rate_hz, *ref); !e.empty()) return e;
   std::ofstream out(path, std::ios::binary);
   if (!out.is_open() || !write_csv_reference<double>(*ref, out)) return "cannot write " + path;
+  out.close();  // a failed flush of the last rows is an error too
+  if (out.fail()) return "cannot write " + path;
   return "";
 }
 

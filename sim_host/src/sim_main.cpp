@@ -19,6 +19,7 @@
 // Exit status: 0 done, 1 the experiment could not run (message on stderr), 2 usage.
 #include <contour/sim/experiment.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -128,7 +129,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "contour_sim: %s\n", e.c_str());
       return 1;
     }
-    std::printf("%s at %g Hz: wrote %s\n", opt.case_name.c_str(), opt.grid_rate_hz, write_csv.c_str());
+    const bool paper_case = opt.case_name == "ellipse" || opt.case_name == "astroid";
+    std::printf("%s%s: wrote %s\n", opt.case_name.c_str(),
+                paper_case ? (" at " + std::to_string(std::lround(opt.grid_rate_hz)) + " Hz").c_str() : "",
+                write_csv.c_str());
     return 0;
   }
   if (!have_case || !have_controller || !have_iterations || !have_out) {

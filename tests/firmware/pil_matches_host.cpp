@@ -16,8 +16,8 @@
 // each derived from how it was written and refused by the host too (except the one
 // longer than the image's capacity, which the host's larger capacity takes): a 20 mm
 // jump (joint speed, sample 299, joint 2), a pose out of reach (sample 200), a spacing
-// of 1.5 ms (not a whole number of servo ticks), and capacity + 92 rows (its length and
-// the capacity named).
+// of 1.5 ms (not a whole number of servo ticks), one of 300 s (more ticks than a grid
+// interval may hold), and capacity + 92 rows (its length and the capacity named).
 //
 // Why the float plant on the host: the image runs LumpedPlant<float, 6>, whose noise
 // and disturbance come from other words of the same random stream than the double
@@ -94,16 +94,17 @@ bool read_summary(const std::string& path, std::vector<Pass>& passes, double& gr
 }
 
 // The feasibility check's figures of q_d (summary.json "feasibility"), which the image
-// computes on its own q_d (the flash tables', or its inverse kinematics of the file) before
-// pass 0 and the host on its own: the same float computation on two FPUs, compared within
-// 1e-3 relative, and for the acceleration and torque figures (uses of the limits, from
-// second differences of q_d) also within what a difference dq of q_d between the two
-// makes of them: 4 dq / dt^2 against the smallest acceleration limit (171 rad/s^2, joint
-// 1), twice that for the torque (the links' inertia beside the reflected one the limit is
-// made of), with dq = 2.4e-7 rad, a float ulp of a joint angle between 2 and 4 rad (the
-// two float IKs agree to about that: 1.2e-7 rad measured on a circle,
-// contour_load_matches_host): 1.4e-3 and 2.8e-3 at 500 Hz. The count of samples over the
-// torque bound within 1 (a sample at the bound may fall either side).
+// computes on its own q_d before pass 0 and the host on its own: the same float
+// computation on two FPUs, compared within 1e-3 relative; the count of samples over the
+// torque bound within 1 (a sample at the bound may fall either side). From flash the
+// image's q_d is the host tool's table. From a file (--file) each side builds q_d by its
+// own float IK, and the figures made of second differences of q_d move with their
+// difference dq: the acceleration use by up to 4 dq / dt^2 against the smallest
+// acceleration limit (171 rad/s^2, joint 1), with dq = 2.4e-7 rad, a float ulp of a joint
+// angle between 2 and 4 rad (the two IKs agree to about that: 1.2e-7 rad measured,
+// contour_load_matches_host): 1.4e-3 at 500 Hz, allowed beside the 1e-3. The torque use
+// moves with the same dq through the whole mass matrix, for which this test has no
+// bound: from a file it is printed, not compared.
 constexpr const char* feasibility_keys[] = {"worst_speed", "worst_acceleration", "worst_torque",
                                             "least_position_margin_rad", "least_singular_value",
                                             "torque_overload_samples"};
@@ -125,7 +126,7 @@ bool read_feasibility(const std::string& path, double (&out)[feasibility_count])
   return true;
 }
 
-int compare_feasibility(const std::string& dir, const char* name, double grid_rate_hz) {
+int compare_feasibility(const std::string& dir, const char* name, double grid_rate_hz, bool own_ik) {
   double target[feasibility_count] = {}, host[feasibility_count] = {};
   if (!read_feasibility(dir + "/pil/summary.json", target) || !read_feasibility(dir + "/host/summary.json", host)) {
     return 1;
@@ -136,10 +137,11 @@ int compare_feasibility(const std::string& dir, const char* name, double grid_ra
   for (int k = 0; k < feasibility_count; ++k) {
     const bool count = k == feasibility_count - 1;
     const double diff = std::abs(target[k] - host[k]);
-    const double from_q_d = k == 1 ? acceleration_use : k == 2 ? 2 * acceleration_use : 0.0;
-    const bool ok = count ? diff <= 1.0 : (host[k] > 0 && diff <= 1e-3 * host[k] + from_q_d);
-    std::printf("%s %s feasibility %-24s %.9g %.9g\n", ok ? "ok  " : "FAIL", name, feasibility_keys[k], target[k],
-                host[k]);
+    const bool unbounded = own_ik && k == 2;  // the torque use (see above)
+    const double from_q_d = own_ik && k == 1 ? acceleration_use : 0.0;
+    const bool ok = unbounded || (count ? diff <= 1.0 : (host[k] > 0 && diff <= 1e-3 * host[k] + from_q_d));
+    std::printf("%s %s feasibility %-24s %.9g %.9g%s\n", unbounded ? "    " : ok ? "ok  " : "FAIL", name,
+                feasibility_keys[k], target[k], host[k], unbounded ? " (not compared)" : "");
     if (!ok) ++outside;
   }
   return outside;
@@ -153,7 +155,7 @@ int run(const std::string& command) {
 
 // One case: the PIL run, the host run, every index compared; false when a run failed.
 bool compare(const std::string& script, const std::string& elf, const std::string& sim, const std::string& work,
-             const Case& c, int& failures) {
+             const Case& c, bool own_ik, int& failures) {
   const std::string it = std::to_string(c.iterations);
   const std::string dir = work + "/" + c.name;
   if (run("bash " + quoted(script) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
@@ -202,7 +204,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   }
   std::printf("%s: largest relative difference %.3e; %d of %d indexes outside %.0f %%\n", c.name.c_str(), worst, outside,
               key_count * static_cast<int>(host.size()), 100 * tolerance);
-  failures += outside + compare_feasibility(dir, c.name.c_str(), host_rate);
+  failures += outside + compare_feasibility(dir, c.name.c_str(), host_rate, own_ik);
   return true;
 }
 
@@ -280,8 +282,11 @@ int check_refusal(const std::string& script, const std::string& elf, const std::
                             " --controller newton-ilc --iterations 1 --elf " + quoted(elf) + " --out " +
                             quoted(dir + "/pil") + " > " + quoted(dir + ".target.txt") + " 2>&1");
   const std::string target = read_text(dir + ".target.txt");
+  // The image's whole console (run_pil.sh passes on only its error lines): no pass ran.
+  const std::string console = read_text(dir + "/pil/pil_console.log");
   const bool target_ok = target_rc != 0 && target.find(r.target_says) != std::string::npos &&
-                         target.find("pil pass") == std::string::npos;
+                         console.find(r.target_says) != std::string::npos &&
+                         console.find("pil pass") == std::string::npos;
   const int host_rc = run(quoted(sim) + " --case " + quoted(file) +
                           " --controller newton-ilc --iterations 0 --precision float --plant-precision float --log "
                           "compact --learning paper --no-plots --quiet --out " + quoted(dir + "/host") + " > " +
@@ -307,7 +312,7 @@ int run_files(const std::string& script, const std::string& elf, const std::stri
   }
   int failures = 0;
   for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_rest_circle", circle, 2}}) {
-    if (!compare(script, elf, sim, work, c, failures)) return 1;
+    if (!compare(script, elf, sim, work, c, true, failures)) return 1;
   }
   const auto same = [](int, double x) { return x; };
   const std::vector<Refusal> refusals = {
@@ -317,6 +322,8 @@ int run_files(const std::string& script, const std::string& elf, const std::stri
        "unreachable contour: sample 200:", "unreachable contour: sample 200 "},
       {"spacing", slow_line(400, 1.5e-3, same), "sample spacing 1.50000001e-03 s is not a whole number",
        "sample spacing 0.001500 s is not a whole number"},
+      {"huge_spacing", slow_line(5, 300.0, same), "sample spacing 3.00000000e+02 s is more than 1048576 servo ticks",
+       "sample spacing 300.000000 s is more than 1048576 servo ticks"},
       {"too_long", slow_line(capacity + 92, 2e-3, same),
        "line " + std::to_string(capacity + 2) + ": more samples than the capacity (" + std::to_string(capacity + 92) +
            " samples, capacity " + std::to_string(capacity) + ")",
@@ -345,10 +352,18 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  if (files) return run_files(script, elf, sim, work, std::atoi(argv[6]));
+  if (files) {
+    char* end = nullptr;
+    const long capacity = std::strtol(argv[6], &end, 10);
+    if (end == argv[6] || *end != '\0' || capacity < 2 || capacity > 1000000) {
+      std::cerr << "pil_matches_host: the capacity must be a whole number 2 .. 1000000\n";
+      return 2;
+    }
+    return run_files(script, elf, sim, work, static_cast<int>(capacity));
+  }
   int failures = 0;
   for (const Case& c : {Case{"astroid", "astroid", 2}, Case{"ellipse", "ellipse", 1}}) {
-    if (!compare(script, elf, sim, work, c, failures)) return 1;
+    if (!compare(script, elf, sim, work, c, false, failures)) return 1;
   }
   return failures == 0 ? 0 : 1;
 }

@@ -224,6 +224,15 @@ TEST_CASE("read_csv_contour: a contour longer than the reference says its length
       CHECK(ref->size() == 0);
     }
   }
+  SUBCASE("a source that goes on past the counting budget: the length is unknown (0)") {
+    // 64 held: the budget is 15 x 64 + 4096 = 5056 lines beyond the capacity.
+    MemorySource source(contour_text(64 + 1 + contour::csv_detail::csv_count_budget(64) + 10), 128);
+    const CsvContourResult r = contour::read_csv_contour(source, *ref);
+    CHECK(r.problem == CsvProblem::too_many_rows);
+    CHECK(r.samples == 0);
+    MemorySource within(contour_text(64 + 1 + contour::csv_detail::csv_count_budget(64) - 10), 128);
+    CHECK(contour::read_csv_contour(within, *ref).samples == 64 + 1 + contour::csv_detail::csv_count_budget(64) - 10);
+  }
   SUBCASE("the link fails while the rest is counted: the length is unknown (0)") {
     MemorySource source(long_file, 16);
     source.fail_at = static_cast<std::int32_t>(long_file.size() - 20);

@@ -21,6 +21,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
+#include <vector>
 
 using contour::JointReference;
 using contour::JointSetpoint;
@@ -359,4 +361,27 @@ TEST_CASE_TEMPLATE("joint reference view: attach validates a foreign buffer and 
   CHECK(base.attach(samples, tps, tick) == Status(StatusCode::invalid_argument));
   CHECK(owned.size() == 6);
   CHECK(owned.samples().data() != buffer);
+}
+
+TEST_CASE("joint reference: a grid whose pass would overflow the tick count is refused") {
+  // max_ticks_per_sample = 2^20 ticks a sample: 2^20 + 1 is refused. At 2^20 ticks a
+  // sample a pass of k segments lasts k 2^20 + 1 ticks, an int32 while k <= 2047:
+  // sample 2048 (segment 2048) is refused, by push_back and by attach alike.
+  using S = double;
+  constexpr std::int32_t big = contour::max_ticks_per_sample;
+  CHECK(big == (1 << 20));
+  auto ref = std::make_unique<JointReference<S, kDof, 2100>>();
+  CHECK(ref->reset(big + 1, S(2e-4)) == Status(StatusCode::invalid_argument));
+  REQUIRE(ref->reset(big, S(2e-4)).ok());
+  for (std::int32_t k = 0; k <= 2047; ++k) REQUIRE(ref->push_back(Q<S>::Constant(S(0.1) * S(k % 7))).ok());
+  CHECK(ref->pass_ticks() == 2047 * big + 1);
+  CHECK(ref->push_back(Q<S>::Zero()) == Status(StatusCode::out_of_range, 2048));
+  CHECK(ref->size() == 2048);
+  std::vector<Q<S>> samples(2049, Q<S>::Zero());
+  contour::JointReferenceView<S, kDof> view;
+  CHECK(view.attach(contour::Span<const Q<S>>(samples.data(), 2049), big, S(2e-4)) ==
+        Status(StatusCode::out_of_range, 2048));
+  CHECK(view.size() == 0);
+  CHECK(view.attach(contour::Span<const Q<S>>(samples.data(), 2048), big, S(2e-4)).ok());
+  CHECK(view.pass_ticks() == 2047 * big + 1);
 }

@@ -22,7 +22,8 @@
 // the samples into the reference), so a source must be able to start again
 // (its rewind()). Errors never truncate and never leave a partial reference: every
 // check runs before the reference is touched, and a file with more samples than the
-// reference holds is capacity_exceeded. A result names the 1-based line of the file,
+// reference holds is capacity_exceeded, with the file's length when the rest of it (counted,
+// not checked) ends within about 16 times the capacity. A result names the 1-based line of the file,
 // the column and the problem; its status index is that line, except for
 // capacity_exceeded, whose index is the capacity as everywhere in the library.
 #pragma once
@@ -73,8 +74,8 @@ enum class CsvProblem : std::uint8_t {
   off_grid,             // value[0]: t, value[1]: its offset from the grid, value[2]: dt
   too_few_rows,         // count: the data rows (fewer than 2)
   too_many_rows,        // count: the capacity; samples: the data rows of the whole file
-                        // (those beyond the capacity counted, not checked; 0 when the
-                        // source failed while they were counted)
+                        // (those beyond the capacity counted, not checked; 0, unknown,
+                        // when the source failed or went on past about 16 x the capacity)
   not_stored,           // the reference refused a checked sample (status says why)
 };
 
@@ -364,15 +365,17 @@ CsvContourResult each_row(Lines& lines, std::int32_t& last_line, Row&& row) {
 
 // The data rows from where `lines` stands to the end of the source (every line that is
 // not blank, whatever it holds; a line too long for the buffer counted once), for the
-// length of a contour beyond the capacity; -1 when the source fails.
-// Counting stops at `limit` rows.
+// length of a contour beyond the capacity. At most `budget` reads of a line (or of
+// csv_line_capacity - 1 characters of a long one) are spent, so a source without an end
+// (a link that keeps sending, an endless line) stops it too: -1, the length unknown, when
+// the budget runs out or the source fails.
 template <typename Lines>
-std::int32_t count_remaining_rows(Lines& lines, std::int32_t limit) {
+std::int32_t count_remaining_rows(Lines& lines, std::int32_t budget) {
   char text[csv_line_capacity];
   std::int32_t length = 0;
   std::int32_t rows = 0;
   bool continued = false;  // the rest of a line that was too long
-  while (rows < limit) {
+  for (std::int32_t read = 0; read < budget; ++read) {
     const LineRead got = lines.next(text, length);
     if (got == LineRead::end) return rows;
     if (got == LineRead::failed) return -1;
@@ -384,7 +387,14 @@ std::int32_t count_remaining_rows(Lines& lines, std::int32_t limit) {
     if (!continued && !is_blank_line(text, length)) ++rows;
     continued = false;
   }
-  return rows;
+  return -1;
+}
+
+// The reads count_remaining_rows may spend on a file beyond `capacity` rows: its length is
+// reported up to about 16 times the capacity.
+constexpr std::int32_t csv_count_budget(std::int32_t capacity) {
+  return capacity < (std::numeric_limits<std::int32_t>::max() - 4096) / 16 ? 15 * capacity + 4096
+                                                                         : std::numeric_limits<std::int32_t>::max() - capacity - 1;
 }
 
 // Pass 1: every line's own rules, the time steps, the capacity.
@@ -404,8 +414,7 @@ CsvContourResult check_lines(Lines& lines, std::int32_t capacity, double toleran
     return times.add(values[0], line, tolerance);
   });
   if (r.problem == CsvProblem::too_many_rows) {
-    // The length is at most INT32_MAX (a longer file is said to have that many rows).
-    const std::int32_t rest = count_remaining_rows(lines, std::numeric_limits<std::int32_t>::max() - capacity - 1);
+    const std::int32_t rest = count_remaining_rows(lines, csv_count_budget(capacity));
     r.samples = rest >= 0 ? capacity + 1 + rest : 0;
   }
   if (!r.ok()) return r;

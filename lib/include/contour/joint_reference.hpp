@@ -42,14 +42,26 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 namespace contour {
 
-// A joint reference's grid: ticks_per_sample >= 1 ticks of a finite tick_period > 0
-// (JointReference::reset, JointReferenceView::attach).
+// The most servo ticks a grid interval may hold (2^20: 210 s at 5 kHz), so that a
+// spacing read from outside converts to ticks without overflow.
+inline constexpr std::int32_t max_ticks_per_sample = 1 << 20;
+
+// A joint reference's grid: 1 <= ticks_per_sample <= max_ticks_per_sample ticks of a
+// finite tick_period > 0 (JointReference::reset, JointReferenceView::attach).
 template <typename S>
 [[nodiscard]] inline bool valid_joint_grid(std::int32_t ticks_per_sample, S tick_period) {
-  return ticks_per_sample >= 1 && std::isfinite(tick_period) && tick_period > S(0);
+  return ticks_per_sample >= 1 && ticks_per_sample <= max_ticks_per_sample && std::isfinite(tick_period) &&
+         tick_period > S(0);
+}
+
+// True when `segments` grid intervals of ticks_per_sample ticks (>= 1) and the last tick
+// count in an int32: a pass's ticks, pass_ticks(), are counted in one.
+[[nodiscard]] inline bool pass_ticks_fit(std::int32_t segments, std::int32_t ticks_per_sample) {
+  return segments <= (std::numeric_limits<std::int32_t>::max() - 1) / ticks_per_sample;
 }
 
 // q_d and its first two time derivatives at one tick.
@@ -98,6 +110,8 @@ class JointReferenceView {
   //   invalid_argument  ticks_per_sample < 1, a tick period not finite and > 0, or
   //                     this view is a JointReference (which reads only its own buffer);
   //   empty_input       fewer than two samples (index = their count);
+  //   out_of_range      a pass through the samples would last more ticks than an int32
+  //                     counts (index = the last sample);
   //   non_finite_input  a NaN or infinity in sample k (index = k).
   [[nodiscard]] Status attach(Span<const Vector> samples, std::int32_t ticks_per_sample, S tick_period) {
     if (!external_) return Status(StatusCode::invalid_argument);
@@ -106,6 +120,7 @@ class JointReferenceView {
     size_ = 0;
     if (!valid_joint_grid(ticks_per_sample, tick_period)) return Status(StatusCode::invalid_argument);
     if (samples.size() < 2) return Status(StatusCode::empty_input, samples.size());
+    if (!pass_ticks_fit(samples.size() - 1, ticks_per_sample)) return Status(StatusCode::out_of_range, samples.size() - 1);
     for (std::int32_t k = 0; k < samples.size(); ++k) {
       if (!all_finite(samples[k])) return Status(StatusCode::non_finite_input, k);
     }
@@ -207,9 +222,9 @@ class JointReference : public JointReferenceView<S, Dof> {
   // with invalid_argument); a view of someone else's buffer is a JointReferenceView.
   Status attach(Span<const Vector> samples, std::int32_t ticks_per_sample, S tick_period) = delete;
 
-  // Empty the reference and set its grid: ticks_per_sample >= 1 ticks of tick_period
-  // seconds (finite, > 0) per grid interval. invalid_argument otherwise, and the
-  // reference is left as it was.
+  // Empty the reference and set its grid: 1 <= ticks_per_sample <= max_ticks_per_sample
+  // ticks of tick_period seconds (finite, > 0) per grid interval. invalid_argument
+  // otherwise, and the reference is left as it was.
   [[nodiscard]] Status reset(std::int32_t ticks_per_sample, S tick_period) {
     if (!valid_joint_grid(ticks_per_sample, tick_period)) return Status(StatusCode::invalid_argument);
     this->size_ = 0;
@@ -218,12 +233,14 @@ class JointReference : public JointReferenceView<S, Dof> {
     return Status::success();
   }
 
-  // Append sample size(). capacity_exceeded (index = Capacity) when full;
-  // non_finite_input (index = this sample) when q has a NaN or infinity. Nothing is
-  // appended on error.
+  // Append sample size(). capacity_exceeded (index = Capacity) when full; out_of_range
+  // (index = this sample) when a pass through it would last more ticks than an int32
+  // counts; non_finite_input (index = this sample) when q has a NaN or infinity.
+  // Nothing is appended on error.
   [[nodiscard]] Status push_back(const Vector& q) {
     const std::int32_t k = this->size_;
     if (k >= Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
+    if (!pass_ticks_fit(k, this->ticks_per_sample_)) return Status(StatusCode::out_of_range, k);
     if (!all_finite(q)) return Status(StatusCode::non_finite_input, k);
     storage_[static_cast<std::size_t>(k)] = q;
     this->size_ = k + 1;

@@ -5,13 +5,14 @@
 // q_d by inverse kinematics on the target, warm-started from the Racer3's contour seed as
 // the host does. The image's main (../main.cpp) is the pil's: the same passes.
 //
-// RAM per sample of Capacity: the float task reference (40 B, with its share of the
+// RAM per sample of Capacity: the float task reference (40 B, 42.3 with its share of the
 // block search bounds) and q_d (24 B), beside the learning state of main.cpp (36 B).
 #pragma once
 
 #include "report_fields.hpp"
 
 #include <contour/contour_csv.hpp>
+#include <contour/joint_reference.hpp>
 #include <contour/kinematics.hpp>
 #include <contour/learning.hpp>
 #include <contour/port/console.hpp>
@@ -34,9 +35,13 @@ class CaseSource {
   // The --case values the image takes, for its usage line.
   [[nodiscard]] static const char* words() { return "FILE.csv"; }
 
-  // The --case word: a path as the debugger's host sees it.
+  // The --case word: a path as the debugger's host sees it. Refused when empty or when it
+  // holds a control character, a quote or a backslash (summary.json quotes it as it is).
   [[nodiscard]] bool choose(const char* word) {
     if (word == nullptr || *word == '\0') return false;
+    for (const char* c = word; *c != '\0'; ++c) {
+      if (static_cast<unsigned char>(*c) < 0x20u || *c == '"' || *c == '\\' || *c == 0x7f) return false;
+    }
     path_ = word;
     return true;
   }
@@ -45,8 +50,8 @@ class CaseSource {
   // Reads the file into the task reference, builds q_d by inverse kinematics, and
   // attaches `ref` to the reference: 0, or 1 after a message that names the file's line
   // and column (the reader's problem) or the sample (inverse kinematics).
-  // The spacing must be a whole number of ticks of `tick_rate_hz`, as the host runner
-  // requires (to 1e-3 of a tick).
+  // The spacing must be a whole number of ticks of `tick_rate_hz` (to 1e-3 of a tick,
+  // 1 .. max_ticks_per_sample of them), as the host runner requires.
   [[nodiscard]] int load(const SerialChain<float, learning_dof>& model, ChainData<float, learning_dof>& data,
                          float tick_rate_hz, ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt) {
     if (!file_.open(path_)) {
@@ -62,13 +67,23 @@ class CaseSource {
       port::write("; nothing moved\n");
       return 1;
     }
+    // (NaN fails the first test; a spacing beyond max_ticks_per_sample would overflow
+    // the tick counts.)
     const float ticks = reference_.dt() * tick_rate_hz;
-    if (!(ticks >= 0.5f) || std::abs(ticks - std::round(ticks)) > 1e-3f) {
+    const bool too_long = ticks > static_cast<float>(max_ticks_per_sample);
+    if (too_long || !(ticks >= 0.5f) || std::abs(ticks - std::round(ticks)) > 1e-3f) {
       port::write("pil: error: contour refused: sample spacing ");
       port::write_scientific9(static_cast<double>(reference_.dt()));
-      port::write(" s is not a whole number of ");
-      port::write_scientific9(1e3 / static_cast<double>(tick_rate_hz));
-      port::write_line(" ms servo ticks; nothing moved");
+      if (too_long) {
+        port::write(" s is more than ");
+        port::write_int(max_ticks_per_sample);
+        port::write(" servo ticks");
+      } else {
+        port::write(" s is not a whole number of ");
+        port::write_scientific9(1e3 / static_cast<double>(tick_rate_hz));
+        port::write(" ms servo ticks");
+      }
+      port::write_line("; nothing moved");
       return 1;
     }
     const Span<Sample> joints(q_d_, reference_.size());

@@ -48,6 +48,10 @@ std::string load_case(const std::string& name, double rate, SampledReference<S, 
       return name + ": sample spacing " + std::to_string(double(ref.dt())) +
              " s is not a whole number of 0.2 ms servo ticks";
     }
+    if (std::round(ticks) > max_ticks_per_sample) {
+      return name + ": sample spacing " + std::to_string(double(ref.dt())) + " s is more than " +
+             std::to_string(max_ticks_per_sample) + " servo ticks";
+    }
     return "";
   }
   if (!s.ok()) return "case " + name + ": " + status_text(s);

@@ -30,7 +30,7 @@ struct CsvReferenceReport {
   std::int32_t line = 0;     // 1-based line of the file the error is about; 0 when none
   std::string column;        // the column's header name; empty when the error is not about one
   std::string message;       // "line 17, column qx: not a number ('abc')"; "ok, N samples"
-  std::int32_t samples = 0;  // samples read (on success)
+  std::int32_t samples = 0;  // samples read (on success); a file's length when it has too many
   CsvContourResult detail;   // the library's result, with its problem and values
   [[nodiscard]] bool ok() const { return status.ok(); }
 };
