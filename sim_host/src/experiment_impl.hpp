@@ -91,9 +91,7 @@ class Experiment {
   // 2. the original joint reference q_d by inverse kinematics, warm-started along the path.
   std::string load() {
     if (std::string e = load_case(opt_.case_name, opt_.grid_rate_hz, *ref_); !e.empty()) return e;
-    const double ticks_real = double(ref_->dt()) * tick_rate_hz;
-    ticks_per_sample_ = static_cast<std::int32_t>(std::lround(ticks_real));
-    if (ticks_per_sample_ < 1 || std::abs(ticks_real - ticks_per_sample_) > 1e-3) {
+    if (grid_ticks(double(ref_->dt()) * tick_rate_hz, ticks_per_sample_) != GridTicks::whole) {
       return "grid rate " + std::to_string(opt_.grid_rate_hz) + " Hz does not divide the 5 kHz tick";
     }
     n_ = ref_->size();

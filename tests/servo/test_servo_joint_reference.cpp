@@ -385,3 +385,22 @@ TEST_CASE("joint reference: a grid whose pass would overflow the tick count is r
   CHECK(view.attach(contour::Span<const Q<S>>(samples.data(), 2048), big, S(2e-4)).ok());
   CHECK(view.pass_ticks() == 2047 * big + 1);
 }
+
+TEST_CASE("grid_ticks: a spacing is a whole number of ticks, 1 .. max_ticks_per_sample") {
+  using contour::GridTicks;
+  std::int32_t ticks = -7;
+  CHECK(contour::grid_ticks(0.002 * 5000.0, ticks) == GridTicks::whole);
+  CHECK(ticks == 10);
+  CHECK(contour::grid_ticks(10.0009, ticks) == GridTicks::whole);  // within 1e-3 of a tick
+  CHECK(ticks == 10);
+  ticks = -7;
+  CHECK(contour::grid_ticks(10.0011, ticks) == GridTicks::not_whole);
+  CHECK(contour::grid_ticks(7.5, ticks) == GridTicks::not_whole);
+  CHECK(contour::grid_ticks(0.4, ticks) == GridTicks::not_whole);  // rounds to 0 ticks
+  CHECK(contour::grid_ticks(std::numeric_limits<double>::quiet_NaN(), ticks) == GridTicks::not_whole);
+  CHECK(ticks == -7);  // untouched unless whole
+  CHECK(contour::grid_ticks(double(contour::max_ticks_per_sample), ticks) == GridTicks::whole);
+  CHECK(ticks == contour::max_ticks_per_sample);
+  CHECK(contour::grid_ticks(double(contour::max_ticks_per_sample) + 1.0, ticks) == GridTicks::too_many);
+  CHECK(contour::grid_ticks(std::numeric_limits<double>::infinity(), ticks) == GridTicks::too_many);
+}

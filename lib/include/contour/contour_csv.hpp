@@ -390,11 +390,13 @@ std::int32_t count_remaining_rows(Lines& lines, std::int32_t budget) {
   return -1;
 }
 
-// The reads count_remaining_rows may spend on a file beyond `capacity` rows: its length is
-// reported up to about 16 times the capacity.
+// The reads count_remaining_rows may spend on a file beyond `capacity` (>= 0) rows: its
+// length is reported up to about 16 times the capacity, and capacity + 1 + the count
+// stays an int32.
 constexpr std::int32_t csv_count_budget(std::int32_t capacity) {
-  return capacity < (std::numeric_limits<std::int32_t>::max() - 4096) / 16 ? 15 * capacity + 4096
-                                                                         : std::numeric_limits<std::int32_t>::max() - capacity - 1;
+  const std::int64_t wanted = 15 * static_cast<std::int64_t>(capacity) + 4096;
+  const std::int64_t room = std::numeric_limits<std::int32_t>::max() - static_cast<std::int64_t>(capacity) - 1;
+  return static_cast<std::int32_t>(wanted < room ? wanted : room);
 }
 
 // Pass 1: every line's own rules, the time steps, the capacity.

@@ -58,6 +58,21 @@ template <typename S>
          tick_period > S(0);
 }
 
+// How a grid spacing dt meets the servo's ticks: ticks_real = dt x tick rate must be a
+// whole number of ticks to 1e-3 of one, 1 .. max_ticks_per_sample of them (a NaN is not
+// whole; an infinity is too many). The rule of every joint reference built from a
+// spacing read from outside (a contour file, on the host and on the target).
+enum class GridTicks : std::uint8_t { whole, not_whole, too_many };
+
+// `ticks` is set only when the spacing is whole.
+[[nodiscard]] inline GridTicks grid_ticks(double ticks_real, std::int32_t& ticks) {
+  const double whole = std::round(ticks_real);
+  if (whole > static_cast<double>(max_ticks_per_sample)) return GridTicks::too_many;
+  if (!(whole >= 1.0) || !(std::abs(ticks_real - whole) <= 1e-3)) return GridTicks::not_whole;
+  ticks = static_cast<std::int32_t>(whole);
+  return GridTicks::whole;
+}
+
 // True when `segments` grid intervals of ticks_per_sample ticks (>= 1) and the last tick
 // count in an int32: a pass's ticks, pass_ticks(), are counted in one.
 [[nodiscard]] inline bool pass_ticks_fit(std::int32_t segments, std::int32_t ticks_per_sample) {

@@ -34,6 +34,7 @@
 //          correction, as codes): 36 B.
 // Output between the lines "pil summary begin" and "pil summary end" is summary.json.
 #include "pil_case_source.hpp"
+#include "report_fields.hpp"
 
 #include <contour/dynamics.hpp>
 #include <contour/feasibility.hpp>
@@ -227,12 +228,7 @@ int fail(const char* what, const Status& s, int pass = -1) {
     console::write(")");
   }
   console::write(": ");
-  console::write(s.message());
-  if (s.index() != Status::no_index) {
-    console::write(" (index ");
-    console::write_int(s.index());
-    console::write(")");
-  }
+  contour::firmware::write_status(s);
   console::write("\n");
   return 1;
 }
@@ -323,12 +319,7 @@ void write_summary(const Options& o, int passes, float dt) {
     console::write(", \"note\": \"");
     if (f.refused) {
       console::write("update refused: ");
-      console::write(f.refusal.message());
-      if (f.refusal.index() != Status::no_index) {
-        console::write(" (index ");
-        console::write_int(f.refusal.index());
-        console::write(")");
-      }
+      contour::firmware::write_status(f.refusal);
     }
     if (f.saturated > 0) {
       if (f.refused) console::write("; ");
@@ -637,13 +628,11 @@ int run(const Options& o) {
   // read, checked and inverted at run time).
   Span<const Sample> q_d;
   float dt = 0.0f;
-  if (const int rc = case_source.load(model, chain_data, tick_rate_hz, ref, q_d, dt); rc != 0) return rc;
+  std::int32_t ticks_per_sample = 0;  // servo ticks a grid sample
+  if (const int rc = case_source.load(model, chain_data, tick_rate_hz, ref, q_d, dt, ticks_per_sample); rc != 0) {
+    return rc;
+  }
   const std::int32_t n = q_d.size();
-  // A whole number of servo ticks a grid sample (the flash tables' 500 Hz; a file's
-  // spacing is checked when it is read).
-  const float ticks_real = dt * tick_rate_hz;
-  // ticks_real > 0 (a checked reference, positive rate): + 0.5 then truncation rounds to nearest.
-  const std::int32_t ticks_per_sample = static_cast<std::int32_t>(ticks_real + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
   // 2. Before anything moves: q_d within the arm's limits.
   if (const int rc = check_contour(q_d, dt); rc != 0) return rc;
 

@@ -48,12 +48,13 @@ class CaseSource {
   [[nodiscard]] const char* name() const { return path_; }
 
   // Reads the file into the task reference, builds q_d by inverse kinematics, and
-  // attaches `ref` to the reference: 0, or 1 after a message that names the file's line
-  // and column (the reader's problem) or the sample (inverse kinematics).
-  // The spacing must be a whole number of ticks of `tick_rate_hz` (to 1e-3 of a tick,
-  // 1 .. max_ticks_per_sample of them), as the host runner requires.
+  // attaches `ref` to the reference, with the grid's dt and its servo ticks: 0, or 1
+  // after a message that names the file's line and column (the reader's problem) or the
+  // sample (inverse kinematics). The spacing must be a whole number of ticks of
+  // `tick_rate_hz` (grid_ticks, joint_reference.hpp), as the host runner requires.
   [[nodiscard]] int load(const SerialChain<float, learning_dof>& model, ChainData<float, learning_dof>& data,
-                         float tick_rate_hz, ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt) {
+                         float tick_rate_hz, ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt,
+                         std::int32_t& ticks_per_sample) {
     if (!file_.open(path_)) {
       port::write("pil: error: cannot open ");
       port::write_line(path_);
@@ -67,14 +68,11 @@ class CaseSource {
       port::write("; nothing moved\n");
       return 1;
     }
-    // (NaN fails the first test; a spacing beyond max_ticks_per_sample would overflow
-    // the tick counts.)
-    const float ticks = reference_.dt() * tick_rate_hz;
-    const bool too_long = ticks > static_cast<float>(max_ticks_per_sample);
-    if (too_long || !(ticks >= 0.5f) || std::abs(ticks - std::round(ticks)) > 1e-3f) {
+    const GridTicks spacing = grid_ticks(double(reference_.dt()) * double(tick_rate_hz), ticks_per_sample);
+    if (spacing != GridTicks::whole) {
       port::write("pil: error: contour refused: sample spacing ");
       port::write_scientific9(static_cast<double>(reference_.dt()));
-      if (too_long) {
+      if (spacing == GridTicks::too_many) {
         port::write(" s is more than ");
         port::write_int(max_ticks_per_sample);
         port::write(" servo ticks");

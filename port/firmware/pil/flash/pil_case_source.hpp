@@ -9,6 +9,7 @@
 #include "pil_views.hpp"
 #include "report_fields.hpp"
 
+#include <contour/joint_reference.hpp>
 #include <contour/kinematics.hpp>
 #include <contour/learning.hpp>
 #include <contour/port/console.hpp>
@@ -42,10 +43,12 @@ class CaseSource {
   }
   [[nodiscard]] const char* name() const { return table_->name; }
 
-  // Attaches `ref` to the case's flash tables and points q_d at its joint reference: 0,
-  // or 1 after the message (a case longer than Capacity, tables that do not check).
-  [[nodiscard]] int load(const SerialChain<float, learning_dof>&, ChainData<float, learning_dof>&, float,
-                         ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt) const {
+  // Attaches `ref` to the case's flash tables and points q_d at its joint reference, with
+  // the grid's dt and its servo ticks: 0, or 1 after the message (a case longer than
+  // Capacity, tables that do not check, a grid that is not whole ticks).
+  [[nodiscard]] int load(const SerialChain<float, learning_dof>&, ChainData<float, learning_dof>&, float tick_rate_hz,
+                         ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt,
+                         std::int32_t& ticks_per_sample) const {
     const CaseTable& table = *table_;
     if (table.size > Capacity) {
       port::write("pil: error: case ");
@@ -61,6 +64,10 @@ class CaseSource {
       port::write("pil: error: the case's flash tables are not a valid reference (samples, grid or search bounds): ");
       firmware::write_status(s);
       port::write("\n");
+      return 1;
+    }
+    if (grid_ticks(double(table.dt) * double(tick_rate_hz), ticks_per_sample) != GridTicks::whole) {
+      port::write_line("pil: error: the case's flash tables' grid is not a whole number of servo ticks");
       return 1;
     }
     q_d = table_q_d(table);

@@ -43,14 +43,15 @@ std::string load_case(const std::string& name, double rate, SampledReference<S, 
   } else {
     const CsvReferenceReport r = load_csv_reference(name, ref);
     if (!r.ok()) return name + ": " + r.message;
-    const double ticks = double(ref.dt()) * tick_rate_hz;
-    if (std::abs(ticks - std::round(ticks)) > 1e-3 || std::round(ticks) < 1) {
-      return name + ": sample spacing " + std::to_string(double(ref.dt())) +
-             " s is not a whole number of 0.2 ms servo ticks";
-    }
-    if (std::round(ticks) > max_ticks_per_sample) {
-      return name + ": sample spacing " + std::to_string(double(ref.dt())) + " s is more than " +
-             std::to_string(max_ticks_per_sample) + " servo ticks";
+    std::int32_t ticks = 0;
+    switch (grid_ticks(double(ref.dt()) * tick_rate_hz, ticks)) {
+      case GridTicks::whole: return "";
+      case GridTicks::not_whole:
+        return name + ": sample spacing " + std::to_string(double(ref.dt())) +
+               " s is not a whole number of 0.2 ms servo ticks";
+      case GridTicks::too_many:
+        return name + ": sample spacing " + std::to_string(double(ref.dt())) + " s is more than " +
+               std::to_string(max_ticks_per_sample) + " servo ticks";
     }
     return "";
   }
