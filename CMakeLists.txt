@@ -18,6 +18,8 @@ option(CONTOUR_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
 option(CONTOUR_COVERAGE "Instrument host code for gcov (preset host-coverage)" OFF)
 set(CONTOUR_FIRMWARE_DIR "" CACHE PATH
     "Build folder of the cortex-m4f preset; when set, host tests run its images in QEMU")
+set(CONTOUR_FIRMWARE_M7_DIR "" CACHE PATH
+    "Build folder of the cortex-m7 preset; when set, host tests run its images in QEMU")
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 include(cmake/contour_warnings.cmake)

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Static-memory audit of the Cortex-M4F firmware images (issue 6).
+"""Static-memory audit of the firmware images of a Cortex-M build (cortex-m4f, cortex-m7).
 
 For one image (the ELF, its .map and the .su/.ci files beside its objects) it reports
   * flash and RAM (.data + .bss), in total and by module: every input section of the
@@ -22,7 +22,11 @@ For one image (the ELF, its .map and the .su/.ci files beside its objects) it re
   * the RAM a contour learned at run time costs (runtime_contour: the pil_load image's
     slope, its task reference, q_d, S and log) and the longest such contour that fits
     beside its fixed RAM and stack (max_runtime_samples).
-and checks it against the part (STM32F405 class: 1 MB flash, 128 KB SRAM).
+  * the longest contour the pil image can learn (learned_contour: its RAM a sample, S
+    and the log, beside its fixed RAM and stack; its contour is in flash),
+and checks it against the part: the FLASH and RAM regions of the images' linker script,
+read from the map's memory configuration (STM32F405 class: 1 MB flash, 128 KB SRAM;
+the Cortex-M7 build's STM32H743 class: 2 MB flash, 512 KB AXI SRAM).
 
   audit.py --build build/cortex-m4f --source . --out out/audit [--probe-build DIR]
            [--image NAME] [--all-images] [--check]
@@ -39,10 +43,13 @@ import re
 import subprocess
 import sys
 
+# The part's regions; set_part() reads them from an image's map (these are the
+# STM32F405's, until then).
 FLASH_ORIGIN, FLASH_SIZE = 0x08000000, 1024 * 1024
 RAM_ORIGIN, RAM_SIZE = 0x20000000, 128 * 1024
-# Hardware exception frame with the FPU's lazy-stacked context (26 words), pushed on the
-# interrupted stack by every exception entry on a Cortex-M4F.
+# Hardware exception frame with the FPU's lazy-stacked context (26 words: S0-S15 and
+# FPSCR beside the 8 core words), pushed on the interrupted stack by every exception
+# entry on a Cortex-M4F and on a Cortex-M7 (fpv5-d16 stacks the same D0-D7).
 EXCEPTION_FRAME_BYTES = 104
 # Functions that call through a pointer to a known set of targets: the start-up runs the
 # .preinit_array / .init_array entries (port/stm32f405/startup.cpp).
@@ -209,6 +216,18 @@ def parse_map(path):
     return out_sections, in_sections, loads
 
 
+def set_part(map_path):
+    """The FLASH and RAM regions of the map's memory configuration become the part's."""
+    global FLASH_ORIGIN, FLASH_SIZE, RAM_ORIGIN, RAM_SIZE
+    with open(map_path, encoding="utf-8", errors="replace") as f:
+        text = f.read()
+    regions = dict((m.group(1), (int(m.group(2), 16), int(m.group(3), 16)))
+                   for m in re.finditer(r"^(FLASH|RAM)\s+0x([0-9a-fA-F]+)\s+0x([0-9a-fA-F]+)", text, re.M))
+    if "FLASH" not in regions or "RAM" not in regions:
+        raise AuditError(f"{map_path}: no FLASH and RAM regions in its memory configuration")
+    (FLASH_ORIGIN, FLASH_SIZE), (RAM_ORIGIN, RAM_SIZE) = regions["FLASH"], regions["RAM"]
+
+
 def region_of(address):
     if FLASH_ORIGIN <= address < FLASH_ORIGIN + FLASH_SIZE:
         return "flash"
@@ -337,7 +356,7 @@ class ModuleMap:
             return "linker"
         if ".a(" in obj:
             return archive_module(obj)
-        if "contour_port_cortex_m4f.dir" in obj:
+        if "contour_port.dir" in obj:
             return "port"
         if "plant" in os.path.basename(obj):
             return "plant"
@@ -707,11 +726,11 @@ def vector_handlers(tools, elf):
 
 # --- the RAM slope ------------------------------------------------------------------------
 
-def build_probes(args, source_root):
+def build_probes(args, source_root, toolchain):
     probe_src = os.path.join(source_root, "port", "audit", "probe")
     build = os.path.abspath(args.probe_build)
     cfg = ["cmake", "-S", probe_src, "-B", build, "-G", "Unix Makefiles",
-           "--toolchain", os.path.join(source_root, "toolchains", "arm-none-eabi-cortex-m4f.cmake"),
+           "--toolchain", toolchain,
            "-DCMAKE_BUILD_TYPE=Release", f"-DCONTOUR_SOURCE_DIR={source_root}",
            "-DCONTOUR_WARNINGS_AS_ERRORS=ON", "-DCONTOUR_ASSERTIONS=OFF",
            f"-DCONTOUR_AUDIT_CAPACITIES={args.capacities}",
@@ -775,6 +794,40 @@ def slope_of(tools, build, kind, ns, targets, jobs, log, shipped=None):
         "ram_bytes_per_sample": (rams[1] - rams[0]) / dn,
         "per_sample_by_symbol": [{"symbol": s, "demangled": dem[s], "bytes_per_sample": b}
                                  for s, b in sorted(growth.items(), key=lambda kv: -kv[1])],
+    }
+
+
+def toolchain_of(build, source_root):
+    """The toolchain file of the main build (its cache), for the probe build."""
+    try:
+        with open(os.path.join(build, "CMakeCache.txt")) as f:
+            m = re.search(r"^CMAKE_TOOLCHAIN_FILE:\w+=(.+)$", f.read(), re.M)
+    except OSError:
+        m = None
+    return m.group(1).strip() if m else os.path.join(source_root, "toolchains", "arm-none-eabi-cortex-m4f.cmake")
+
+
+def learned_contour(pil, slope_pil, capacity, grid_rate_hz):
+    """The pil image, whose contour lies in flash: its RAM a learning sample (S and the
+    log, the slope of its two builds), its fixed RAM (the intercept), its reserved stack,
+    and the longest contour whose learning state fits beside them, in samples and in
+    seconds at its grid. None without the image and its slope."""
+    if not (pil and slope_pil):
+        return None
+    per_sample = slope_pil["ram_bytes_per_sample"]
+    fixed = slope_pil["ram_bytes"][0] - per_sample * slope_pil["capacities"][0]
+    free = RAM_SIZE - pil["stack_reserved_bytes"] - fixed
+    samples = int(free // per_sample) if per_sample > 0 and free > 0 else 0
+    rate = grid_rate_hz or 0
+    return {
+        "image": "pil",
+        "image_capacity_samples": capacity,
+        "grid_rate_hz": rate,
+        "learning_bytes_per_sample": per_sample,
+        "fixed_ram_bytes": fixed,
+        "stack_reserved_bytes": pil["stack_reserved_bytes"],
+        "max_learned_samples": samples,
+        "max_learned_seconds": (samples - 1) / rate if samples > 1 and rate > 0 else 0.0,
     }
 
 
@@ -879,7 +932,8 @@ def table(report):
     lines = []
     p = report
     lines.append(f"static-memory audit of {p['elf']}")
-    lines.append(f"  part: {FLASH_SIZE // 1024} KB flash, {RAM_SIZE // 1024} KB SRAM")
+    lines.append(f"  part: {FLASH_SIZE // 1024} KB flash at {FLASH_ORIGIN:#010x}, {RAM_SIZE // 1024} KB SRAM at "
+                 f"{RAM_ORIGIN:#010x} (the linker script's regions)")
     lines.append(f"  flash {p['flash_bytes']:>8} B   ram (data + bss) {p['ram_bytes']:>7} B "
                  f"(data {p['data_bytes']}, bss {p['bss_bytes']})   stack reserved {p['stack_reserved_bytes']} B")
     mods = sorted(set(p["flash_bytes_by_module"]) | set(p["ram_bytes_by_module"]),
@@ -922,6 +976,13 @@ def table(report):
                      f"the longest that fits: {rt['max_runtime_samples']} samples "
                      f"({rt['max_runtime_seconds_at_500_hz']:.2f} s at 500 Hz) beside {rt['fixed_ram_bytes']:.0f} B "
                      f"of fixed RAM and {rt['stack_reserved_bytes']} B of stack")
+    lc = p.get("learned_contour")
+    if lc:
+        lines.append(f"  the longest contour the pil image learns (its contour in flash, capacity "
+                     f"{lc['image_capacity_samples']}): {lc['max_learned_samples']} samples "
+                     f"({lc['max_learned_seconds']:.2f} s at {lc['grid_rate_hz']} Hz) at "
+                     f"{lc['learning_bytes_per_sample']:.2f} B a sample (S + log) beside {lc['fixed_ram_bytes']:.0f} B "
+                     f"of fixed RAM and {lc['stack_reserved_bytes']} B of stack")
     lines.append("")
     if len(p["images"]) > 1:
         lines.append(f"  {'image':<18} {'flash B':>9} {'ram B':>8} {'stack rsv':>9} {'stack worst':>11}  heap")
@@ -939,7 +1000,7 @@ def table(report):
 
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--build", help="build folder of the cortex-m4f preset")
+    ap.add_argument("--build", help="build folder of the cortex-m4f or cortex-m7 preset")
     ap.add_argument("--source", default=os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..")))
     ap.add_argument("--out", default="out/audit")
     ap.add_argument("--image", help="image to audit (default: pil if built, else the slope probe)")
@@ -979,6 +1040,10 @@ def main(argv):
         if args.check_json:
             with open(args.check_json) as f:
                 report = json.load(f)
+            global FLASH_SIZE, RAM_SIZE
+            part = report.get("part") or {}
+            FLASH_SIZE = part.get("flash_bytes", FLASH_SIZE)
+            RAM_SIZE = part.get("ram_bytes", RAM_SIZE)
             results = evaluate(report)
             for c in results:
                 print(f"[{'ok' if c['ok'] else 'FAIL'}] {c['image']}: {c['check']} ({c['detail']})")
@@ -1001,17 +1066,20 @@ def audit(args, tools):
         entries[k] = v
     log = []
     images = {}
+    maps = sorted(n for n in os.listdir(fw) if n.endswith(".map")) if os.path.isdir(fw) else []
+    if maps:
+        set_part(os.path.join(fw, maps[0]))
     for name in sorted(os.listdir(fw)) if os.path.isdir(fw) else []:
         if name.endswith(".elf"):
             images[name[:-4]] = audit_image(tools, os.path.join(fw, name), build, source_root, entries)
     if not images:
-        raise AuditError(f"no image in {fw}: build the cortex-m4f preset first")
+        raise AuditError(f"no image in {fw}: build the cortex-m4f (or cortex-m7) preset first")
 
     slope_pil = slope_probe = slope_load = None
     probe_images = {}
     if not args.no_slope:
         args.probe_build = args.probe_build or build + "-audit"
-        pbuild, manifest = build_probes(args, source_root)
+        pbuild, manifest = build_probes(args, source_root, toolchain_of(build, source_root))
         probes = [m for m in manifest if m[0] == "probe"]
         if len(probes) >= 2:
             ns = [int(probes[0][1]), int(probes[1][1])]
@@ -1057,6 +1125,9 @@ def audit(args, tools):
     report["ram_slope_pil_load"] = slope_load
     report["runtime_contour"] = runtime_contour(images.get("pil_load"), slope_pil, slope_load,
                                                 cache_value(build, "CONTOUR_PIL_LOAD_CAPACITY"))
+    report["learned_contour"] = learned_contour(images.get("pil"), slope_pil, cache_value(build, "CONTOUR_PIL_CAPACITY"),
+                                                cache_value(build, "CONTOUR_PIL_GRID_RATE_HZ"))
+    report["max_learned_samples"] = report["learned_contour"]["max_learned_samples"] if report["learned_contour"] else None
     for key in ("ram_bytes_per_runtime_sample", "max_runtime_samples"):
         report[key] = report["runtime_contour"][key] if report["runtime_contour"] else None
     report["images"] = {n: {k: img[k] for k in (

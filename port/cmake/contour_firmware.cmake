@@ -1,4 +1,4 @@
-# contour_add_firmware(): one firmware image for the Cortex-M4F port, and the link-time
+# contour_add_firmware(): one firmware image for the board's port, and the link-time
 # audit that keeps the heap and exception support out of every image.
 
 # Every reference to one of these symbols is renamed to __wrap_<symbol> by the linker
@@ -38,13 +38,13 @@ foreach(flag -fstack-usage -fcallgraph-info=su)
     list(APPEND CONTOUR_FIRMWARE_ANALYSIS_FLAGS ${flag})
   endif()
 endforeach()
-if(CONTOUR_FIRMWARE_ANALYSIS_FLAGS AND TARGET contour_port_cortex_m4f)
-  target_compile_options(contour_port_cortex_m4f PRIVATE ${CONTOUR_FIRMWARE_ANALYSIS_FLAGS})
+if(CONTOUR_FIRMWARE_ANALYSIS_FLAGS AND TARGET contour_port)
+  target_compile_options(contour_port PRIVATE ${CONTOUR_FIRMWARE_ANALYSIS_FLAGS})
 endif()
 
 # contour_add_firmware(<name> SOURCES <file>... [STACK_SIZE <bytes>] [LIBRARIES <target>...])
 #
-# Builds <name>.elf and <name>.map in ${CMAKE_BINARY_DIR}/firmware, with the STM32F405
+# Builds <name>.elf and <name>.map in ${CMAKE_BINARY_DIR}/firmware, with the board's
 # linker script, the port (start-up, faults, semihosting console), contour::contour
 # and the project's warning flags; prints the memory use after the link. STACK_SIZE
 # (default 8192) is the main stack, placed at the bottom of RAM.
@@ -64,7 +64,7 @@ function(contour_add_firmware name)
     RUNTIME_OUTPUT_DIRECTORY ${out_dir}
     ADDITIONAL_CLEAN_FILES ${out_dir}/${name}.map)
   target_link_libraries(${name} PRIVATE
-    contour_port_cortex_m4f contour::contour contour_build_flags ${arg_LIBRARIES})
+    contour_port contour::contour contour_build_flags ${arg_LIBRARIES})
   target_compile_options(${name} PRIVATE ${CONTOUR_FIRMWARE_ANALYSIS_FLAGS})
   target_link_options(${name} PRIVATE
     -Wl,-Map=${out_dir}/${name}.map

@@ -24,12 +24,13 @@ char* append_unsigned(char* out, std::uint32_t value, int min_digits = 1) {
   return out;
 }
 
-char* append_hex(char* out, std::uint32_t value) {
+char* append_hex_digits(char* out, std::uint32_t value) {
   constexpr char hex_digits[] = "0123456789abcdef";
-  out = append(out, "0x");
   for (int shift = 28; shift >= 0; shift -= 4) *out++ = hex_digits[(value >> shift) & 0xfu];
   return out;
 }
+
+char* append_hex(char* out, std::uint32_t value) { return append_hex_digits(append(out, "0x"), value); }
 
 // Six decimal places in fixed point; approximate by design (see console.hpp).
 char* append_decimal(char* out, float value, std::uint32_t bits) {
@@ -95,6 +96,15 @@ void write_float(float value) {
   out = append_decimal(out, value, bits);
   *out++ = ')';
   *out = '\0';
+  write(buffer);
+}
+
+void write_double(double value) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &value, sizeof bits);
+  char buffer[24];  // "0x" 16 digits NUL
+  char* out = append_hex(buffer, static_cast<std::uint32_t>(bits >> 32u));
+  *append_hex_digits(out, static_cast<std::uint32_t>(bits)) = '\0';
   write(buffer);
 }
 

@@ -1,3 +1,4 @@
+#include <contour/port/board.hpp>
 #include <contour/port/systick.hpp>
 
 #include <array>
@@ -29,7 +30,7 @@ constexpr std::uint32_t reload = 0x00FFFFFFu;
 volatile std::uint32_t wraps = 0;  // NOLINT(cppcoreguidelines-avoid-non-const-global-variables)
 
 using Vector = void (*)();
-constexpr int vector_count = 15 + 82;  // as stm32f405/startup.cpp
+constexpr int vector_count = 15 + irq_count;  // as cortex_m/startup.cpp
 
 struct VectorTable {
   const void* initial_stack_pointer;
@@ -45,7 +46,7 @@ constexpr std::array<Vector, vector_count> make_vectors() {
   return v;
 }
 
-// 97 words + SP: VTOR needs the next power of two (512 bytes) as alignment.
+// At most 97 words + SP: VTOR needs the next power of two (512 bytes) as alignment.
 alignas(512) constexpr VectorTable table{__stack_top, make_vectors()};
 
 }  // namespace

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Processor-in-the-loop: runs the `pil` firmware image (port/firmware/pil) in QEMU
-# (STM32F405 class, netduinoplus2) and writes DIR/summary.json in the format of
-# `contour_sim` (sim_host/include/contour/sim/report.hpp), precision "float".
+# Processor-in-the-loop: runs the `pil` firmware image (port/firmware/pil) in QEMU and
+# writes DIR/summary.json in the format of `contour_sim`
+# (sim_host/include/contour/sim/report.hpp), in the target's precision:
+#   --target cortex-m4f  (default) STM32F405 class, -M netduinoplus2, float, 500 Hz grid
+#   --target cortex-m7   STM32H743 class, -M mps2-an500, double, 1 kHz grid (pil only)
 #
 #   port/pil/run_pil.sh --case astroid|ellipse|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc
-#                       --iterations N --out DIR [--seed S] [--bench] [--elf FILE]
+#                       --iterations N --out DIR [--seed S] [--bench] [--target T] [--elf FILE]
 #
 # The paper's cases run on `pil`, which holds them in flash; a CSV file (the format of
 # `./run sim --case FILE.csv`) runs on `pil_load`, which reads it at run time over
@@ -13,25 +15,30 @@
 #
 # --bench runs QEMU with -icount shift=0 (deterministic SysTick) and also prints the
 # target costs, `target_servo_tick_counts N`, `target_learning_update_per_sample_counts N`
-# and the update's stages `target_learning_stage_<fk|cee|so3|ik>_counts N` (also written
-# to DIR/target_counts.txt). Needs a learning controller and N >= 1 for all but the first.
+# and the update's stages `target_learning_stage_<fk|cee|so3|ik>_counts N`, with
+# `target_loop_200000_instructions_counts N` to convert counts to instructions (a count
+# is ~6 instructions on netduinoplus2's 168 MHz SysTick, 40 on mps2-an500's 25 MHz, with
+# one instruction a nanosecond under -icount shift=0); all written to
+# DIR/target_counts.txt. Needs a learning controller and N >= 1 for all but the first.
 #
-# Expects the cortex-m4f build (override with --elf, CONTOUR_PIL_ELF or CONTOUR_PIL_LOAD_ELF):
+# Expects the target's build, build/<target> (override with --elf, CONTOUR_PIL_ELF or
+# CONTOUR_PIL_LOAD_ELF):
 #   cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil pil_load
 # The host equivalent of a run is
-#   contour_sim ... --precision float --plant-precision float --grid-rate 500
+#   contour_sim ... --precision float --plant-precision float --grid-rate 500     (cortex-m4f)
+#   contour_sim ... --precision double --plant-precision double --grid-rate 1000  (cortex-m7)
 # Exit status: 0 done, 1 the run failed (message on stderr), 2 usage.
 set -uo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
 elf=""
-case_name="" controller="" iterations="" out="" seed=1 bench=0
+case_name="" controller="" iterations="" out="" seed=1 bench=0 target=cortex-m4f
 timeout_s=${CONTOUR_PIL_TIMEOUT:-1800}
 
 usage() {
   echo "run_pil.sh: $1" >&2
-  echo "usage: run_pil.sh --case astroid|ellipse|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--bench] [--elf FILE]" >&2
+  echo "usage: run_pil.sh --case astroid|ellipse|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--bench] [--target cortex-m4f|cortex-m7] [--elf FILE]" >&2
   exit 2
 }
 die() {
@@ -47,15 +54,21 @@ while [ $# -gt 0 ]; do
     --out) [ $# -ge 2 ] || usage "--out needs a directory"; out=$2; shift 2 ;;
     --seed) [ $# -ge 2 ] || usage "--seed needs a value"; seed=$2; shift 2 ;;
     --elf) [ $# -ge 2 ] || usage "--elf needs a file"; elf=$2; shift 2 ;;
+    --target) [ $# -ge 2 ] || usage "--target needs a value"; target=$2; shift 2 ;;
     --bench) bench=1; shift ;;
     -h|--help) usage "help" ;;
     *) usage "unknown argument '$1'" ;;
   esac
 done
+case "$target" in
+  cortex-m4f) machine=netduinoplus2 ;;
+  cortex-m7) machine=mps2-an500 ;;
+  *) usage "--target is cortex-m4f or cortex-m7" ;;
+esac
 case "$case_name" in
   astroid|ellipse)
     image=pil
-    [ -n "$elf" ] || elf=${CONTOUR_PIL_ELF:-$root/build/cortex-m4f/firmware/pil.elf}
+    [ -n "$elf" ] || elf=${CONTOUR_PIL_ELF:-$root/build/$target/firmware/pil.elf}
     ;;
   "") usage "--case is astroid, ellipse or a CSV file" ;;
   *)
@@ -65,7 +78,8 @@ case "$case_name" in
     # The image reads its command line as words separated by spaces, and writes the path
     # into summary.json as it is.
     [[ "$case_name" != *[[:space:][:cntrl:]\"\\]* ]] || usage "--case: the path '$case_name' holds a space, a control character, a quote or a backslash"
-    [ -n "$elf" ] || elf=${CONTOUR_PIL_LOAD_ELF:-$root/build/cortex-m4f/firmware/pil_load.elf}
+    [ "$target" = cortex-m4f ] || usage "--case FILE.csv: the pil_load image is built for cortex-m4f only"
+    [ -n "$elf" ] || elf=${CONTOUR_PIL_LOAD_ELF:-$root/build/$target/firmware/pil_load.elf}
     ;;
 esac
 case "$controller" in pid|joint-ilc|ccilc|newton-ilc) ;; *) usage "--controller is pid, joint-ilc, ccilc or newton-ilc" ;; esac
@@ -75,7 +89,7 @@ case "$controller" in pid|joint-ilc|ccilc|newton-ilc) ;; *) usage "--controller 
 
 command -v qemu-system-arm >/dev/null || die "qemu-system-arm not found (apt-get install qemu-system-arm)"
 [ -f "$elf" ] || die "no firmware image at $elf; build it with:
-  cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target $image"
+  cmake --preset $target && cmake --build --preset $target --target $image"
 mkdir -p "$out" || die "cannot create $out"
 
 args="--case $case_name --controller $controller --iterations $iterations --seed $seed"
@@ -86,7 +100,7 @@ elf=$(realpath "$elf")
 elf_dir=$(dirname "$elf") elf_name=$(basename "$elf")
 bytes=$(LC_ALL=C; echo $((${#elf_name} + 1 + ${#args} + 8)))
 [ "$bytes" -lt 256 ] || usage "the arguments are too long for the image's 255-byte command line (a shorter path to the file)"
-qemu=(qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none
+qemu=(qemu-system-arm -M "$machine" -nographic -monitor none -serial none
       -semihosting-config enable=on,target=native)
 if [ "$bench" = 1 ]; then
   qemu+=(-icount shift=0)
@@ -109,7 +123,7 @@ fi
 sed -n '/^pil summary begin$/,/^pil summary end$/p' "$log" | sed '1d;$d' >"$out/summary.json.tmp" &&
   mv "$out/summary.json.tmp" "$out/summary.json" || die "cannot write $out/summary.json"
 if [ "$bench" = 1 ]; then
-  grep -E "^target_(servo_tick|learning_update_per_sample|learning_stage_[a-z0-9]+)_counts [0-9]+$" "$log" | tee "$out/target_counts.txt"
+  grep -E "^target_(loop_200000_instructions|servo_tick|learning_update_per_sample|learning_stage_[a-z0-9]+)_counts [0-9]+$" "$log" | tee "$out/target_counts.txt"
 fi
 passes=$(grep -c '"iteration":' "$out/summary.json")
-echo "$case_name $controller ($image, cortex-m4f): $passes passes; wrote $out/summary.json"
+echo "$case_name $controller ($image, $target): $passes passes; wrote $out/summary.json"

@@ -43,7 +43,7 @@ SECTIONS
   .ARM.extab : { *(.ARM.extab* .gnu.linkonce.armextab.*) } > FLASH
   .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH
 
-  /* Run by contour_startup (port/stm32f405/startup.cpp) before main. */
+  /* Run by contour_startup (port/cortex_m/startup.cpp) before main. */
   .preinit_array :
   {
     . = ALIGN(4);

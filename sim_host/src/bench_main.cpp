@@ -1,5 +1,5 @@
 // contour_bench: host timing of the library's hot paths in double and float.
-//   contour_bench [--out DIR] [--quick] [--target-counts FILE]
+//   contour_bench [--out DIR] [--quick] [--target-counts FILE] [--target-counts-m7 FILE]
 // Prints median and worst-case nanoseconds per call and writes DIR/bench.json.
 // Build it from the host-release preset (-O3, NDEBUG) for meaningful figures.
 #include <contour/contour_error.hpp>
@@ -310,21 +310,57 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
   out.push_back(filter);
 }
 
+// The lines "target_<name>_counts N" of run_pil.sh --bench (`file`; none when empty),
+// as "<prefix>target_<name>" with the instructions the counts stand for (the file's
+// loop of 200000 instructions calibrates), printed under `title`.
+void read_target_counts(const std::string& file, const std::string& prefix, const char* title,
+                        std::vector<sim::TargetCount>& targets) {
+  if (file.empty()) return;
+  std::vector<sim::TargetCount> read;
+  if (std::FILE* f = std::fopen(file.c_str(), "r")) {
+    char name[128];
+    long long n = 0;
+    while (std::fscanf(f, "%127s %lld", name, &n) == 2) {
+      std::string key = name;
+      const std::string suffix = "_counts";
+      if (key.size() > suffix.size() && key.compare(key.size() - suffix.size(), suffix.size(), suffix) == 0) {
+        key.erase(key.size() - suffix.size());
+      }
+      read.push_back(sim::TargetCount{prefix + key, n, 0});
+    }
+    std::fclose(f);
+  }
+  double per_count = 0;
+  for (const sim::TargetCount& t : read) {
+    if (t.name == prefix + "target_loop_200000_instructions" && t.counts > 0) per_count = 200000.0 / double(t.counts);
+  }
+  std::printf("\n%-48s %14s %14s\n", title, "SysTick counts", "instructions");
+  for (sim::TargetCount& t : read) {
+    t.instructions = per_count * double(t.counts);
+    std::printf("%-48s %14lld %14.0f\n", t.name.c_str(), t.counts, t.instructions);
+    targets.push_back(t);
+  }
+  if (read.empty()) std::printf("(no target counts in %s)\n", file.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string out_dir = "out";
   int batches = 2000;
-  std::string target_file;  // lines "target_<name>_counts N" from port/pil/run_pil.sh --bench
+  std::string target_file;     // lines "target_<name>_counts N" from port/pil/run_pil.sh --bench
+  std::string target_file_m7;  // the same from run_pil.sh --target cortex-m7 --bench
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (std::strcmp(argv[i], "--target-counts") == 0 && i + 1 < argc) {
       target_file = argv[++i];
+    } else if (std::strcmp(argv[i], "--target-counts-m7") == 0 && i + 1 < argc) {
+      target_file_m7 = argv[++i];
     } else if (std::strcmp(argv[i], "--quick") == 0) {
       batches = 100;
     } else {
-      std::fprintf(stderr, "usage: contour_bench [--out DIR] [--quick] [--target-counts FILE]\n");
+      std::fprintf(stderr, "usage: contour_bench [--out DIR] [--quick] [--target-counts FILE] [--target-counts-m7 FILE]\n");
       return 2;
     }
   }
@@ -340,24 +376,10 @@ int main(int argc, char** argv) {
   bench_learning<float>("float", passes, figures);
   sim::print_figures(figures);
   std::vector<sim::TargetCount> targets;
-  if (!target_file.empty()) {
-    if (std::FILE* f = std::fopen(target_file.c_str(), "r")) {
-      char name[128];
-      long long n = 0;
-      while (std::fscanf(f, "%127s %lld", name, &n) == 2) {
-        std::string key = name;
-        const std::string suffix = "_counts";
-        if (key.size() > suffix.size() && key.compare(key.size() - suffix.size(), suffix.size(), suffix) == 0) {
-          key.erase(key.size() - suffix.size());
-        }
-        targets.push_back(sim::TargetCount{key, n});
-      }
-      std::fclose(f);
-    }
-    std::printf("\n%-34s %14s\n", "target (STM32F405 in QEMU, icount)", "SysTick counts");
-    for (const sim::TargetCount& t : targets) std::printf("%-34s %14lld\n", t.name.c_str(), t.counts);
-    if (targets.empty()) std::printf("(no target counts in %s)\n", target_file.c_str());
-  }
+  // Cortex-M4F (netduinoplus2) under the names of its first figures; Cortex-M7
+  // (mps2-an500) prefixed cortex_m7_.
+  read_target_counts(target_file, "", "target (Cortex-M4F, STM32F405 in QEMU, icount)", targets);
+  read_target_counts(target_file_m7, "cortex_m7_", "target (Cortex-M7, mps2-an500 in QEMU, icount)", targets);
   std::error_code made;
   std::filesystem::create_directories(out_dir, made);
   const std::string path = out_dir + "/bench.json";

@@ -1,6 +1,7 @@
-// run_experiment() with the firmware's storage (the library in float, the servo's compact
-// log), the plant in double or float; the entry point that picks the combination; and
-// the writer of a case as a contour file.
+// run_experiment() with the firmware's storage (the servo's compact log): the library in
+// float with the plant in double or float (the Cortex-M4F's pil in float), or all in
+// double (the Cortex-M7's); the entry point that picks the combination; and the writer
+// of a case as a contour file.
 #include "experiment_impl.hpp"
 
 #include <fstream>
@@ -11,6 +12,7 @@ namespace contour::sim {
 namespace detail {
 
 ExperimentResult run_experiment_compact(const ExperimentOptions& opt) {
+  if (!opt.use_float) return run_experiment<double, double, LogFormat::compact>(opt);
   return opt.plant_float ? run_experiment<float, float, LogFormat::compact>(opt)
                          : run_experiment<float, double, LogFormat::compact>(opt);
 }
@@ -19,10 +21,11 @@ ExperimentResult run_experiment_compact(const ExperimentOptions& opt) {
 
 ExperimentResult run_experiment(const ExperimentOptions& opt) {
   if (opt.compact_log) {
-    if (!opt.use_float) {
+    if (!opt.use_float && opt.plant_float) {
       ExperimentResult r;
       r.exit_code = 1;
-      r.error = "the compact log is the firmware's float storage: it needs --precision float";
+      r.error = "the compact log runs in float (any plant) or all in double: --precision double needs "
+                "--plant-precision double";
       return r;
     }
     return detail::run_experiment_compact(opt);

@@ -7,7 +7,8 @@
 //   Cortex-M4F (port/firmware/pil); the default is a double plant.
 //   --evaluate-ticks: also score every pass at each 5 kHz tick in double (tick_* in summary.json)
 //   --log compact: the firmware's storage, the servo's 16-bit log and the learning update
-//   from it (lib/include/contour/compact_log.hpp); needs --precision float
+//   from it (lib/include/contour/compact_log.hpp); --precision float (the Cortex-M4F's
+//   pil), or double with --plant-precision double (the Cortex-M7's)
 //   the learning law of C2-C4 (default: the project's design; --learning paper, Section IV-B):
 //   [--learning paper|default] [--gain L] [--q-cutoff HZ] [--q-zeta Z] [--form increment|accumulated]
 //   [--lead SECONDS] [--time-shift-removal F] [--normal-projection on|off] [--learning-window SECONDS] [--learning-passes N]

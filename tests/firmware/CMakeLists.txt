@@ -9,6 +9,9 @@
 # 2. The link audit, memory budget and fault probes (probes/), built by a throw-away
 #    cross configure inside this build folder: firmware_link_*, firmware_memory_*,
 #    firmware_fault_*. Registered when arm-none-eabi-g++ is installed.
+# 3. The images of the cortex-m7 preset (CONTOUR_FIRMWARE_M7_DIR; Cortex-M7 in double,
+#    qemu -M mps2-an500): firmware_m7_port_smoke, firmware_m7_fk_matches_host,
+#    firmware_m7_pil_matches_host_<case>, and its link probes, firmware_m7_link_*.
 
 find_program(CONTOUR_QEMU_ARM qemu-system-arm)
 find_program(CONTOUR_ARM_GXX arm-none-eabi-g++)
@@ -18,8 +21,11 @@ find_program(CONTOUR_TIMEOUT timeout)
 # image path goes last. A hung image is killed after 60 s.
 set(qemu_command ${CONTOUR_QEMU_ARM} -M netduinoplus2 -nographic -monitor none -serial none
   -semihosting-config enable=on,target=native -kernel)
+set(qemu_m7_command ${CONTOUR_QEMU_ARM} -M mps2-an500 -nographic -monitor none -serial none
+  -semihosting-config enable=on,target=native -kernel)
 if(CONTOUR_TIMEOUT)
   list(PREPEND qemu_command ${CONTOUR_TIMEOUT} 60)
+  list(PREPEND qemu_m7_command ${CONTOUR_TIMEOUT} 60)
 endif()
 set(expect_script ${CMAKE_CURRENT_SOURCE_DIR}/expect.cmake)
 
@@ -32,6 +38,10 @@ function(contour_expect_test)
     -P ${expect_script})
   set_tests_properties(${arg_NAME} PROPERTIES TIMEOUT 300 LABELS firmware)
 endfunction()
+
+# What port_smoke prints on every target (the console's exact formatting).
+set(console_float_line "console float 0x3f800000\\(1\\.000000\\) 0xbf000000\\(-0\\.500000\\) 0x00000000\\(0\\.000000\\) 0x80000000\\(-0\\.000000\\) 0x3eaaaaab\\(0\\.333333\\) 0x4996b438\\(1234567\\.000000\\) 0x7f800000\\(inf\\) 0xff800000\\(-inf\\) 0x7fc00000\\(nan\\)")
+set(console_double_line "console double 0x3ff0000000000000 0xbfe0000000000000 0x3fd5555555555555 0x7ff0000000000000")
 
 # --- 1. Images of the cortex-m4f preset, in QEMU ------------------------------------
 if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
@@ -81,11 +91,33 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
 
   # The port: start-up, FPU, Eigen, and the console's exact formatting.
   contour_expect_test(NAME firmware_port_smoke EXIT 0
-    OUTPUT "port_smoke: 7 passed, 0 failed"
+    OUTPUT "port_smoke: 9 passed, 0 failed"
            "console int 0 -1 2147483647 -2147483648"
            "console hex 0x00000000 0xdeadbeef"
-           "console float 0x3f800000\\(1\\.000000\\) 0xbf000000\\(-0\\.500000\\) 0x00000000\\(0\\.000000\\) 0x80000000\\(-0\\.000000\\) 0x3eaaaaab\\(0\\.333333\\) 0x4996b438\\(1234567\\.000000\\) 0x7f800000\\(inf\\) 0xff800000\\(-inf\\) 0x7fc00000\\(nan\\)"
+           "${console_float_line}" "${console_double_line}"
     COMMAND ${qemu_command} ${images}/port_smoke.elf)
+
+  # --- 3. Images of the cortex-m7 preset (double), in QEMU -mps2-an500 ----------------
+  if(CONTOUR_FIRMWARE_M7_DIR)
+    set(images_m7 ${CONTOUR_FIRMWARE_M7_DIR}/firmware)
+    contour_expect_test(NAME firmware_m7_port_smoke EXIT 0
+      OUTPUT "port_smoke: 9 passed, 0 failed" "${console_float_line}" "${console_double_line}"
+      COMMAND ${qemu_m7_command} ${images_m7}/port_smoke.elf)
+    # The same configurations in double, against the host in double (1e-14).
+    add_test(NAME firmware_m7_fk_matches_host
+      COMMAND fk_matches_host ${images_m7}/fk_check.elf ${qemu_m7_command})
+    set_tests_properties(firmware_m7_fk_matches_host PROPERTIES TIMEOUT 120 LABELS firmware)
+    # Three passes of Newton-ILC on each paper case, the image in double against the host
+    # all in double, every index within 0.1 %; one test a case, so they run in parallel.
+    foreach(case_name astroid ellipse)
+      add_test(NAME firmware_m7_pil_matches_host_${case_name}
+        COMMAND pil_matches_host --target cortex-m7 --case ${case_name} ${contour_SOURCE_DIR}/port/pil/run_pil.sh
+                ${images_m7}/pil.elf $<TARGET_FILE:contour_sim> ${CMAKE_CURRENT_BINARY_DIR}/pil_m7_compare)
+      set_tests_properties(firmware_m7_pil_matches_host_${case_name} PROPERTIES TIMEOUT 600 LABELS firmware)
+    endforeach()
+    set_tests_properties(firmware_m7_pil_matches_host_astroid PROPERTIES COST 27)
+    set_tests_properties(firmware_m7_pil_matches_host_ellipse PROPERTIES COST 60)
+  endif()
 elseif(CONTOUR_FIRMWARE_DIR)
   message(WARNING "qemu-system-arm not found: the firmware images are not run")
 endif()
@@ -96,50 +128,75 @@ if(NOT CONTOUR_ARM_GXX)
   return()
 endif()
 
-set(probe_build ${CMAKE_CURRENT_BINARY_DIR}/probes)
-add_test(NAME firmware_probes_configure COMMAND ${CMAKE_COMMAND}
-  -S ${CMAKE_CURRENT_SOURCE_DIR}/probes -B ${probe_build} -G ${CMAKE_GENERATOR}
-  --toolchain ${contour_SOURCE_DIR}/toolchains/arm-none-eabi-cortex-m4f.cmake
-  -DCMAKE_BUILD_TYPE=Release -DCONTOUR_SOURCE_DIR=${contour_SOURCE_DIR}
-  -DCONTOUR_WARNINGS_AS_ERRORS=ON -DCONTOUR_ASSERTIONS=OFF)
-set_tests_properties(firmware_probes_configure PROPERTIES
-  FIXTURES_SETUP firmware_probes LABELS firmware TIMEOUT 300)
+# contour_probe_configure(<fixture> <build folder> <toolchain>): the test that
+# configures probes/ for one target, the fixture its probe builds require.
+function(contour_probe_configure fixture build toolchain)
+  add_test(NAME ${fixture}_configure COMMAND ${CMAKE_COMMAND}
+    -S ${CMAKE_CURRENT_SOURCE_DIR}/probes -B ${build} -G ${CMAKE_GENERATOR}
+    --toolchain ${contour_SOURCE_DIR}/toolchains/${toolchain}
+    -DCMAKE_BUILD_TYPE=Release -DCONTOUR_SOURCE_DIR=${contour_SOURCE_DIR}
+    -DCONTOUR_WARNINGS_AS_ERRORS=ON -DCONTOUR_ASSERTIONS=OFF)
+  set_tests_properties(${fixture}_configure PROPERTIES
+    FIXTURES_SETUP ${fixture} LABELS firmware TIMEOUT 300)
+endfunction()
 
-# contour_probe_test(NAME <test> TARGET <probe> EXIT ... OUTPUT ... [RUN])
-# Builds one probe of probes/; with RUN the build must succeed and the image is then
+set(probe_build ${CMAKE_CURRENT_BINARY_DIR}/probes)
+contour_probe_configure(firmware_probes ${probe_build} arm-none-eabi-cortex-m4f.cmake)
+
+# contour_probe_test(NAME <test> TARGET <probe> EXIT ... OUTPUT ... [RUN]
+#                    [BUILD <folder> FIXTURE <fixture>])
+# Builds one probe of probes/ (in the Cortex-M4F's probe folder unless BUILD and
+# FIXTURE name another target's); with RUN the build must succeed and the image is then
 # run in QEMU, and EXIT/OUTPUT are about the run.
 function(contour_probe_test)
-  cmake_parse_arguments(PARSE_ARGV 0 arg "RUN" "NAME;TARGET;EXIT" "OUTPUT")
-  set(build ${CMAKE_COMMAND} --build ${probe_build} --target ${arg_TARGET})
+  cmake_parse_arguments(PARSE_ARGV 0 arg "RUN" "NAME;TARGET;EXIT;BUILD;FIXTURE" "OUTPUT")
+  if(NOT arg_BUILD)
+    set(arg_BUILD ${probe_build})
+    set(arg_FIXTURE firmware_probes)
+  endif()
+  set(build ${CMAKE_COMMAND} --build ${arg_BUILD} --target ${arg_TARGET})
   if(arg_RUN)
     add_test(NAME ${arg_NAME}_build COMMAND ${build})
-    set_tests_properties(${arg_NAME}_build PROPERTIES FIXTURES_REQUIRED firmware_probes
-      FIXTURES_SETUP ${arg_NAME} RESOURCE_LOCK firmware_probe_build LABELS firmware)
+    set_tests_properties(${arg_NAME}_build PROPERTIES FIXTURES_REQUIRED ${arg_FIXTURE}
+      FIXTURES_SETUP ${arg_NAME} RESOURCE_LOCK ${arg_FIXTURE}_build LABELS firmware)
     contour_expect_test(NAME ${arg_NAME} EXIT ${arg_EXIT} OUTPUT ${arg_OUTPUT}
-      COMMAND ${qemu_command} ${probe_build}/firmware/${arg_TARGET}.elf)
+      COMMAND ${qemu_command} ${arg_BUILD}/firmware/${arg_TARGET}.elf)
     set_tests_properties(${arg_NAME} PROPERTIES FIXTURES_REQUIRED ${arg_NAME})
   else()
     contour_expect_test(NAME ${arg_NAME} EXIT ${arg_EXIT} OUTPUT ${arg_OUTPUT} COMMAND ${build})
     # The probes share one build folder: one build at a time.
-    set_tests_properties(${arg_NAME} PROPERTIES FIXTURES_REQUIRED firmware_probes
-      RESOURCE_LOCK firmware_probe_build)
+    set_tests_properties(${arg_NAME} PROPERTIES FIXTURES_REQUIRED ${arg_FIXTURE}
+      RESOURCE_LOCK ${arg_FIXTURE}_build)
   endif()
 endfunction()
 
-# The link audit: the control links; each forbidden use fails on its __wrap_ symbol.
-contour_probe_test(NAME firmware_link_control TARGET link_probe_control EXIT 0
-  OUTPUT "Built target link_probe_control")
-foreach(probe_symbol
-    "malloc:__wrap_malloc"
-    "new:__wrap__Znwj"
-    "virtual_destructor:__wrap__ZdlPvj"
-    "throw:__wrap___cxa_allocate_exception"
-    "printf:__wrap__malloc_r")
-  string(REPLACE ":" ";" pair ${probe_symbol})
-  list(GET pair 0 probe)
-  list(GET pair 1 symbol)
-  contour_probe_test(NAME firmware_link_rejects_${probe} TARGET link_probe_${probe} EXIT nonzero
-    OUTPUT "undefined reference to .${symbol}'")
+# The link audit: the control links; each forbidden use fails on its __wrap_ symbol. On
+# both targets (the Cortex-M7's probes in a cross configure of their own).
+set(link_targets "firmware:${probe_build}:firmware_probes")
+if(CONTOUR_FIRMWARE_M7_DIR)
+  set(probe_m7_build ${CMAKE_CURRENT_BINARY_DIR}/probes_m7)
+  contour_probe_configure(firmware_m7_probes ${probe_m7_build} arm-none-eabi-cortex-m7.cmake)
+  list(APPEND link_targets "firmware_m7:${probe_m7_build}:firmware_m7_probes")
+endif()
+foreach(link_target IN LISTS link_targets)
+  string(REPLACE ":" ";" parts ${link_target})
+  list(GET parts 0 prefix)
+  list(GET parts 1 folder)
+  list(GET parts 2 fixture)
+  contour_probe_test(NAME ${prefix}_link_control TARGET link_probe_control EXIT 0
+    OUTPUT "Built target link_probe_control" BUILD ${folder} FIXTURE ${fixture})
+  foreach(probe_symbol
+      "malloc:__wrap_malloc"
+      "new:__wrap__Znwj"
+      "virtual_destructor:__wrap__ZdlPvj"
+      "throw:__wrap___cxa_allocate_exception"
+      "printf:__wrap__malloc_r")
+    string(REPLACE ":" ";" pair ${probe_symbol})
+    list(GET pair 0 probe)
+    list(GET pair 1 symbol)
+    contour_probe_test(NAME ${prefix}_link_rejects_${probe} TARGET link_probe_${probe} EXIT nonzero
+      OUTPUT "undefined reference to .${symbol}'" BUILD ${folder} FIXTURE ${fixture})
+  endforeach()
 endforeach()
 
 # The memory budget: the linker script's ASSERTs refuse an image that does not fit.

@@ -18,8 +18,15 @@
 // loosely (position 1e-5 m, rotation and Jacobian 5e-5) only to catch a broken float
 // path; the precision budget of the application is ~1e-4 m.
 //
+// An image in double (the Cortex-M7's; its values have 16 hex digits) is compared with
+// the host in double, where the same reasons (newlib's sin/cos against glibc's, fused
+// multiply-adds) cost a few ulps of ~1 (1.1e-16) per operation: ~1e-16 measured,
+// bounds 1e-14 m (position) and 1e-14 (rotation, Jacobian). Its float error against the
+// host in float is not a property of the image and is not checked.
+//
 // The image echoes the joint values it used; they must equal fk_check_configs.hpp bit
-// for bit, which also catches an image older than the header.
+// for bit (converted to double exactly, in a double image), which also catches an image
+// older than the header.
 #include "emulator.hpp"
 #include "fk_check_configs.hpp"
 
@@ -54,45 +61,58 @@ struct Tolerance {
 };
 constexpr Tolerance against_float{2e-6, 1e-5, 1e-5};
 constexpr Tolerance against_double{1e-5, 5e-5, 5e-5};
+constexpr Tolerance double_against_double{1e-14, 1e-14, 1e-14};
 
 // What the image printed for one configuration.
 struct FirmwareRecord {
   bool has_q = false, has_status = false, has_position = false, has_rotation = false;
   std::array<bool, 6> has_jacobian_row{};
   std::string name;
-  std::array<float, dof> q{};
+  std::array<double, dof> q{};  // every value as printed (a float's exactly)
   int status = -1;
-  std::array<float, 3> position{};
-  std::array<float, 9> rotation{};   // row-major
-  std::array<float, 36> jacobian{};  // row-major
+  std::array<double, 3> position{};
+  std::array<double, 9> rotation{};   // row-major
+  std::array<double, 36> jacobian{};  // row-major
 };
 
 struct FirmwareOutput {
   bool begun = false, ended = false;
+  int floats = 0, doubles = 0;  // values of each width: one of them must be 0
   std::array<FirmwareRecord, count> records;
   std::vector<std::string> unparsed;  // shown on failure: QEMU or fault messages
 };
 
-float float_from_token(const std::string& token, bool& ok) {
-  // "0x3f800000(1.000000)": the bit pattern is the value, the decimal is for people.
+// "0x3f800000(1.000000)" (a float: the bit pattern is the value, the decimal is for
+// people) or "0x3ff0000000000000" (a double). `wide` says which it was.
+double value_from_token(const std::string& token, bool& ok, bool& wide) {
   char* end = nullptr;
-  const unsigned long bits = std::strtoul(token.c_str(), &end, 16);
-  ok = token.rfind("0x", 0) == 0 && end != token.c_str() && (*end == '\0' || *end == '(') &&
-       bits <= 0xffffffffUL;
+  const unsigned long long bits = std::strtoull(token.c_str(), &end, 16);
+  const std::size_t digits = static_cast<std::size_t>(end - token.c_str()) - 2u;
+  ok = token.rfind("0x", 0) == 0 && end != token.c_str() && (digits == 8 || digits == 16);
+  wide = digits == 16;
+  if (!ok) return 0.0;
+  if (wide) {
+    ok = *end == '\0';
+    double value = 0.0;
+    std::memcpy(&value, &bits, sizeof value);
+    return value;
+  }
+  ok = *end == '\0' || *end == '(';
   const auto bits32 = static_cast<std::uint32_t>(bits);
   float value = 0.0f;
   std::memcpy(&value, &bits32, sizeof value);
-  return value;
+  return static_cast<double>(value);
 }
 
 template <std::size_t N>
-bool read_floats(std::istringstream& in, float* out) {
+bool read_values(std::istringstream& in, double* out, FirmwareOutput& output) {
   for (std::size_t i = 0; i < N; ++i) {
     std::string token;
-    bool ok = false;
+    bool ok = false, wide = false;
     if (!(in >> token)) return false;
-    out[i] = float_from_token(token, ok);
+    out[i] = value_from_token(token, ok, wide);
     if (!ok) return false;
+    ++(wide ? output.doubles : output.floats);
   }
   std::string extra;
   return !(in >> extra);
@@ -118,15 +138,15 @@ bool parse_line(const std::string& line, FirmwareOutput& output) {
   if (!(in >> index) || index < 0 || index >= count) return false;
   FirmwareRecord& r = output.records[static_cast<std::size_t>(index)];
   if (key == "config") return static_cast<bool>(in >> r.name);
-  if (key == "q") return r.has_q = read_floats<dof>(in, r.q.data());
+  if (key == "q") return r.has_q = read_values<dof>(in, r.q.data(), output);
   if (key == "status") return r.has_status = static_cast<bool>(in >> r.status);
-  if (key == "position") return r.has_position = read_floats<3>(in, r.position.data());
-  if (key == "rotation") return r.has_rotation = read_floats<9>(in, r.rotation.data());
+  if (key == "position") return r.has_position = read_values<3>(in, r.position.data(), output);
+  if (key == "rotation") return r.has_rotation = read_values<9>(in, r.rotation.data(), output);
   if (key == "jacobian") {
     int row = -1;
     if (!(in >> row) || row < 0 || row >= 6) return false;
     return r.has_jacobian_row[static_cast<std::size_t>(row)] =
-               read_floats<6>(in, r.jacobian.data() + 6 * row);
+               read_values<6>(in, r.jacobian.data() + 6 * row, output);
   }
   return false;
 }
@@ -158,15 +178,15 @@ struct Differences {
 template <typename S>
 Differences compare(const FirmwareRecord& fw, const contour::ChainData<S, dof>& host) {
   Differences d;
-  auto diff = [](float a, S b) { return std::abs(static_cast<double>(a) - static_cast<double>(b)); };
+  auto diff = [](double a, S b) { return std::abs(a - static_cast<double>(b)); };
   for (int i = 0; i < 3; ++i) d.position = std::max(d.position, diff(fw.position[i], host.tcp.position(i)));
   for (int i = 0; i < 9; ++i) d.rotation = std::max(d.rotation, diff(fw.rotation[i], host.tcp.rotation(i / 3, i % 3)));
   for (int i = 0; i < 36; ++i) d.jacobian = std::max(d.jacobian, diff(fw.jacobian[i], host.jacobian(i / 6, i % 6)));
   // std::max drops NaN; a NaN anywhere must fail.
   constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-  for (float v : fw.position) if (!std::isfinite(v)) d.position = nan;
-  for (float v : fw.rotation) if (!std::isfinite(v)) d.rotation = nan;
-  for (float v : fw.jacobian) if (!std::isfinite(v)) d.jacobian = nan;
+  for (double v : fw.position) if (!std::isfinite(v)) d.position = nan;
+  for (double v : fw.rotation) if (!std::isfinite(v)) d.rotation = nan;
+  for (double v : fw.jacobian) if (!std::isfinite(v)) d.jacobian = nan;
   return d;
 }
 
@@ -202,8 +222,8 @@ int main(int argc, char** argv) {
     for (std::string line; std::getline(log, line);) text += line + "\n";
   } else {
     if (!std::ifstream(first)) {
-      std::cout << "FAIL " << first << " does not exist: build the cortex-m4f preset first "
-                << "(cmake --preset cortex-m4f && cmake --build --preset cortex-m4f)\n";
+      std::cout << "FAIL " << first << " does not exist: build the firmware preset first "
+                << "(cmake --preset cortex-m4f && cmake --build --preset cortex-m4f, or cortex-m7)\n";
       return 1;
     }
     const std::string command = contour::firmware_test::emulator_command(first, argc, argv, 2);
@@ -218,6 +238,11 @@ int main(int argc, char** argv) {
 
   check(exit_status == 0, "image exit status is 0 (got " + std::to_string(exit_status) + ")");
   check(fw.begun && fw.ended, "output has 'fk_check begin " + std::to_string(count) + "' and 'fk_check end'");
+  // The image's precision: every value 8 hex digits (float) or every value 16 (double).
+  const bool in_double = fw.doubles > 0;
+  check(fw.floats == 0 || fw.doubles == 0, "every value of one width (" + std::to_string(fw.floats) + " floats, " +
+                                               std::to_string(fw.doubles) + " doubles)");
+  std::printf("image precision: %s\n", in_double ? "double" : "float");
 
   const auto model_f = contour::racer3::model<float>();
   const auto model_d = contour::racer3::model<double>();
@@ -239,8 +264,9 @@ int main(int argc, char** argv) {
 
     const contour::JointVector<float, dof> q_f = Eigen::Map<const contour::JointVector<float, dof>>(config.q);
     const contour::JointVector<double, dof> q_d = q_f.cast<double>();
-    check(std::memcmp(r.q.data(), config.q, sizeof config.q) == 0,
-          label + ": joint values echoed by the image equal fk_check_configs.hpp bit for bit");
+    bool echoed = true;
+    for (int i = 0; i < dof; ++i) echoed = echoed && r.q[static_cast<std::size_t>(i)] == static_cast<double>(config.q[i]);
+    check(echoed, label + ": joint values echoed by the image equal fk_check_configs.hpp bit for bit");
 
     const contour::Status st_f = contour::forward_kinematics_jacobian(model_f, data_f, q_f);
     const contour::Status st_d = contour::forward_kinematics_jacobian(model_d, data_d, q_d);
@@ -259,19 +285,26 @@ int main(int argc, char** argv) {
     jac_d.update(d_d.jacobian, c);
     std::printf("%2d %-21s %12.3g %12.3g %12.3g   %12.3g %12.3g %12.3g\n", c, config.name,
                 d_f.position, d_f.rotation, d_f.jacobian, d_d.position, d_d.rotation, d_d.jacobian);
-    check(within(d_f, against_float), label + ": firmware float within tolerance of host float");
-    check(within(d_d, against_double), label + ": firmware float within tolerance of host double");
+    if (in_double) {
+      check(within(d_d, double_against_double), label + ": firmware double within tolerance of host double");
+    } else {
+      check(within(d_f, against_float), label + ": firmware float within tolerance of host float");
+      check(within(d_d, against_double), label + ": firmware float within tolerance of host double");
+    }
   }
 
   auto report = [](const char* what, const Worst& w, double tolerance) {
     std::printf("worst %-34s %10.3g (config %d), tolerance %g\n", what, w.value, w.config, tolerance);
   };
-  report("position |fw - host float| m", pos_f, against_float.position);
-  report("rotation |fw - host float|", rot_f, against_float.rotation);
-  report("jacobian |fw - host float|", jac_f, against_float.jacobian);
-  report("position |fw - host double| m", pos_d, against_double.position);
-  report("rotation |fw - host double|", rot_d, against_double.rotation);
-  report("jacobian |fw - host double|", jac_d, against_double.jacobian);
+  const Tolerance& against_d = in_double ? double_against_double : against_double;
+  if (!in_double) {
+    report("position |fw - host float| m", pos_f, against_float.position);
+    report("rotation |fw - host float|", rot_f, against_float.rotation);
+    report("jacobian |fw - host float|", jac_f, against_float.jacobian);
+  }
+  report("position |fw - host double| m", pos_d, against_d.position);
+  report("rotation |fw - host double|", rot_d, against_d.rotation);
+  report("jacobian |fw - host double|", jac_d, against_d.jacobian);
 
   if (failed > 0 || !fw.unparsed.empty()) {
     std::cout << "lines not understood (" << fw.unparsed.size() << "):\n";

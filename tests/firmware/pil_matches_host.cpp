@@ -8,6 +8,14 @@
 //
 //   pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>
 //   pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity>
+//   pil_matches_host --target cortex-m7 --case astroid|ellipse <run_pil.sh> <pil.elf> <contour_sim> <work dir>
+//
+// --target cortex-m7: the Cortex-M7's pil, in double with the plant in double, against
+// the host all in double (--precision double --plant-precision double --log compact):
+// three passes of Newton-ILC on the case, every index within 0.1 %. The same program on
+// two double FPUs and libms differs by an ulp here and there (fk_matches_host: 1e-16 at
+// the TCP), which the encoders' quantization turns into another count only rarely;
+// measured: the nine digits summary.json prints agree on every index of both cases.
 //
 // --file: the same comparison for contours the `pil_load` image reads at run time from a
 // CSV file (three passes each): Case 2 at 500 Hz as a cell controller would send it
@@ -42,7 +50,16 @@ namespace {
 
 constexpr const char* keys[] = {"eps_p_rms_mm", "eps_p_max_mm", "dphi_rms_mrad", "dtheta_rms_mrad", "dpsi_rms_mrad"};
 constexpr int key_count = 5;
-constexpr double tolerance = 0.01;
+// The comparison of one target: its run_pil.sh --target, the host's precision flags and
+// the tolerance (relative, every index of every pass).
+struct Target {
+  const char* name;
+  const char* host_precision;
+  double tolerance;
+};
+constexpr Target cortex_m4f{"cortex-m4f", " --precision float --plant-precision float", 0.01};
+constexpr Target cortex_m7{"cortex-m7", " --precision double --plant-precision double", 0.001};
+Target target_of_run = cortex_m4f;  // NOLINT(cppcoreguidelines-avoid-non-const-global-variables): set once by main
 // Case 2 three passes (the check), Case 1 two (it fits the image too).
 struct Case {
   std::string name;  // the work directory's
@@ -159,7 +176,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   const std::string it = std::to_string(c.iterations);
   const std::string dir = work + "/" + c.name;
   if (run("bash " + quoted(script) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
-          " --seed 1 --elf " + quoted(elf) + " --out " + quoted(dir + "/pil")) != 0) {
+          " --seed 1 --target " + target_of_run.name + " --elf " + quoted(elf) + " --out " + quoted(dir + "/pil")) != 0) {
     std::cerr << "FAIL: the PIL run failed\n";
     return false;
   }
@@ -168,7 +185,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   if (!read_summary(dir + "/pil/summary.json", target, target_rate)) return false;
   const long rate = std::lround(target_rate);
   if (run(quoted(sim) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
-          " --seed 1 --precision float --plant-precision float --log compact --learning paper --grid-rate " + std::to_string(rate) +
+          " --seed 1" + target_of_run.host_precision + " --log compact --learning paper --grid-rate " + std::to_string(rate) +
           " --no-plots --quiet --out " + quoted(dir + "/host")) != 0) {
     std::cerr << "FAIL: the host run failed\n";
     return false;
@@ -185,8 +202,9 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   }
   double worst = 0;
   int outside = 0;
-  std::printf("%s, grid %.6g Hz; pass index: target host relative difference (tolerance %.0f %%)\n", c.name.c_str(),
-              host_rate, 100 * tolerance);
+  const double tolerance = target_of_run.tolerance;
+  std::printf("%s on %s, grid %.6g Hz; pass index: target host relative difference (tolerance %.1f %%)\n",
+              c.name.c_str(), target_of_run.name, host_rate, 100 * tolerance);
   for (std::size_t p = 0; p < host.size(); ++p) {
     if (target[p].iteration != host[p].iteration) {
       std::cerr << "FAIL: iteration numbers differ at row " << p << "\n";
@@ -337,18 +355,24 @@ int run_files(const std::string& script, const std::string& elf, const std::stri
 
 int main(int argc, char** argv) {
   const bool files = argc > 1 && std::string(argv[1]) == "--file";
-  if ((!files && argc != 5) || (files && argc != 7)) {
+  const bool m7 = argc == 9 && std::string(argv[1]) == "--target" && std::string(argv[2]) == "cortex-m7" &&
+                  std::string(argv[3]) == "--case" &&
+                  (std::string(argv[4]) == "astroid" || std::string(argv[4]) == "ellipse");
+  if ((!files && !m7 && argc != 5) || (files && argc != 7)) {
     std::cerr << "usage: pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>\n"
-                 "       pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity>\n";
+                 "       pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity>\n"
+                 "       pil_matches_host --target cortex-m7 --case astroid|ellipse <run_pil.sh> <pil.elf> "
+                 "<contour_sim> <work dir>\n";
     return 2;
   }
-  const int first = files ? 2 : 1;
+  const int first = files ? 2 : m7 ? 5 : 1;
   const std::string script = argv[first], elf = argv[first + 1], sim = argv[first + 2], work = argv[first + 3];
   {
     std::ifstream probe(elf);
     if (!probe) {
       std::cerr << "no firmware image " << elf
-                << "; build it with: cmake --preset cortex-m4f && cmake --build --preset cortex-m4f --target pil pil_load\n";
+                << "; build it with: cmake --preset " << (m7 ? "cortex-m7" : "cortex-m4f") << " && cmake --build --preset "
+                << (m7 ? "cortex-m7 --target pil\n" : "cortex-m4f --target pil pil_load\n");
       return 1;
     }
   }
@@ -362,6 +386,12 @@ int main(int argc, char** argv) {
     return run_files(script, elf, sim, work, static_cast<int>(capacity));
   }
   int failures = 0;
+  if (m7) {
+    target_of_run = cortex_m7;
+    const std::string name = argv[4];
+    if (!compare(script, elf, sim, work, Case{name, name, 2}, false, failures)) return 1;
+    return failures == 0 ? 0 : 1;
+  }
   for (const Case& c : {Case{"astroid", "astroid", 2}, Case{"ellipse", "ellipse", 1}}) {
     if (!compare(script, elf, sim, work, c, false, failures)) return 1;
   }

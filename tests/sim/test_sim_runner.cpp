@@ -355,3 +355,16 @@ TEST_CASE("The compact log (the firmware's storage) changes no index by more tha
     }
   }
 }
+
+TEST_CASE("The compact log in double needs the plant in double") {
+  // The compact log runs in float (either plant, the Cortex-M4F's pil) or all in double
+  // (the Cortex-M7's); a double library over a float plant is no firmware's combination.
+  ExperimentOptions o = quiet("astroid", Controller::newton_ilc, 0);
+  o.compact_log = true;
+  o.use_float = false;
+  o.plant_float = true;
+  const ExperimentResult r = contour::sim::run_experiment(o);
+  CHECK(r.exit_code == 1);
+  CHECK(r.error.find("--plant-precision double") != std::string::npos);
+  CHECK(r.passes.empty());
+}

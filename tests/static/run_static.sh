@@ -11,7 +11,7 @@
 #     - tests/static/instantiate.cpp, which explicitly instantiates the class templates
 #       for float and double (uninstantiated template code is only half checked);
 #   target (arm-none-eabi, Cortex-M4F, as the cortex-m4f preset compiles it):
-#     - every .cpp of port/cortex_m and port/stm32f405, the firmware images
+#     - every .cpp of port/cortex_m (with the stm32f405 board's header), the firmware images
 #       port/firmware/{port_smoke,fk_check,pil}/main.cpp (pil with its flash case source;
 #       pil_load's, port/firmware/pil/file/, instantiated on its own) and the audit probe
 #       port/audit/probe/main.cpp (they instantiate the library in float, and the probe
@@ -59,7 +59,7 @@ host_units+=("$top/tests/static/instantiate.cpp")
 
 pil_generated=${CONTOUR_PIL_GENERATED:-$top/build/cortex-m4f/port/firmware/pil_generated}
 port_units=()
-while IFS= read -r source; do port_units+=("$top/$source"); done < <(ls port/cortex_m/*.cpp port/stm32f405/*.cpp | sort)
+while IFS= read -r source; do port_units+=("$top/$source"); done < <(ls port/cortex_m/*.cpp | sort)
 port_units+=("$top/port/firmware/port_smoke/main.cpp" "$top/port/firmware/fk_check/main.cpp"
             "$top/port/audit/probe/main.cpp")
 # The pil_load image's case source (pil/file/; pil/main.cpp is analysed with the pil's,
@@ -75,7 +75,7 @@ else
 fi
 
 host_includes=(-I"$top/lib/core/include" -I"$top/lib/include" -I"$top/hal/include" -I"$top/port/cortex_m/include")
-port_includes=(-I"$top/port/cortex_m/include" -I"$top/lib/core/include" -I"$top/lib/include" -I"$top/hal/include"
+port_includes=(-I"$top/port/cortex_m/include" -I"$top/port/stm32f405/include" -I"$top/lib/core/include" -I"$top/lib/include" -I"$top/hal/include"
                -I"$top/port/firmware/pil/flash" -I"$top/port/firmware/pil" -I"$top/port/firmware" -I"$pil_generated"
                -I"$top/sim_host/include")
 port_defines=(-DCONTOUR_PIL_CAPACITY=1001 -DCONTOUR_AUDIT_CAPACITY=256)

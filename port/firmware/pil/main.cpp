@@ -1,7 +1,8 @@
-// pil, pil_load: processor-in-the-loop run of one simulated experiment on the
-// Cortex-M4F, in float, exactly as the host runs it
+// pil, pil_load: processor-in-the-loop run of one simulated experiment on the target,
+// in the board's scalar Real (float on the Cortex-M4F, double on the Cortex-M7),
+// exactly as the host runs it in that precision
 // (sim_host/include/contour/sim/experiment.hpp): per pass, from rest, servo ticks at
-// 5 kHz against the lumped-model plant compiled for the target (LumpedPlant<float, 6>,
+// 5 kHz against the lumped-model plant compiled for the target (LumpedPlant<Real, 6>,
 // the racer3 parameter set and payload, the seed), the pass log, then the score (Newton
 // CEE) and the learning update (pid: none, joint-ilc: JointIlc, ccilc / newton-ilc:
 // TaskIlc). It prints summary.json's content and exits 0 (1 when the experiment could not
@@ -15,7 +16,9 @@
 // Command line (semihosting SYS_GET_CMDLINE; qemu -append "..."):
 //   --case astroid|ellipse (pil) or FILE.csv (pil_load)
 //   --controller pid|joint-ilc|ccilc|newton-ilc --iterations N [--seed S] [--bench]
-// --bench adds the target costs (SysTick counts; deterministic under -icount shift=0):
+// --bench adds the target costs (SysTick counts; deterministic under -icount shift=0;
+// what a count is depends on the board's SysTick clock, so the loop's line calibrates):
+//   target_loop_200000_instructions_counts N    a loop of 200000 instructions
 //   target_servo_tick_counts N                  median over the first pass of servo.tick()
 //   target_learning_update_per_sample_counts N  the first learning update / samples
 //   target_learning_stage_<fk|cee|so3|ik>_counts N  where a sample of the update goes:
@@ -24,10 +27,10 @@
 //       learning_stage_* figures), per sample, the clock's own cost taken off
 //
 // Memory (what lives where), per learning sample of the contour:
-//   the contour  pil: the task reference (ReferenceSample<float>) and q_d (24 B) in flash,
+//   the contour  pil: the task reference (ReferenceSample<Real>) and q_d (6 Real) in flash,
 //          generated at build time by sim_host/tools/pil_make_tables.cpp; pil_load: the
 //          same in RAM (file/pil_case_source.hpp);
-//   RAM    the learning controller's joint reference S^j (24 B, float), which the servo
+//   RAM    the learning controller's joint reference S^j (6 Real: 24 B, 48 in double), which the servo
 //          tracks directly through a view (no per-pass copy), and the servo's compact
 //          pass log (12 B: 16-bit codes of q - S^j[k], compact_log.hpp), which the
 //          learning update consumes in place as its work buffer (the error, then the
@@ -41,6 +44,7 @@
 #include <contour/joint_reference.hpp>
 #include <contour/kinematics.hpp>
 #include <contour/learning.hpp>
+#include <contour/port/board.hpp>
 #include <contour/port/cmdline.hpp>
 #include <contour/port/console.hpp>
 #include <contour/port/number_text.hpp>
@@ -71,21 +75,22 @@ namespace pil = contour::pil;
 using contour::Span;
 using contour::Status;
 
+using Real = contour::port::Real;  // the board's scalar: float (Cortex-M4F), double (Cortex-M7)
 constexpr int dof = 6;
 constexpr std::int32_t capacity = CONTOUR_PIL_CAPACITY;
 // Q's pad at a 500 Hz grid is 23 samples (three time constants), 12 at 1 kHz... the
 // host's 256 would only cost RAM: any capacity above the suggestion gives the same pad.
 constexpr std::int32_t pad_capacity = 64;
-constexpr float tick_rate_hz = 5000.0f;
+constexpr Real tick_rate_hz = 5000;
 constexpr int max_passes = 64;
 
-using Sample = contour::LearningSample<float>;
-using Vector = contour::JointVector<float, dof>;
-using Plant = sim::LumpedPlant<float, dof>;
-using Gravity = contour::RigidBodyGravity<float, dof>;
-using ServoType = contour::Servo<float, dof, capacity, Gravity, contour::LogFormat::compact>;
-using JointIlcType = contour::JointIlc<float, capacity, pad_capacity>;
-using TaskIlcType = contour::TaskIlc<float, capacity, pad_capacity>;
+using Sample = contour::LearningSample<Real>;
+using Vector = contour::JointVector<Real, dof>;
+using Plant = sim::LumpedPlant<Real, dof>;
+using Gravity = contour::RigidBodyGravity<Real, dof>;
+using ServoType = contour::Servo<Real, dof, capacity, Gravity, contour::LogFormat::compact>;
+using JointIlcType = contour::JointIlc<Real, capacity, pad_capacity>;
+using TaskIlcType = contour::TaskIlc<Real, capacity, pad_capacity>;
 
 using sim::Controller;
 using sim::controller_name;
@@ -100,7 +105,7 @@ struct Options {
 };
 
 struct Figures {
-  float eps_p_rms = 0, eps_p_max = 0, dphi_rms = 0, dtheta_rms = 0, dpsi_rms = 0;  // m, rad
+  Real eps_p_rms = 0, eps_p_max = 0, dphi_rms = 0, dtheta_rms = 0, dpsi_rms = 0;  // m, rad
   bool refused = false;  // the update after this pass was refused (zero default: .bss)
   Status refusal{};
   std::int32_t saturated = 0;
@@ -108,29 +113,29 @@ struct Figures {
 
 // --- static state: everything is counted by the size report -----------------------------
 
-const contour::SerialChain<float, dof> model = contour::racer3::model<float>();
+const contour::SerialChain<Real, dof> model = contour::racer3::model<Real>();
 // NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables): the workspaces live in .bss by design
-contour::ChainData<float, dof> chain_data;
-Gravity gravity(contour::racer3::rigid_body_model<float>(sim::racer3::payload_kg<float>()));
+contour::ChainData<Real, dof> chain_data;
+Gravity gravity(contour::racer3::rigid_body_model<Real>(sim::racer3::payload_kg<Real>()));
 ServoType servo(gravity);
 // The contour: the paper's cases in flash (pil), or a file read at run time (pil_load).
 pil::CaseSource<capacity> case_source;
 // The case's task reference, read where the case source keeps it (flash, or RAM for a
 // file), and the joint reference the servo tracks, read where the learning controller
 // keeps it (or q_d itself for pid).
-contour::ReferenceView<float> ref;
-contour::JointReferenceView<float, dof> joint_reference;
+contour::ReferenceView<Real> ref;
+contour::JointReferenceView<Real, dof> joint_reference;
 // The plant (constructed with the run's seed) and the one learning controller the run
 // uses share no storage; each is built in place at run time.
 // Before the plant, the feasibility check's scratch lives there (check_contour).
-alignas(Plant) alignas(contour::DynamicsData<float, dof>) unsigned char plant_storage[sizeof(Plant)];
+alignas(Plant) alignas(contour::DynamicsData<Real, dof>) unsigned char plant_storage[sizeof(Plant)];
 constexpr std::size_t ilc_bytes = std::max(sizeof(JointIlcType), sizeof(TaskIlcType));
 constexpr std::size_t ilc_align = std::max(alignof(JointIlcType), alignof(TaskIlcType));
 alignas(ilc_align) unsigned char ilc_storage[ilc_bytes];
 Figures figures[max_passes];
 // The feasibility check's figures (its scratch lives in plant_storage: the check runs
 // before the plant is built there).
-contour::FeasibilityReport<float> feasibility;
+contour::FeasibilityReport<Real> feasibility;
 char cmdline[256];
 // NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
 
@@ -233,8 +238,8 @@ int fail(const char* what, const Status& s, int pass = -1) {
   return 1;
 }
 
-// A JSON number as summary.json writes it: the float index, in double, times 1e3.
-void write_number(const char* key, float si_value) {
+// A JSON number as summary.json writes it: the index, in double, times 1e3.
+void write_number(const char* key, Real si_value) {
   console::write("\"");
   console::write(key);
   console::write("\": ");
@@ -243,7 +248,7 @@ void write_number(const char* key, float si_value) {
 
 // summary.json's "feasibility" member, as the host writes it (report.hpp).
 void write_feasibility() {
-  const auto number = [](const char* key, float v, const char* after) {
+  const auto number = [](const char* key, Real v, const char* after) {
     console::write("\"");
     console::write(key);
     console::write("\": ");
@@ -267,7 +272,7 @@ void write_feasibility() {
 
 // A q_d the arm cannot follow: the sample, the joint, the check, the value and the bound.
 int refuse_contour() {
-  const contour::FeasibilityReport<float>& f = feasibility;
+  const contour::FeasibilityReport<Real>& f = feasibility;
   if (f.status.code() != contour::StatusCode::infeasible_reference) return fail("feasibility check", f.status);
   console::write("pil: error: infeasible contour: sample ");
   console::write_int(f.sample);
@@ -287,17 +292,25 @@ int refuse_contour() {
   return 1;
 }
 
-void write_summary(const Options& o, int passes, float dt) {
+void write_summary(const Options& o, int passes, Real dt) {
   console::write_line("pil summary begin");
   console::write("{\n  \"case\": \"");
   console::write(case_source.name());
   console::write("\",\n  \"controller\": \"");
   console::write(controller_name(o.controller));
-  console::write("\",\n  \"precision\": \"float\",\n  \"plant_precision\": \"float\",\n  \"seed\": ");
+  console::write("\",\n  \"precision\": \"");
+  console::write(contour::port::precision_name);
+  console::write("\",\n  \"plant_precision\": \"");
+  console::write(contour::port::precision_name);
+  console::write("\",\n  \"seed\": ");
   console::write_unsigned(o.seed);
   console::write(",\n  \"grid_rate_hz\": ");
   console::write_scientific9(1.0 / static_cast<double>(dt));
-  console::write(",\n  \"tick_rate_hz\": 5000,\n  \"target\": \"cortex-m4f (qemu netduinoplus2)\",\n");
+  console::write(",\n  \"tick_rate_hz\": 5000,\n  \"target\": \"");
+  console::write(contour::port::target_name);
+  console::write(" (qemu ");
+  console::write(contour::port::emulator_machine);
+  console::write(")\",\n");
   write_feasibility();
   console::write("  \"iterations\": [\n");
   for (int p = 0; p < passes; ++p) {
@@ -337,7 +350,7 @@ void write_summary(const Options& o, int passes, float dt) {
 // The learning step of one pass behind one out-of-line function, so that the audit
 // (port/audit) finds the learning update's stack path by this name.
 template <typename Joint, typename Task, typename Model, typename Ref, typename Qd, typename Work, typename Options>
-[[gnu::noinline]] contour::LearningReport<float> pil_learning_update(Joint* joint, Task* task, const Model& chain,
+[[gnu::noinline]] contour::LearningReport<Real> pil_learning_update(Joint* joint, Task* task, const Model& chain,
                                                                      const Ref& reference, const Qd& joints_d,
                                                                      const Work& log, const Options& options) {
   return joint != nullptr ? joint->update(chain, reference, joints_d, log, options)
@@ -413,11 +426,11 @@ int make_learner(const Options& o, Span<const Sample> q_d, Learner& l) {
 }
 
 // The start of every pass: at rest, the motors at q_d[0], the links sagging by G/K.
-int rest_state(const sim::PlantParameters<float, dof>& parameters, const Span<const Sample> q_d,
+int rest_state(const sim::PlantParameters<Real, dof>& parameters, const Span<const Sample> q_d,
                Plant::State& start) {
   start.theta_m = q_d[0];
   start.q = start.theta_m;
-  contour::DynamicsData<float, dof> dyn;
+  contour::DynamicsData<Real, dof> dyn;
   for (int it = 0; it < 3; ++it) {
     Vector g;
     if (const Status s = contour::gravity_torque(parameters.arm, dyn, start.q, g); !s.ok()) {
@@ -453,19 +466,19 @@ int run_ticks(const Options& o, int pass, Plant& plant, const Plant::State& star
 // 5. Score (every controller the same way) and learn; the log is the work buffer. A
 // committed update changed S^j in place: the servo's view already shows S^{j+1}.
 int score_or_learn(const Options& o, int pass, const Learner& l, Span<const Sample> q_d,
-                   const contour::LearningOptions<float>& learning) {
+                   const contour::LearningOptions<Real>& learning) {
   const bool last = pass == o.iterations;
-  const contour::CompactPassLog<float, dof> work = servo.compact_log();
+  const contour::CompactPassLog<Real, dof> work = servo.compact_log();
   Figures& f = figures[pass];
-  contour::PerformanceIndexes<float> indexes;
+  contour::PerformanceIndexes<Real> indexes;
   if (last || o.controller == Controller::pid) {
-    const contour::Result<contour::PerformanceIndexes<float>> scored =
+    const contour::Result<contour::PerformanceIndexes<Real>> scored =
         contour::score_pass(model, chain_data, ref, work, l.tracked, learning.cee);
     if (!scored.ok()) return fail("score", scored.status(), pass);
     indexes = scored.value();
   } else {
     const std::uint64_t before = o.bench ? console::systick_now() : 0u;
-    const contour::LearningReport<float> r = pil_learning_update(l.joint, l.task, model, ref, q_d, work, learning);
+    const contour::LearningReport<Real> r = pil_learning_update(l.joint, l.task, model, ref, q_d, work, learning);
     if (o.bench && !bench.update_measured) {
       bench.update_counts = console::systick_now() - before;
       bench.update_measured = true;
@@ -506,29 +519,29 @@ struct StageClocks {
 };
 
 // One sample of the stages below; false when one of them fails (the figures then stop).
-bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<float>& guess, StageClocks& clocks,
-                 float& sink) {
-  const contour::NewtonCeeOptions<float> options;
+bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<Real>& guess, StageClocks& clocks,
+                 Real& sink) {
+  const contour::NewtonCeeOptions<Real> options;
   clocks.fk.start();
   const Status f = contour::forward_kinematics(model, chain_data, q);
   clocks.fk.stop();
   if (!f.ok()) return false;
-  const contour::Pose<float> tcp = chain_data.tcp;
-  contour::ContourError<float> e;
+  const contour::Pose<Real> tcp = chain_data.tcp;
+  contour::ContourError<Real> e;
   clocks.cee.start();
   const Status c = contour::newton_contour_error(ref, k, tcp.position, tcp.rotation, options, e, &guess);
   clocks.cee.stop();
   if (!c.ok()) return false;
   guess = contour::next_guess(ref, e.t_star);
-  contour::Pose<float> target;
+  contour::Pose<Real> target;
   clocks.so3.start();
-  const contour::Vec3<float> w = contour::so3_log(e.rotation);
+  const contour::Vec3<Real> w = contour::so3_log(e.rotation);
   target.position = tcp.position + e.position;
-  target.rotation.noalias() = contour::so3_exp<float>(w) * tcp.rotation;
+  target.rotation.noalias() = contour::so3_exp<Real>(w) * tcp.rotation;
   clocks.so3.stop();
   Vector solution;
   clocks.ik.start();
-  const Status s = contour::solve_inverse_kinematics(model, chain_data, target, q, contour::IkOptions<float>{}, solution);
+  const Status s = contour::solve_inverse_kinematics(model, chain_data, target, q, contour::IkOptions<Real>{}, solution);
   clocks.ik.stop();
   if (s.ok()) sink += solution[0];
   return true;
@@ -548,11 +561,11 @@ void report_stages(Span<const Sample> tracked) {
     empty.stop();
   }
   const std::uint64_t overhead = empty.total / 64u;
-  contour::GridPoint<float> guess = ref.at_sample(0);
-  float sink = 0.0f;
+  contour::GridPoint<Real> guess = ref.at_sample(0);
+  Real sink = 0;
   for (std::int32_t k = 0; k < n; ++k) {
     Vector q = tracked[k];
-    for (int i = 0; i < dof; ++i) q[i] += 1e-4f * std::sin(0.003f * static_cast<float>(k) + static_cast<float>(i));
+    for (int i = 0; i < dof; ++i) q[i] += Real(1e-4) * std::sin(Real(0.003) * static_cast<Real>(k) + static_cast<Real>(i));
     if (!time_sample(k, q, guess, clocks, sink)) {
       console::write_line("pil bench: a stage failed; no stage figures");
       return;
@@ -570,7 +583,7 @@ void report_stages(Span<const Sample> tracked) {
   line("target_learning_stage_cee_counts ", clocks.cee);
   line("target_learning_stage_so3_counts ", clocks.so3);
   line("target_learning_stage_ik_counts ", clocks.ik);
-  if (sink == 12345.0f) console::write("\n");
+  if (sink == Real(12345)) console::write("\n");
 }
 
 void report_bench(std::int32_t n, Span<const Sample> tracked) {
@@ -585,9 +598,9 @@ void report_bench(std::int32_t n, Span<const Sample> tracked) {
       :
       : "cc");
   const std::uint64_t loop_counts = console::systick_now() - loop_start;
-  console::write("pil bench: 200000 instructions took ");
+  console::write("target_loop_200000_instructions_counts ");
   console::write_unsigned(loop_counts);
-  console::write(" counts\n");
+  console::write("\n");
   console::write("target_servo_tick_counts ");
   console::write_unsigned(tick_histogram.median());
   console::write("\n");
@@ -613,12 +626,12 @@ void report_bench(std::int32_t n, Span<const Sample> tracked) {
 
 // q_d within the arm's limits (feasibility.hpp), as the host runner checks it; 0, or 1
 // after the refusal's message.
-int check_contour(Span<const Sample> q_d, float dt) {
-  using Scratch = contour::DynamicsData<float, dof>;
+int check_contour(Span<const Sample> q_d, Real dt) {
+  using Scratch = contour::DynamicsData<Real, dof>;
   static_assert(sizeof(Scratch) <= sizeof(Plant), "the check's scratch borrows the plant's storage");
   Scratch& dynamics_data = *new (plant_storage) Scratch();
   feasibility = contour::check_feasibility(model, chain_data, gravity.model(), dynamics_data,
-                                           contour::racer3::motion_limits<float>(), q_d, dt);
+                                           contour::racer3::motion_limits<Real>(), q_d, dt);
   dynamics_data.~Scratch();
   return feasibility.status.ok() ? 0 : refuse_contour();
 }
@@ -627,7 +640,7 @@ int run(const Options& o) {
   // 1. The original task reference and q_d (pil_case_source.hpp: flash tables, or a file
   // read, checked and inverted at run time).
   Span<const Sample> q_d;
-  float dt = 0.0f;
+  Real dt = 0;
   std::int32_t ticks_per_sample = 0;  // servo ticks a grid sample
   if (const int rc = case_source.load(model, chain_data, tick_rate_hz, ref, q_d, dt, ticks_per_sample); rc != 0) {
     return rc;
@@ -637,10 +650,10 @@ int run(const Options& o) {
   if (const int rc = check_contour(q_d, dt); rc != 0) return rc;
 
   // 3. The plant, the servo and the learning state: one parameter set for everything.
-  const sim::PlantParameters<float, dof> plant_parameters =
-      sim::racer3::plant_parameters<float>(sim::racer3::payload_kg<float>());
+  const sim::PlantParameters<Real, dof> plant_parameters =
+      sim::racer3::plant_parameters<Real>(sim::racer3::payload_kg<Real>());
   Plant& plant = *new (plant_storage) Plant(plant_parameters, o.seed);
-  if (const Status s = servo.configure(sim::racer3::servo_config<float>(sim::racer3::pid_bandwidth_hz<float>(),
+  if (const Status s = servo.configure(sim::racer3::servo_config<Real>(sim::racer3::pid_bandwidth_hz<Real>(),
                                                                          ticks_per_sample));
       !s.ok()) {
     return fail("servo configuration", s);
@@ -648,10 +661,10 @@ int run(const Options& o) {
   Learner learner;
   if (const int rc = make_learner(o, q_d, learner); rc != 0) return rc;
   // The servo reads S^j where the learning controller keeps it.
-  if (const Status s = joint_reference.attach(learner.tracked, ticks_per_sample, 1.0f / tick_rate_hz); !s.ok()) {
+  if (const Status s = joint_reference.attach(learner.tracked, ticks_per_sample, Real(1) / tick_rate_hz); !s.ok()) {
     return fail("joint reference", s);
   }
-  const contour::LearningOptions<float> learning{};
+  const contour::LearningOptions<Real> learning{};
   Plant::State start;
   if (const int rc = rest_state(plant_parameters, q_d, start); rc != 0) return rc;
 

@@ -48,6 +48,12 @@ std::uint32_t bits_of(float value) {
   return bits;
 }
 
+std::uint64_t bits_of(double value) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &value, sizeof bits);
+  return bits;
+}
+
 void check_memory_and_startup() {
   check(data_word == 0x12345678u, ".data copied from flash");
   bool all_zero = true;
@@ -63,6 +69,14 @@ void check_fpu() {
   // Correctly rounded IEEE-754 results, the same on every conforming FPU.
   check(bits_of(three / seven) == 0x3edb6db7u, "3/7 in float is 0x3edb6db7");
   check(bits_of(std::sqrt(two)) == 0x3fb504f3u, "sqrt(2) in float is 0x3fb504f3");
+  // In double: the FPU's own instructions on the Cortex-M7 (fpv5-d16), libgcc's on the
+  // Cortex-M4F (single precision only); correctly rounded either way.
+  volatile double three_d = 3.0;
+  volatile double seven_d = 7.0;
+  volatile double two_d = 2.0;
+  check(bits_of(three_d / seven_d) == 0x3fdb6db6db6db6dbull, "3/7 in double is 0x3fdb6db6db6db6db");
+  check(bits_of(std::sqrt(static_cast<double>(two_d))) == 0x3ff6a09e667f3bcdull,
+        "sqrt(2) in double is 0x3ff6a09e667f3bcd");
 }
 
 void check_eigen() {
@@ -100,6 +114,11 @@ void print_console_samples() {
                       std::numeric_limits<float>::quiet_NaN()}) {
     console::write(" ");
     console::write_float(value);
+  }
+  console::write("\nconsole double");
+  for (double value : {1.0, -0.5, 1.0 / 3.0, std::numeric_limits<double>::infinity()}) {
+    console::write(" ");
+    console::write_double(value);
   }
   console::write("\n");
 }

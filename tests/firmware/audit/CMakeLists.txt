@@ -6,6 +6,8 @@
 #                                   its RAM plus its worst-case (or reserved) stack does
 #                                   not fit the 128 KB of SRAM, or a stack is unbounded.
 #                                   Report: ./out/audit.json, ./out/audit.txt.
+#  firmware_m7_audit                the same checks of the cortex-m7 build's images
+#                                   against its part (512 KB AXI SRAM): ./out_m7/.
 #  firmware_audit_heap_scan_finds_heap   the nm scan names malloc/new/delete in an object
 #                                   that uses them (heap_probe.cpp, built by the audit).
 #  firmware_audit_check_*           the checker on synthetic reports: accepts a good one,
@@ -52,6 +54,16 @@ add_test(NAME firmware_audit COMMAND ${CONTOUR_PYTHON3} ${audit_tool}
 # COST (seconds measured on 2 cores): ctest starts the costliest tests first.
 set_tests_properties(firmware_audit PROPERTIES LABELS firmware TIMEOUT 1800 COST 110
   FIXTURES_SETUP firmware_audit RESOURCE_LOCK firmware_audit_build)
+# The Cortex-M7 build's images against its part (2 MB flash, 512 KB AXI SRAM): every
+# check of every image (heap symbols, flash, RAM + stack, bounded stacks). Its RAM slope
+# and the longest contour it learns come from `./run audit --target cortex-m7` (two
+# more links of the double pil image, not repeated here).
+if(CONTOUR_FIRMWARE_M7_DIR)
+  add_test(NAME firmware_m7_audit COMMAND ${CONTOUR_PYTHON3} ${audit_tool}
+    --build ${CONTOUR_FIRMWARE_M7_DIR} --source ${contour_SOURCE_DIR} --no-slope
+    --out ${CMAKE_CURRENT_BINARY_DIR}/out_m7 --check)
+  set_tests_properties(firmware_m7_audit PROPERTIES LABELS firmware TIMEOUT 600 COST 15)
+endif()
 add_test(NAME firmware_audit_heap_scan_finds_heap COMMAND ${CONTOUR_PYTHON3} ${audit_tool}
   --heap-scan ${probe_build}/CMakeFiles/audit_heap_probe.dir)
 set_tests_properties(firmware_audit_heap_scan_finds_heap PROPERTIES LABELS firmware TIMEOUT 60

@@ -5,7 +5,7 @@
 // q_d by inverse kinematics on the target, warm-started from the Racer3's contour seed as
 // the host does. The image's main (../main.cpp) is the pil's: the same passes.
 //
-// RAM per sample of Capacity: the float task reference (40 B, 42.3 with its share of the
+// RAM per sample of Capacity: the task reference (40 B in float, 42.3 with its share of the
 // block search bounds) and q_d (24 B), beside the learning state of main.cpp (36 B).
 #pragma once
 
@@ -15,6 +15,7 @@
 #include <contour/joint_reference.hpp>
 #include <contour/kinematics.hpp>
 #include <contour/learning.hpp>
+#include <contour/port/board.hpp>
 #include <contour/port/console.hpp>
 #include <contour/port/number_text.hpp>
 #include <contour/port/semihosting_file.hpp>
@@ -30,7 +31,7 @@ namespace contour::pil {
 template <std::int32_t Capacity>
 class CaseSource {
  public:
-  using Sample = LearningSample<float>;
+  using Sample = LearningSample<port::Real>;
 
   // The --case values the image takes, for its usage line.
   [[nodiscard]] static const char* words() { return "FILE.csv"; }
@@ -52,8 +53,8 @@ class CaseSource {
   // after a message that names the file's line and column (the reader's problem) or the
   // sample (inverse kinematics). The spacing must be a whole number of ticks of
   // `tick_rate_hz` (grid_ticks, joint_reference.hpp), as the host runner requires.
-  [[nodiscard]] int load(const SerialChain<float, learning_dof>& model, ChainData<float, learning_dof>& data,
-                         float tick_rate_hz, ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt,
+  [[nodiscard]] int load(const SerialChain<port::Real, learning_dof>& model, ChainData<port::Real, learning_dof>& data,
+                         port::Real tick_rate_hz, ReferenceView<port::Real>& ref, Span<const Sample>& q_d, port::Real& dt,
                          std::int32_t& ticks_per_sample) {
     if (!file_.open(path_)) {
       port::write("pil: error: cannot open ");
@@ -85,7 +86,7 @@ class CaseSource {
       return 1;
     }
     const Span<Sample> joints(q_d_, reference_.size());
-    const Status ik = joint_reference_by_ik(model, data, reference_, racer3::contour_seed<float>(), IkOptions<float>{},
+    const Status ik = joint_reference_by_ik(model, data, reference_, racer3::contour_seed<port::Real>(), IkOptions<port::Real>{},
                                             joints);
     if (!ik.ok()) {
       port::write("pil: error: unreachable contour: sample ");
@@ -109,7 +110,7 @@ class CaseSource {
  private:
   const char* path_ = nullptr;
   port::SemihostingFile file_;
-  SampledReference<float, Capacity> reference_;
+  SampledReference<port::Real, Capacity> reference_;
   Sample q_d_[Capacity];
 };
 

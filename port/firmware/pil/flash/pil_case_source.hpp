@@ -12,6 +12,7 @@
 #include <contour/joint_reference.hpp>
 #include <contour/kinematics.hpp>
 #include <contour/learning.hpp>
+#include <contour/port/board.hpp>
 #include <contour/port/console.hpp>
 #include <contour/reference.hpp>
 #include <contour/span.hpp>
@@ -24,7 +25,7 @@ namespace contour::pil {
 template <std::int32_t Capacity>
 class CaseSource {
  public:
-  using Sample = LearningSample<float>;
+  using Sample = LearningSample<port::Real>;
   static_assert(Capacity >= astroid_samples, "the image must hold at least Case 2 (the astroid)");
 
   // The --case values the image takes, for its usage line.
@@ -46,8 +47,8 @@ class CaseSource {
   // Attaches `ref` to the case's flash tables and points q_d at its joint reference, with
   // the grid's dt and its servo ticks: 0, or 1 after the message (a case longer than
   // Capacity, tables that do not check, a grid that is not whole ticks).
-  [[nodiscard]] int load(const SerialChain<float, learning_dof>&, ChainData<float, learning_dof>&, float tick_rate_hz,
-                         ReferenceView<float>& ref, Span<const Sample>& q_d, float& dt,
+  [[nodiscard]] int load(const SerialChain<port::Real, learning_dof>&, ChainData<port::Real, learning_dof>&, port::Real tick_rate_hz,
+                         ReferenceView<port::Real>& ref, Span<const Sample>& q_d, port::Real& dt,
                          std::int32_t& ticks_per_sample) const {
     const CaseTable& table = *table_;
     if (table.size > Capacity) {

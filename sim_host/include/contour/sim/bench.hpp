@@ -52,6 +52,7 @@ inline void print_figures(const std::vector<BenchFigure>& figures) {
 struct TargetCount {
   std::string name;
   long long counts = 0;
+  double instructions = 0;  // counts x the target's instructions a count (0: not calibrated)
 };
 
 inline bool write_json(const std::string& path, const std::vector<BenchFigure>& figures,
@@ -64,8 +65,8 @@ inline bool write_json(const std::string& path, const std::vector<BenchFigure>& 
                  figures[i].median_ns, figures[i].max_ns, i + 1 < figures.size() || !targets.empty() ? "," : "");
   }
   for (std::size_t i = 0; i < targets.size(); ++i) {
-    std::fprintf(out, "  \"%s\": {\"counts\": %lld}%s\n", targets[i].name.c_str(), targets[i].counts,
-                 i + 1 < targets.size() ? "," : "");
+    std::fprintf(out, "  \"%s\": {\"counts\": %lld, \"instructions\": %.0f}%s\n", targets[i].name.c_str(),
+                 targets[i].counts, targets[i].instructions, i + 1 < targets.size() ? "," : "");
   }
   std::fprintf(out, "}\n");
   return std::fclose(out) == 0;

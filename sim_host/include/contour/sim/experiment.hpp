@@ -198,7 +198,8 @@ struct ExperimentOptions {
   bool evaluate_ticks = false;
   double noise_scale = 1;
   // The firmware's storage (port/firmware/pil): the servo's compact 16-bit log and the
-  // learning update from it (compact_log.hpp). Float only (use_float).
+  // learning update from it (compact_log.hpp). In float (either plant), or all in double
+  // (the Cortex-M7's pil).
   bool compact_log = false;
 };
 

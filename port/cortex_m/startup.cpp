@@ -1,14 +1,16 @@
-// Reset and vector table for the STM32F405 (as emulated by qemu-system-arm -M
-// netduinoplus2). No crt0: the reset handler below is the whole C/C++ start-up.
-#include "../cortex_m/system_control.hpp"
+// Reset and vector table of an ARMv7-M part (the board's interrupt count from
+// <contour/port/board.hpp>; the memory map from its linker script). No crt0: the reset
+// handler below is the whole C/C++ start-up.
+#include "system_control.hpp"
 
+#include <contour/port/board.hpp>
 #include <contour/port/semihosting.hpp>
 
 #include <array>
 #include <cstdint>
 
 extern "C" {
-// Symbols of stm32f405.ld.
+// Symbols of the board's linker script (stm32f405.ld, mps2_an500.ld).
 extern const std::uint32_t __stack_top[];
 // .data and .bss: the start-up code below writes them.
 // NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables)
@@ -34,7 +36,7 @@ namespace {
 
 using Vector = void (*)();
 constexpr int system_vector_count = 15;  // exceptions 1..15; slot 0 is the stack pointer
-constexpr int irq_count = 82;            // STM32F405/407 (RM0090, table 61): IRQ 0..81
+using contour::port::irq_count;
 
 struct VectorTable {
   const void* initial_stack_pointer;
@@ -59,7 +61,7 @@ void run_all(const InitFunction* first, const InitFunction* last) {
 
 }  // namespace
 
-// The FPU must be on before any code the compiler may have given a float instruction,
+// The FPU must be on before any code the compiler may have given a floating-point instruction,
 // so this runs in assembly first: CPACR (0xE000ED88) bits 20-23 grant full access to
 // coprocessors 10 and 11. The stack pointer was loaded by the core from vector_table.
 extern "C" [[gnu::naked]] void contour_reset_handler() {
