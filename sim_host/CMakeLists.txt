@@ -15,10 +15,12 @@ endif()
 add_library(contour_experiment STATIC src/experiment_double.cpp src/experiment_float.cpp src/experiment_compact.cpp)
 target_link_libraries(contour_experiment PUBLIC contour_sim_host PRIVATE contour_build_flags)
 
-add_executable(contour_kin src/kin_main.cpp)
+# contour_kin and contour_bench serve `./run kin` and `./run bench`, which build them
+# by name (preset host-release); no test runs them, so the test build leaves them out.
+add_executable(contour_kin EXCLUDE_FROM_ALL src/kin_main.cpp)
 target_link_libraries(contour_kin PRIVATE contour_sim_host contour_build_flags)
 
-add_executable(contour_bench src/bench_main.cpp)
+add_executable(contour_bench EXCLUDE_FROM_ALL src/bench_main.cpp)
 target_link_libraries(contour_bench PRIVATE contour_sim_host contour_build_flags)
 
 add_executable(contour_demo src/demo_main.cpp)

@@ -56,6 +56,9 @@ add_custom_command(
   DEPENDS pil_make_tables ${pil_tool_dir}/pil_make_tables
   COMMENT "Generating the pil reference tables (${CONTOUR_PIL_GRID_RATE_HZ} Hz grid, ${pil_precision})"
   VERBATIM)
+# The tables as a target of their own: what a copy of the image (the audit's capacity
+# probes) needs before it compiles, without the image itself.
+add_custom_target(pil_tables DEPENDS ${pil_gen}/pil_tables.cpp ${pil_gen}/pil_tables_size.hpp)
 contour_add_firmware(pil
   SOURCES pil/main.cpp ${pil_gen}/pil_tables.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp
@@ -63,7 +66,9 @@ contour_add_firmware(pil
           ${contour_SOURCE_DIR}/port/cortex_m/systick.cpp
   LIBRARIES contour::sim_plant
   STACK_SIZE 16384)
-# The case source (pil/flash/pil_case_source.hpp): the generated tables.
+# The case source (pil/flash/pil_case_source.hpp): the generated tables, made first by
+# their own target (one rule for the two targets that use them).
+add_dependencies(pil pil_tables)
 target_include_directories(pil PRIVATE pil/flash pil ${pil_gen} ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(pil PRIVATE CONTOUR_PIL_CAPACITY=${CONTOUR_PIL_CAPACITY})
 

@@ -11,7 +11,8 @@
 #    firmware_fault_*. Registered when arm-none-eabi-g++ is installed.
 # 3. The images of the cortex-m7 preset (CONTOUR_FIRMWARE_M7_DIR; Cortex-M7 in double,
 #    qemu -M mps2-an500): firmware_m7_port_smoke, firmware_m7_fk_matches_host,
-#    firmware_m7_pil_matches_host_<case>, and its link probes, firmware_m7_link_*.
+#    firmware_m7_pil_matches_host_<case>, and its probes (a cross configure of their own):
+#    firmware_m7_link_*, firmware_m7_memory_*, firmware_m7_fault_*.
 
 find_program(CONTOUR_QEMU_ARM qemu-system-arm)
 find_program(CONTOUR_ARM_GXX arm-none-eabi-g++)
@@ -144,15 +145,16 @@ set(probe_build ${CMAKE_CURRENT_BINARY_DIR}/probes)
 contour_probe_configure(firmware_probes ${probe_build} arm-none-eabi-cortex-m4f.cmake)
 
 # contour_probe_test(NAME <test> TARGET <probe> EXIT ... OUTPUT ... [RUN]
-#                    [BUILD <folder> FIXTURE <fixture>])
-# Builds one probe of probes/ (in the Cortex-M4F's probe folder unless BUILD and
-# FIXTURE name another target's); with RUN the build must succeed and the image is then
+#                    [BUILD <folder> FIXTURE <fixture> QEMU <command>...])
+# Builds one probe of probes/ (in the Cortex-M4F's probe folder unless BUILD, FIXTURE
+# and QEMU name another target's); with RUN the build must succeed and the image is then
 # run in QEMU, and EXIT/OUTPUT are about the run.
 function(contour_probe_test)
-  cmake_parse_arguments(PARSE_ARGV 0 arg "RUN" "NAME;TARGET;EXIT;BUILD;FIXTURE" "OUTPUT")
+  cmake_parse_arguments(PARSE_ARGV 0 arg "RUN" "NAME;TARGET;EXIT;BUILD;FIXTURE" "OUTPUT;QEMU")
   if(NOT arg_BUILD)
     set(arg_BUILD ${probe_build})
     set(arg_FIXTURE firmware_probes)
+    set(arg_QEMU ${qemu_command})
   endif()
   set(build ${CMAKE_COMMAND} --build ${arg_BUILD} --target ${arg_TARGET})
   if(arg_RUN)
@@ -160,7 +162,7 @@ function(contour_probe_test)
     set_tests_properties(${arg_NAME}_build PROPERTIES FIXTURES_REQUIRED ${arg_FIXTURE}
       FIXTURES_SETUP ${arg_NAME} RESOURCE_LOCK ${arg_FIXTURE}_build LABELS firmware)
     contour_expect_test(NAME ${arg_NAME} EXIT ${arg_EXIT} OUTPUT ${arg_OUTPUT}
-      COMMAND ${qemu_command} ${arg_BUILD}/firmware/${arg_TARGET}.elf)
+      COMMAND ${arg_QEMU} ${arg_BUILD}/firmware/${arg_TARGET}.elf)
     set_tests_properties(${arg_NAME} PROPERTIES FIXTURES_REQUIRED ${arg_NAME})
   else()
     contour_expect_test(NAME ${arg_NAME} EXIT ${arg_EXIT} OUTPUT ${arg_OUTPUT} COMMAND ${build})
@@ -213,6 +215,24 @@ if(CONTOUR_QEMU_ARM)
     EXIT 133 OUTPUT "FAULT BusFault .*stack frame outside RAM")
   contour_probe_test(NAME firmware_fault_at_out_of_range TARGET fault_probe_at_out_of_range RUN
     EXIT 134 OUTPUT "ABORT")
+endif()
+
+# The same on the Cortex-M7: its budgets (512 KB AXI SRAM, 2 MB flash), a bus fault at an
+# address the AN500 leaves unmapped, abort(). Not the stack overflow: below its RAM the
+# emulated board has an unimplemented device (reads 0, writes ignored), not a fault (the
+# audit's bounded worst-case stack is the check there).
+if(CONTOUR_FIRMWARE_M7_DIR)
+  set(m7 BUILD ${probe_m7_build} FIXTURE firmware_m7_probes QEMU ${qemu_m7_command})
+  contour_probe_test(NAME firmware_m7_memory_rejects_ram_overflow TARGET memory_probe_ram_overflow
+    EXIT nonzero OUTPUT "stack \\+ \\.data \\+ \\.bss do not fit in the 512 KB of AXI SRAM" ${m7})
+  contour_probe_test(NAME firmware_m7_memory_rejects_flash_overflow TARGET memory_probe_flash_overflow
+    EXIT nonzero OUTPUT "do not fit in the 2 MB of flash" ${m7})
+  if(CONTOUR_QEMU_ARM)
+    contour_probe_test(NAME firmware_m7_fault_bus_fault TARGET fault_probe_bus_fault RUN EXIT 133
+      OUTPUT "FAULT BusFault .* bfar=0x70000000 pc=0x" ${m7})
+    contour_probe_test(NAME firmware_m7_fault_at_out_of_range TARGET fault_probe_at_out_of_range RUN
+      EXIT 134 OUTPUT "ABORT" ${m7})
+  endif()
 endif()
 
 # --- 3. The static-memory audit (port/audit/audit.py, issue 6): tests in audit/ --------

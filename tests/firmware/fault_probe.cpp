@@ -25,9 +25,9 @@ volatile std::uint32_t index_source = 7;
 int main() {
   contour::port::write_line("fault probe start");
 #if defined(CONTOUR_PROBE_BUS_FAULT)
-  // The real STM32F405 has CCM RAM here; QEMU 7.2 does not map it: BusFault (133).
-  const auto* ccm = reinterpret_cast<const volatile std::uint32_t*>(0x10000000u);
-  contour::port::write_hex(*ccm);
+  // An address no memory answers on the emulated board (probes/CMakeLists.txt): BusFault (133).
+  const auto* unmapped = reinterpret_cast<const volatile std::uint32_t*>(CONTOUR_PROBE_UNMAPPED_ADDRESS);
+  contour::port::write_hex(*unmapped);
 #elif defined(CONTOUR_PROBE_STACK_OVERFLOW)
   contour::port::write_int(overflow_the_stack());
 #elif defined(CONTOUR_PROBE_AT_OUT_OF_RANGE)

@@ -78,8 +78,11 @@ function(capacity_copy target key n name)
     endif()
   endforeach()
   contour_add_firmware(${name} SOURCES ${sources} STACK_SIZE ${stack_size} LIBRARIES ${libraries})
-  # Sources generated in the image's own folder (the pil's tables) are made by its build.
-  add_dependencies(${name} ${target})
+  # Sources generated for the image (the pil's tables, target pil_tables) are made before
+  # the copy compiles; the image itself is not built here.
+  if(TARGET ${target}_tables)
+    add_dependencies(${name} ${target}_tables)
+  endif()
   target_compile_definitions(${name} PRIVATE ${kept} ${key}=${n})
   if(includes)
     target_include_directories(${name} PRIVATE ${includes})
