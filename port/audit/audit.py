@@ -52,7 +52,7 @@ RAM_ORIGIN, RAM_SIZE = 0x20000000, 128 * 1024
 # entry on a Cortex-M4F and on a Cortex-M7 (fpv5-d16 stacks the same D0-D7).
 EXCEPTION_FRAME_BYTES = 104
 # Functions that call through a pointer to a known set of targets: the start-up runs the
-# .preinit_array / .init_array entries (port/stm32f405/startup.cpp).
+# .preinit_array / .init_array entries (port/cortex_m/startup.cpp).
 INDIRECT_TARGETS_FROM_ARRAYS = {"contour_startup": (".preinit_array", ".init_array")}
 # Entry points of the audited paths: a regular expression on the demangled name of a
 # function of the image; the worst of the matches counts.
@@ -267,7 +267,7 @@ def module_of_source(path, source_root):
         return "hal"
     if rel.startswith("sim_host/") or "plant" in os.path.basename(rel):
         return "plant"
-    if rel.startswith("port/cortex_m/") or rel.startswith("port/stm32f405/"):
+    if rel.startswith(("port/cortex_m/", "port/stm32f405/", "port/mps2_an500/")):
         return "port"
     return "image"
 
@@ -799,12 +799,16 @@ def slope_of(tools, build, kind, ns, targets, jobs, log, shipped=None):
 
 def toolchain_of(build, source_root):
     """The toolchain file of the main build (its cache), for the probe build."""
+    cache = os.path.join(build, "CMakeCache.txt")
     try:
-        with open(os.path.join(build, "CMakeCache.txt")) as f:
+        with open(cache) as f:
             m = re.search(r"^CMAKE_TOOLCHAIN_FILE:\w+=(.+)$", f.read(), re.M)
     except OSError:
         m = None
-    return m.group(1).strip() if m else os.path.join(source_root, "toolchains", "arm-none-eabi-cortex-m4f.cmake")
+    if not m:
+        raise AuditError(f"{cache}: no CMAKE_TOOLCHAIN_FILE: the probe build needs the build's toolchain")
+    path = m.group(1).strip()
+    return path if os.path.isabs(path) else os.path.join(source_root, path)
 
 
 def learned_contour(pil, slope_pil, capacity, grid_rate_hz):
@@ -962,7 +966,7 @@ def table(report):
     if s:
         lines.append(f"  RAM per learning sample: {s['ram_bytes_per_sample']:.2f} B  ({s['source']}: "
                      f"N = {s['capacities'][0]} -> {s['capacities'][1]}, ram {s['ram_bytes'][0]} -> "
-                     f"{s['ram_bytes'][1]} B; goal 48 B)")
+                     f"{s['ram_bytes'][1]} B)")
         for g in s["per_sample_by_symbol"][:6]:
             lines.append(f"    {g['bytes_per_sample']:>7.2f} B  {g['demangled'][:100]}")
     other = p.get("ram_slope_probe")

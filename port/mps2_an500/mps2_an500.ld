@@ -106,7 +106,7 @@ SECTIONS
 ASSERT(__stack_size >= 1K && __stack_size % 8 == 0,
        "mps2_an500.ld: __stack_size must be at least 1 KB and a multiple of 8 (AAPCS)")
 ASSERT(__stack_bottom == ORIGIN(RAM),
-       "mps2_an500.ld: the stack must start at the bottom of RAM so an overflow faults")
+       "mps2_an500.ld: the stack must start at the bottom of RAM (an overflow leaves RAM: it faults on the H743)")
 ASSERT(__stack_size + SIZEOF(.data) + SIZEOF(.bss) <= LENGTH(RAM),
        "mps2_an500.ld: stack + .data + .bss do not fit in the 512 KB of AXI SRAM")
 ASSERT(__flash_used <= LENGTH(FLASH),

@@ -125,5 +125,8 @@ sed -n '/^pil summary begin$/,/^pil summary end$/p' "$log" | sed '1d;$d' >"$out/
 if [ "$bench" = 1 ]; then
   grep -E "^target_(loop_200000_instructions|servo_tick|learning_update_per_sample|learning_stage_[a-z0-9]+)_counts [0-9]+$" "$log" | tee "$out/target_counts.txt"
 fi
+# The image says where it ran: an --elf or CONTOUR_PIL_ELF of another target is refused.
+grep -q "\"target\": \"$target " "$out/summary.json" ||
+  die "the image at $elf is not a $target image (summary.json: $(grep '"target"' "$out/summary.json"))"
 passes=$(grep -c '"iteration":' "$out/summary.json")
 echo "$case_name $controller ($image, $target): $passes passes; wrote $out/summary.json"

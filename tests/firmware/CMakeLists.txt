@@ -9,7 +9,7 @@
 # 2. The link audit, memory budget and fault probes (probes/), built by a throw-away
 #    cross configure inside this build folder: firmware_link_*, firmware_memory_*,
 #    firmware_fault_*. Registered when arm-none-eabi-g++ is installed.
-# 3. The images of the cortex-m7 preset (CONTOUR_FIRMWARE_M7_DIR; Cortex-M7 in double,
+# 1b. The images of the cortex-m7 preset (CONTOUR_FIRMWARE_M7_DIR; Cortex-M7 in double,
 #    qemu -M mps2-an500): firmware_m7_port_smoke, firmware_m7_fk_matches_host,
 #    firmware_m7_pil_matches_host_<case>, and its probes (a cross configure of their own):
 #    firmware_m7_link_*, firmware_m7_memory_*, firmware_m7_fault_*.
@@ -53,7 +53,7 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
   target_include_directories(fk_matches_host PRIVATE ${contour_SOURCE_DIR}/port/firmware/fk_check)
   target_link_libraries(fk_matches_host PRIVATE contour::contour contour_build_flags)
   add_test(NAME firmware_fk_matches_host
-    COMMAND fk_matches_host ${images}/fk_check.elf ${qemu_command})
+    COMMAND fk_matches_host --precision float ${images}/fk_check.elf ${qemu_command})
   set_tests_properties(firmware_fk_matches_host PROPERTIES TIMEOUT 120 LABELS firmware)
 
   # The feasibility check on the target refuses each case of feasibility_cases.hpp at
@@ -98,7 +98,7 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
            "${console_float_line}" "${console_double_line}"
     COMMAND ${qemu_command} ${images}/port_smoke.elf)
 
-  # --- 3. Images of the cortex-m7 preset (double), in QEMU -mps2-an500 ----------------
+  # --- 1b. Images of the cortex-m7 preset (double), in QEMU -M mps2-an500 ------------
   if(CONTOUR_FIRMWARE_M7_DIR)
     set(images_m7 ${CONTOUR_FIRMWARE_M7_DIR}/firmware)
     contour_expect_test(NAME firmware_m7_port_smoke EXIT 0
@@ -106,7 +106,7 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
       COMMAND ${qemu_m7_command} ${images_m7}/port_smoke.elf)
     # The same configurations in double, against the host in double (1e-14).
     add_test(NAME firmware_m7_fk_matches_host
-      COMMAND fk_matches_host ${images_m7}/fk_check.elf ${qemu_m7_command})
+      COMMAND fk_matches_host --precision double ${images_m7}/fk_check.elf ${qemu_m7_command})
     set_tests_properties(firmware_m7_fk_matches_host PROPERTIES TIMEOUT 120 LABELS firmware)
     # Three passes of Newton-ILC on each paper case, the image in double against the host
     # all in double, every index within 0.1 %; one test a case, so they run in parallel.

@@ -2,8 +2,9 @@
 // compares every value it printed with the same forward kinematics and Jacobian
 // computed here on the host.
 //
-//   fk_matches_host <fk_check.elf> <emulator> [emulator args...]   run, then compare
-//   fk_matches_host --log <file>                                   compare a saved log
+//   fk_matches_host [--precision P] <fk_check.elf> <emulator> [emulator args...]   run, then compare
+//   fk_matches_host [--precision P] --log <file>                   compare a saved log
+// --precision float|double: the image must have computed in P.
 //
 // Tolerances, firmware float against host float. Both run the same float code, but
 // on two FPUs with two libms: newlib's sinf/cosf against glibc's (each within about
@@ -205,9 +206,17 @@ void check(bool ok, const std::string& what) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 3) {
-    std::cerr << "usage: fk_matches_host <fk_check.elf> <emulator> [args...]\n"
-                 "       fk_matches_host --log <file>\n";
+  // --precision float|double: the precision the image must have computed in (its values'
+  // width); without it, whichever the output shows.
+  std::string expected_precision;
+  if (argc > 2 && std::string(argv[1]) == "--precision") {
+    expected_precision = argv[2];
+    argv += 2;
+    argc -= 2;
+  }
+  if (argc < 3 || (!expected_precision.empty() && expected_precision != "float" && expected_precision != "double")) {
+    std::cerr << "usage: fk_matches_host [--precision float|double] <fk_check.elf> <emulator> [args...]\n"
+                 "       fk_matches_host [--precision float|double] --log <file>\n";
     return 2;
   }
   std::string text;
@@ -243,6 +252,10 @@ int main(int argc, char** argv) {
   check(fw.floats == 0 || fw.doubles == 0, "every value of one width (" + std::to_string(fw.floats) + " floats, " +
                                                std::to_string(fw.doubles) + " doubles)");
   std::printf("image precision: %s\n", in_double ? "double" : "float");
+  if (!expected_precision.empty()) {
+    check((expected_precision == "double") == in_double && fw.floats + fw.doubles > 0,
+          "the image computed in " + expected_precision);
+  }
 
   const auto model_f = contour::racer3::model<float>();
   const auto model_d = contour::racer3::model<double>();
@@ -264,8 +277,11 @@ int main(int argc, char** argv) {
 
     const contour::JointVector<float, dof> q_f = Eigen::Map<const contour::JointVector<float, dof>>(config.q);
     const contour::JointVector<double, dof> q_d = q_f.cast<double>();
-    bool echoed = true;
-    for (int i = 0; i < dof; ++i) echoed = echoed && r.q[static_cast<std::size_t>(i)] == static_cast<double>(config.q[i]);
+    bool echoed = true;  // bits of the exact conversion to double: -0.0 is not 0.0
+    for (int i = 0; i < dof; ++i) {
+      const double expected = static_cast<double>(config.q[i]);
+      echoed = echoed && std::memcmp(&r.q[static_cast<std::size_t>(i)], &expected, sizeof expected) == 0;
+    }
     check(echoed, label + ": joint values echoed by the image equal fk_check_configs.hpp bit for bit");
 
     const contour::Status st_f = contour::forward_kinematics_jacobian(model_f, data_f, q_f);

@@ -56,9 +56,11 @@ struct Target {
   const char* name;
   const char* host_precision;
   double tolerance;
+  const char* precision;  // what the image's summary.json must say it computed in
+  double grid_rate_hz;    // the image's learning grid (0: the contour's, pil_load's files)
 };
-constexpr Target cortex_m4f{"cortex-m4f", " --precision float --plant-precision float", 0.01};
-constexpr Target cortex_m7{"cortex-m7", " --precision double --plant-precision double", 0.001};
+constexpr Target cortex_m4f{"cortex-m4f", " --precision float --plant-precision float", 0.01, "float", 0};
+constexpr Target cortex_m7{"cortex-m7", " --precision double --plant-precision double", 0.001, "double", 1000};
 Target target_of_run = cortex_m4f;  // NOLINT(cppcoreguidelines-avoid-non-const-global-variables): set once by main
 // Case 2 three passes (the issue's check), Case 1 two (it fits the image too).
 struct Case {
@@ -73,6 +75,26 @@ struct Pass {
 };
 
 std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+// The image's own account of its run (summary.json): the target it ran on and the
+// precision of its library and plant must be the run's.
+bool image_summary_is_the_targets(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  const std::string p = target_of_run.precision;
+  if (text.find("\"precision\": \"" + p + "\"") == std::string::npos ||
+      text.find("\"plant_precision\": \"" + p + "\"") == std::string::npos) {
+    std::cerr << "FAIL: " << path << ": the image did not compute in " << p << " (library and plant)\n";
+    return false;
+  }
+  if (text.find(std::string("\"target\": \"") + target_of_run.name + " ") == std::string::npos) {
+    std::cerr << "FAIL: " << path << ": not a run on " << target_of_run.name << "\n";
+    return false;
+  }
+  return true;
+}
 
 bool read_summary(const std::string& path, std::vector<Pass>& passes, double& grid_rate) {
   std::ifstream in(path);
@@ -183,6 +205,12 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   std::vector<Pass> target, host;
   double target_rate = 0, host_rate = 0;
   if (!read_summary(dir + "/pil/summary.json", target, target_rate)) return false;
+  if (!image_summary_is_the_targets(dir + "/pil/summary.json")) return false;
+  if (target_of_run.grid_rate_hz > 0 && std::abs(target_rate - target_of_run.grid_rate_hz) > 1e-6) {
+    std::cerr << "FAIL: the image's grid is " << target_rate << " Hz, not the " << target_of_run.name << "'s "
+              << target_of_run.grid_rate_hz << " Hz\n";
+    return false;
+  }
   const long rate = std::lround(target_rate);
   if (run(quoted(sim) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
           " --seed 1" + target_of_run.host_precision + " --log compact --learning paper --grid-rate " + std::to_string(rate) +
@@ -220,7 +248,7 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
       if (!ok) ++outside;
     }
   }
-  std::printf("%s: largest relative difference %.3e; %d of %d indexes outside %.0f %%\n", c.name.c_str(), worst, outside,
+  std::printf("%s: largest relative difference %.3e; %d of %d indexes outside %.1f %%\n", c.name.c_str(), worst, outside,
               key_count * static_cast<int>(host.size()), 100 * tolerance);
   failures += outside + compare_feasibility(dir, c.name.c_str(), host_rate, own_ik);
   return true;

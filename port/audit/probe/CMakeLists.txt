@@ -1,7 +1,7 @@
 # The slope probes of the static-memory audit (port/audit/audit.py), built by a
 # throw-away cross configure: two images that differ only in the number of learning
 # samples they hold, N_lo and N_hi. It adds the real project, so the probes are built
-# with exactly the toolchain, port and contour_add_firmware() of the cortex-m4f preset.
+# with exactly the toolchain, port and contour_add_firmware() of the audited preset.
 #
 #   audit_probe_<N>  main.cpp here, -DCONTOUR_AUDIT_CAPACITY=N, N in CONTOUR_AUDIT_CAPACITIES
 #   audit_pil_<N>    a copy of the `pil` image (port/firmware/pil/) with
@@ -20,7 +20,7 @@ set(CONTOUR_SOURCE_DIR "" CACHE PATH "Root of the contour source tree")
 set(CONTOUR_AUDIT_CAPACITIES "256;512" CACHE STRING "The two sample capacities of the slope probes")
 set(CONTOUR_AUDIT_HEAP_PROBE "" CACHE FILEPATH "Source of the heap-reference object (checker self-test)")
 if(NOT CMAKE_CROSSCOMPILING OR NOT EXISTS ${CONTOUR_SOURCE_DIR}/port/CMakeLists.txt)
-  message(FATAL_ERROR "configure with the cortex-m4f toolchain and -DCONTOUR_SOURCE_DIR=<root>")
+  message(FATAL_ERROR "configure with a toolchain of toolchains/ (cortex-m4f, cortex-m7) and -DCONTOUR_SOURCE_DIR=<root>")
 endif()
 add_subdirectory(${CONTOUR_SOURCE_DIR} contour)
 set(CMAKE_CXX_STANDARD 17)

@@ -1,13 +1,13 @@
 # Probe images that must NOT link, or must fault, built by a throw-away cross
 # configure that tests/firmware/CMakeLists.txt makes from the host build. It adds the
 # real project, so the probes are built with exactly the toolchain, port and
-# contour_add_firmware() of the cortex-m4f preset.
+# contour_add_firmware() of the target's preset (cortex-m4f or cortex-m7).
 cmake_minimum_required(VERSION 3.22)
 project(contour_firmware_probes LANGUAGES CXX)
 
 set(CONTOUR_SOURCE_DIR "" CACHE PATH "Root of the contour source tree")
 if(NOT CMAKE_CROSSCOMPILING OR NOT EXISTS ${CONTOUR_SOURCE_DIR}/port/CMakeLists.txt)
-  message(FATAL_ERROR "configure with the cortex-m4f toolchain and -DCONTOUR_SOURCE_DIR=<root>")
+  message(FATAL_ERROR "configure with a toolchain of toolchains/ (cortex-m4f, cortex-m7) and -DCONTOUR_SOURCE_DIR=<root>")
 endif()
 add_subdirectory(${CONTOUR_SOURCE_DIR} contour)
 set(CMAKE_CXX_STANDARD 17)
