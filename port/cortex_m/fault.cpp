@@ -44,7 +44,9 @@ bool frame_readable(const std::uint32_t* frame) {
   // Addresses compared as integers: the frame pointer may point anywhere after a fault.
   // NOLINTBEGIN(cppcoreguidelines-pro-type-reinterpret-cast)
   const auto address = reinterpret_cast<std::uintptr_t>(frame);
-  return address % 4u == 0u && address >= reinterpret_cast<std::uintptr_t>(__ram_start) &&
+  // The stack guard (the lowest bytes of RAM, startup.cpp) cannot be read either.
+  return address % 4u == 0u &&
+         address >= reinterpret_cast<std::uintptr_t>(__ram_start) + contour::port::scb::stack_guard_bytes &&
          address + basic_frame_words * 4u <= reinterpret_cast<std::uintptr_t>(__ram_end);
   // NOLINTEND(cppcoreguidelines-pro-type-reinterpret-cast)
 }

@@ -11,6 +11,7 @@
 
 extern "C" {
 // Symbols of the board's linker script (stm32f405.ld, mps2_an500.ld).
+extern const std::uint32_t __stack_bottom[];
 extern const std::uint32_t __stack_top[];
 // .data and .bss: the start-up code below writes them.
 // NOLINTBEGIN(cppcoreguidelines-avoid-non-const-global-variables)
@@ -87,6 +88,16 @@ extern "C" void contour_startup() {
   scb::reg(scb::vtor) = reinterpret_cast<std::uintptr_t>(&vector_table);  // NOLINT(cppcoreguidelines-pro-type-reinterpret-cast): VTOR takes an address
   // Report MemManage, BusFault and UsageFault by name instead of as HardFault.
   scb::reg(scb::shcsr) = scb::reg(scb::shcsr) | scb::shcsr_fault_enables;
+  // The stack guard: the main stack's lowest 32 bytes (the linker script puts it at the
+  // bottom of RAM, 32-byte aligned) become an MPU region without access, so an overflow
+  // faults (MemManage) on its first write below the stack, whatever lies below RAM on
+  // the board. Region 0; everything else keeps the default memory map (PRIVDEFENA).
+  if (((scb::reg(scb::mpu_type) >> 8u) & 0xffu) != 0u) {
+    scb::reg(scb::mpu_rnr) = 0u;
+    scb::reg(scb::mpu_rbar) = static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(__stack_bottom));  // NOLINT(cppcoreguidelines-pro-type-reinterpret-cast): RBAR takes an address
+    scb::reg(scb::mpu_rasr) = scb::mpu_rasr_xn | scb::mpu_rasr_size_32_bytes | scb::mpu_rasr_enable;
+    scb::reg(scb::mpu_ctrl) = scb::mpu_ctrl_enable | scb::mpu_ctrl_privdefena;
+  }
   asm volatile("dsb\n\tisb" ::: "memory");
   run_all(__preinit_array_start, __preinit_array_end);
   run_all(__init_array_start, __init_array_end);  // static constructors

@@ -95,6 +95,8 @@ SECTIONS
 /* The region checks of ld catch an overflow too; these say what to do about it. */
 ASSERT(__stack_size >= 1K && __stack_size % 8 == 0,
        "stm32f405.ld: __stack_size must be at least 1 KB and a multiple of 8 (AAPCS)")
+ASSERT(__stack_bottom % 32 == 0,
+       "stm32f405.ld: the stack's bottom must be 32-byte aligned (the MPU's stack guard, cortex_m/startup.cpp)")
 ASSERT(__stack_bottom == ORIGIN(RAM),
        "stm32f405.ld: the stack must start at the bottom of RAM so an overflow faults")
 ASSERT(__stack_size + SIZEOF(.data) + SIZEOF(.bss) <= LENGTH(RAM),

@@ -211,16 +211,18 @@ contour_probe_test(NAME firmware_memory_rejects_flash_overflow TARGET memory_pro
 if(CONTOUR_QEMU_ARM)
   contour_probe_test(NAME firmware_fault_bus_fault TARGET fault_probe_bus_fault RUN EXIT 133
     OUTPUT "FAULT BusFault .* bfar=0x10000000 pc=0x")
+  # The MPU's stack guard (the stack's lowest 32 bytes, cortex_m/startup.cpp) stops the
+  # overflow at its first write below the stack: MemManage at 0x2000001f.
   contour_probe_test(NAME firmware_fault_stack_overflow TARGET fault_probe_stack_overflow RUN
-    EXIT 133 OUTPUT "FAULT BusFault .*stack frame outside RAM")
+    EXIT 132 OUTPUT "FAULT MemManage .*mmfar=0x2000001f .*stack frame outside RAM")
   contour_probe_test(NAME firmware_fault_at_out_of_range TARGET fault_probe_at_out_of_range RUN
     EXIT 134 OUTPUT "ABORT")
 endif()
 
 # The same on the Cortex-M7: its budgets (512 KB AXI SRAM, 2 MB flash), a bus fault at an
-# address the AN500 leaves unmapped, abort(). Not the stack overflow: below its RAM the
-# emulated board has an unimplemented device (reads 0, writes ignored), not a fault (the
-# audit's bounded worst-case stack is the check there).
+# address the AN500 leaves unmapped, the stack overflow (below its RAM the emulated board
+# has an unimplemented device, reads 0 and writes ignored: the MPU's stack guard is what
+# faults), abort().
 if(CONTOUR_FIRMWARE_M7_DIR)
   set(m7 BUILD ${probe_m7_build} FIXTURE firmware_m7_probes QEMU ${qemu_m7_command})
   contour_probe_test(NAME firmware_m7_memory_rejects_ram_overflow TARGET memory_probe_ram_overflow
@@ -230,6 +232,8 @@ if(CONTOUR_FIRMWARE_M7_DIR)
   if(CONTOUR_QEMU_ARM)
     contour_probe_test(NAME firmware_m7_fault_bus_fault TARGET fault_probe_bus_fault RUN EXIT 133
       OUTPUT "FAULT BusFault .* bfar=0x70000000 pc=0x" ${m7})
+    contour_probe_test(NAME firmware_m7_fault_stack_overflow TARGET fault_probe_stack_overflow RUN
+      EXIT 132 OUTPUT "FAULT MemManage .*mmfar=0x2000001f .*stack frame outside RAM" ${m7})
     contour_probe_test(NAME firmware_m7_fault_at_out_of_range TARGET fault_probe_at_out_of_range RUN
       EXIT 134 OUTPUT "ABORT" ${m7})
   endif()

@@ -9,8 +9,8 @@ namespace {
 
 #if defined(CONTOUR_PROBE_STACK_OVERFLOW)
 // A frame larger than the whole 2 KB stack. Written from its top down, the writes
-// run off the bottom of RAM (the stack sits there) and fault before they could
-// reach .data or .bss.
+// reach the stack guard at the bottom of RAM (the stack sits there; the MPU forbids its
+// lowest 32 bytes) and fault before they could reach .data or .bss, on every board.
 [[gnu::noinline]] int overflow_the_stack() {
   volatile std::uint8_t frame[4096];
   for (int i = static_cast<int>(sizeof frame) - 1; i >= 0; --i) frame[i] = static_cast<std::uint8_t>(i);
