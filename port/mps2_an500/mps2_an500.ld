@@ -18,8 +18,8 @@
  * RAM layout as on the STM32F405:  0x20000000 [ stack | .data | .bss | unused ] 0x20080000
  * On the H743 the stack's overflow below the AXI SRAM would leave every RAM and fault;
  * on the emulator the addresses below 0x20000000 are an unimplemented device (reads 0,
- * writes ignored), so there an overflow goes unnoticed: the audit's stack bound is the
- * check that holds on both.
+ * writes ignored). On both the stack guard (the stack's lowest 32 bytes, an MPU region
+ * without access, cortex_m/startup.cpp) faults first (MemManage).
  */
 
 MEMORY
@@ -108,7 +108,7 @@ ASSERT(__stack_size >= 1K && __stack_size % 8 == 0,
 ASSERT(__stack_bottom % 32 == 0,
        "mps2_an500.ld: the stack's bottom must be 32-byte aligned (the MPU's stack guard, cortex_m/startup.cpp)")
 ASSERT(__stack_bottom == ORIGIN(RAM),
-       "mps2_an500.ld: the stack must start at the bottom of RAM (an overflow leaves RAM: it faults on the H743)")
+       "mps2_an500.ld: the stack must start at the bottom of RAM, below .data and .bss")
 ASSERT(__stack_size + SIZEOF(.data) + SIZEOF(.bss) <= LENGTH(RAM),
        "mps2_an500.ld: stack + .data + .bss do not fit in the 512 KB of AXI SRAM")
 ASSERT(__flash_used <= LENGTH(FLASH),

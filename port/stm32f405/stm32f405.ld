@@ -8,8 +8,9 @@
  *   port/cmake/contour_firmware.cmake).
  *
  * RAM layout, modm style:  0x20000000 [ stack | .data | .bss | unused ] 0x20020000
- * The stack grows down toward 0x20000000, so an overflow leaves RAM and faults
- * (BusFault) instead of silently overwriting .data or .bss.
+ * The stack grows down toward 0x20000000: an overflow meets the stack guard first (its
+ * lowest 32 bytes, an MPU region without access, cortex_m/startup.cpp) and faults
+ * (MemManage) instead of silently overwriting .data or .bss; below it, RAM ends.
  */
 
 MEMORY
@@ -98,7 +99,7 @@ ASSERT(__stack_size >= 1K && __stack_size % 8 == 0,
 ASSERT(__stack_bottom % 32 == 0,
        "stm32f405.ld: the stack's bottom must be 32-byte aligned (the MPU's stack guard, cortex_m/startup.cpp)")
 ASSERT(__stack_bottom == ORIGIN(RAM),
-       "stm32f405.ld: the stack must start at the bottom of RAM so an overflow faults")
+       "stm32f405.ld: the stack must start at the bottom of RAM, below .data and .bss")
 ASSERT(__stack_size + SIZEOF(.data) + SIZEOF(.bss) <= LENGTH(RAM),
        "stm32f405.ld: stack + .data + .bss do not fit in the 128 KB of SRAM")
 ASSERT(__flash_used <= LENGTH(FLASH),
