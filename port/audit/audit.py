@@ -20,8 +20,8 @@ For one image (the ELF, its .map and the .su/.ci files beside its objects) it re
   * the RAM slope per learning sample between two links that differ only in the sample
     capacity (port/audit/probe/: the pil image when the project has it, and a probe);
   * the RAM a contour learned at run time costs (runtime_contour: the pil_load image's
-    slope, its task reference, q_d, S and log) and the longest such contour that fits
-    beside its fixed RAM and stack (max_runtime_samples).
+    slope: its task reference in 16-bit codes, S and the log; it keeps no q_d) and the
+    longest such contour that fits beside its fixed RAM and stack (max_runtime_samples).
   * the longest contour the pil image can learn (learned_contour: its RAM a sample, S
     and the log, beside its fixed RAM and stack; its contour is in flash),
 and checks it against the part: the FLASH and RAM regions of the images' linker script,
@@ -861,7 +861,7 @@ def shipped_image(build, name, cache_key, ns):
 
 def runtime_contour(load, slope_pil, slope_load, capacity):
     """The pil_load image, which learns a contour read at run time and so holds it in RAM:
-    its RAM a sample (the slope of its two builds: task reference, q_d, S and the log;
+    its RAM a sample (the slope of its two builds: the task reference, S and the log;
     less the pil's slope, S and the log, for the contour's own share), its fixed RAM (the
     intercept: RAM(n) = fixed + n x per sample), its reserved stack, and the longest
     contour that fits beside them. None without the image and both slopes."""
@@ -875,7 +875,7 @@ def runtime_contour(load, slope_pil, slope_load, capacity):
     return {
         "image": "pil_load",
         "image_capacity_samples": capacity,
-        "reference_and_q_d_bytes_per_sample": per_sample - learning,
+        "contour_bytes_per_sample": per_sample - learning,
         "learning_bytes_per_sample": learning,
         "ram_bytes_per_runtime_sample": per_sample,
         "fixed_ram_bytes": fixed,
@@ -975,8 +975,8 @@ def table(report):
     rt = p.get("runtime_contour")
     if rt:
         lines.append(f"  a contour learned at run time (pil_load, capacity {rt['image_capacity_samples']}): "
-                     f"{rt['ram_bytes_per_runtime_sample']:.2f} B a sample (reference + q_d "
-                     f"{rt['reference_and_q_d_bytes_per_sample']:.2f}, S + log {rt['learning_bytes_per_sample']:.2f}); "
+                     f"{rt['ram_bytes_per_runtime_sample']:.2f} B a sample (task reference "
+                     f"{rt['contour_bytes_per_sample']:.2f}, S + log {rt['learning_bytes_per_sample']:.2f}); "
                      f"the longest that fits: {rt['max_runtime_samples']} samples "
                      f"({rt['max_runtime_seconds_at_500_hz']:.2f} s at 500 Hz) beside {rt['fixed_ram_bytes']:.0f} B "
                      f"of fixed RAM and {rt['stack_reserved_bytes']} B of stack")

@@ -96,11 +96,12 @@ target_compile_definitions(contour_load PRIVATE CONTOUR_LOAD_CAPACITY=${CONTOUR_
 
 # The same passes on a contour received at run time: pil/main.cpp with the case source
 # pil/file/pil_case_source.hpp, which reads a CSV file over semihosting, checks it, and
-# builds the task reference and q_d in RAM on the target. RAM a sample: the reference
-# and q_d beside the pil's S and log (./run audit measures it); the stack reserved is
+# builds the task reference in RAM on the target (16-bit codes), its q_d by IK into the
+# learning state. RAM a sample: the reference beside the pil's S and log (./run audit
+# measures it, and the longest contour that fits); the stack reserved is
 # the pil's worst-case bound with the reader's and the inverse kinematics' frames and a
 # margin (the audit checks it).
-set(CONTOUR_PIL_LOAD_CAPACITY 1008 CACHE STRING "Samples of a run-time contour the pil_load image learns")
+set(CONTOUR_PIL_LOAD_CAPACITY 1760 CACHE STRING "Samples of a run-time contour the pil_load image learns")
 contour_add_firmware(pil_load
   SOURCES pil/main.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp

@@ -96,9 +96,12 @@ void bench_kinematics(const char* suffix, int batches, std::vector<sim::BenchFig
 // precisions, as the simulation and the firmware tables sample theirs: a curve
 // evaluated in float puts its own rounding (~4e-9 m) into the samples, a wiggle whose
 // acceleration is far above the ellipse's and defeats the search's convexity bounds.
-template <typename S>
+// The *_compact_float figures search the same reference stored in 16-bit codes
+// (CompactReference), as the pil_load image keeps a contour read at run time: what
+// decoding the samples costs the search.
+template <typename S, typename Reference = SampledReference<S, 40000>>
 void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchFigure>& out) {
-  static SampledReference<S, 40000> ref;
+  static Reference ref;
   const paper::Case1Ellipse<double> ellipse;
   if (!paper::sample_reference(ellipse, S(5000), ref).ok()) {
     std::fprintf(stderr, "contour_bench: cannot sample Case 1\n");
@@ -370,6 +373,7 @@ int main(int argc, char** argv) {
   const int passes = batches >= 1000 ? 21 : 5;
   bench_contour_error<double>("double", passes, figures);
   bench_contour_error<float>("float", passes, figures);
+  bench_contour_error<float, CompactReference<float, 40000>>("compact_float", passes, figures);
   bench_servo_plant<double>("double", batches >= 1000 ? 500 : 50, figures);
   bench_servo_plant<float>("float", batches >= 1000 ? 500 : 50, figures);
   bench_learning<double>("double", passes, figures);

@@ -90,7 +90,15 @@ class Experiment {
   // 1. The original task reference, on the learning grid (or the CSV's own grid), and
   // 2. the original joint reference q_d by inverse kinematics, warm-started along the path.
   std::string load() {
-    if (std::string e = load_case(opt_.case_name, opt_.grid_rate_hz, *ref_); !e.empty()) return e;
+    if (opt_.compact_reference) {
+      compact_ref_ = std::make_unique<CompactReference<S, capacity>>();
+      ref_ = compact_ref_.get();
+      if (std::string e = load_case(opt_.case_name, opt_.grid_rate_hz, *compact_ref_); !e.empty()) return e;
+    } else {
+      full_ref_ = std::make_unique<SampledReference<S, capacity>>();
+      ref_ = full_ref_.get();
+      if (std::string e = load_case(opt_.case_name, opt_.grid_rate_hz, *full_ref_); !e.empty()) return e;
+    }
     if (grid_ticks(double(ref_->dt()) * tick_rate_hz, ticks_per_sample_) != GridTicks::whole) {
       return "grid rate " + std::to_string(opt_.grid_rate_hz) + " Hz does not divide the 5 kHz tick";
     }
@@ -303,6 +311,7 @@ class Experiment {
     h.case_name = opt_.case_name;
     h.controller = controller_name(opt_.controller);
     h.precision = opt_.use_float ? "float" : "double";
+    h.reference = opt_.compact_reference ? "compact" : "full";
     h.seed = opt_.seed;
     h.grid_rate_hz = 1.0 / double(ref_->dt());
     h.tick_rate_hz = tick_rate_hz;
@@ -345,7 +354,11 @@ class Experiment {
 
   const ExperimentOptions opt_;
   ExperimentResult result_;
-  std::unique_ptr<SampledReference<S, capacity>> ref_ = std::make_unique<SampledReference<S, capacity>>();
+  // The task reference as the options store it (SampledReference, or CompactReference as
+  // the pil_load image keeps a contour read at run time), and the view the rest reads.
+  std::unique_ptr<SampledReference<S, capacity>> full_ref_;
+  std::unique_ptr<CompactReference<S, capacity>> compact_ref_;
+  const ReferenceView<S>* ref_ = nullptr;
   std::int32_t ticks_per_sample_ = 0;
   std::int32_t n_ = 0;
   const SerialChain<S, dof> model_ = contour::racer3::model<S>();

@@ -2,13 +2,15 @@
 //   contour_sim --case ellipse|astroid|FILE.csv --controller pid|joint-ilc|ccilc|newton-ilc
 //               --iterations N --out DIR [--seed S] [--precision float|double]
 //               [--grid-rate HZ] [--plant-precision float|double] [--log dense|compact]
-//               [--no-plots] [--quiet]
+//               [--reference full|compact] [--no-plots] [--quiet]
 //   --plant-precision float runs the plant in float too, as the PIL image does on the
 //   Cortex-M4F (port/firmware/pil); the default is a double plant.
 //   --evaluate-ticks: also score every pass at each 5 kHz tick in double (tick_* in summary.json)
 //   --log compact: the firmware's storage, the servo's 16-bit log and the learning update
 //   from it (lib/include/contour/compact_log.hpp); --precision float (the Cortex-M4F's
 //   pil), or double with --plant-precision double (the Cortex-M7's)
+//   --reference compact: the task reference in 16-bit codes (CompactReference), as the
+//   pil_load image keeps a contour it reads at run time; default full (SampledReference)
 //   the learning law of C2-C4 (default: the project's design; --learning paper, Section IV-B):
 //   [--learning paper|default] [--gain L] [--q-cutoff HZ] [--q-zeta Z] [--form increment|accumulated]
 //   [--lead SECONDS] [--time-shift-removal F] [--normal-projection on|off] [--learning-window SECONDS] [--learning-passes N]
@@ -31,7 +33,8 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "contour_sim: %s\nusage: contour_sim --case ellipse|astroid|FILE.csv --controller "
                "pid|joint-ilc|ccilc|newton-ilc --iterations N --out DIR [--seed S] [--precision float|double] "
-               "[--grid-rate HZ] [--plant-precision float|double] [--log dense|compact] [--no-plots] [--quiet]\n"
+               "[--grid-rate HZ] [--plant-precision float|double] [--log dense|compact] [--reference full|compact] "
+               "[--no-plots] [--quiet]\n"
                "       contour_sim --case ellipse|astroid|FILE.csv [--grid-rate HZ] --write-csv OUT.csv\n",
                why);
   return 2;
@@ -108,6 +111,9 @@ int main(int argc, char** argv) {
     } else if (a == "--log") {
       if (!value(v) || (v != "dense" && v != "compact")) return usage("--log is dense or compact");
       opt.compact_log = v == "compact";
+    } else if (a == "--reference") {
+      if (!value(v) || (v != "full" && v != "compact")) return usage("--reference is full or compact");
+      opt.compact_reference = v == "compact";
     } else if (a == "--write-csv") {
       if (!value(write_csv) || write_csv.empty()) return usage("--write-csv needs a file");
     } else if (a == "--no-plots") {

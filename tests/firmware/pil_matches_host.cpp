@@ -17,10 +17,15 @@
 // the TCP), which the encoders' quantization turns into another count only rarely;
 // measured: the nine digits summary.json prints agree on every index of both cases.
 //
+// Each run's summary.json names how its task reference was stored ("reference"): full
+// for the pil image's flash tables, compact (16-bit codes, CompactReference) for what the
+// pil_load image reads at run time, and the host stores it the same way (--reference).
+//
 // --file: the same comparison for contours the `pil_load` image reads at run time from a
 // CSV file (three passes each): Case 2 at 500 Hz as a cell controller would send it
-// (`contour_sim --write-csv`), and a contour of this test's own (a circle from rest to
-// rest, the tool tilting). Then contours the image must refuse before anything moves,
+// (`contour_sim --write-csv`), under Newton-ILC and under joint-space ILC (whose q_d the
+// image solves again where it reads it), and a contour of this test's own (a circle from
+// rest to rest, the tool tilting). Then contours the image must refuse before anything moves,
 // each derived from how it was written and refused by the host too (except the one
 // longer than the image's capacity, which the host's larger capacity takes): a 20 mm
 // jump (joint speed, sample 299, joint 2), a pose out of reach (sample 200), a spacing
@@ -67,6 +72,7 @@ struct Case {
   std::string name;  // the work directory's
   std::string argument;  // --case
   int iterations;
+  std::string controller = "newton-ilc";
 };
 
 struct Pass {
@@ -94,6 +100,16 @@ bool image_summary_is_the_targets(const std::string& path) {
     return false;
   }
   return true;
+}
+
+// A run's summary.json says its task reference was stored as `storage` (full | compact).
+bool says_reference(const std::string& path, const std::string& storage) {
+  std::ifstream in(path);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  if (buffer.str().find("\"reference\": \"" + storage + "\"") != std::string::npos) return true;
+  std::cerr << "FAIL: " << path << ": the task reference was not stored " << storage << "\n";
+  return false;
 }
 
 bool read_summary(const std::string& path, std::vector<Pass>& passes, double& grid_rate) {
@@ -193,11 +209,13 @@ int run(const std::string& command) {
 }
 
 // One case: the PIL run, the host run, every index compared; false when a run failed.
+// own_ik: the image read the contour at run time (pil_load: its own IK, its task
+// reference in 16-bit codes, which the host then stores the same way).
 bool compare(const std::string& script, const std::string& elf, const std::string& sim, const std::string& work,
              const Case& c, bool own_ik, int& failures) {
   const std::string it = std::to_string(c.iterations);
   const std::string dir = work + "/" + c.name;
-  if (run("bash " + quoted(script) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
+  if (run("bash " + quoted(script) + " --case " + quoted(c.argument) + " --controller " + c.controller + " --iterations " + it +
           " --seed 1 --target " + target_of_run.name + " --elf " + quoted(elf) + " --out " + quoted(dir + "/pil")) != 0) {
     std::cerr << "FAIL: the PIL run failed\n";
     return false;
@@ -206,19 +224,22 @@ bool compare(const std::string& script, const std::string& elf, const std::strin
   double target_rate = 0, host_rate = 0;
   if (!read_summary(dir + "/pil/summary.json", target, target_rate)) return false;
   if (!image_summary_is_the_targets(dir + "/pil/summary.json")) return false;
+  const std::string storage = own_ik ? "compact" : "full";
+  if (!says_reference(dir + "/pil/summary.json", storage)) return false;
   if (target_of_run.grid_rate_hz > 0 && std::abs(target_rate - target_of_run.grid_rate_hz) > 1e-6) {
     std::cerr << "FAIL: the image's grid is " << target_rate << " Hz, not the " << target_of_run.name << "'s "
               << target_of_run.grid_rate_hz << " Hz\n";
     return false;
   }
   const long rate = std::lround(target_rate);
-  if (run(quoted(sim) + " --case " + quoted(c.argument) + " --controller newton-ilc --iterations " + it +
-          " --seed 1" + target_of_run.host_precision + " --log compact --learning paper --grid-rate " + std::to_string(rate) +
-          " --no-plots --quiet --out " + quoted(dir + "/host")) != 0) {
+  if (run(quoted(sim) + " --case " + quoted(c.argument) + " --controller " + c.controller + " --iterations " + it +
+          " --seed 1" + target_of_run.host_precision + " --log compact --reference " + storage + " --learning paper --grid-rate " +
+          std::to_string(rate) + " --no-plots --quiet --out " + quoted(dir + "/host")) != 0) {
     std::cerr << "FAIL: the host run failed\n";
     return false;
   }
   if (!read_summary(dir + "/host/summary.json", host, host_rate)) return false;
+  if (!says_reference(dir + "/host/summary.json", storage)) return false;
   if (target.size() != static_cast<std::size_t>(c.iterations + 1) || host.size() != target.size()) {
     std::cerr << "FAIL: passes: target " << target.size() << ", host " << host.size() << ", expected "
               << c.iterations + 1 << "\n";
@@ -335,7 +356,7 @@ int check_refusal(const std::string& script, const std::string& elf, const std::
                          console.find("pil pass") == std::string::npos;
   const int host_rc = run(quoted(sim) + " --case " + quoted(file) +
                           " --controller newton-ilc --iterations 0 --precision float --plant-precision float --log "
-                          "compact --learning paper --no-plots --quiet --out " + quoted(dir + "/host") + " > " +
+                          "compact --reference compact --learning paper --no-plots --quiet --out " + quoted(dir + "/host") + " > " +
                           quoted(dir + ".host.txt") + " 2>&1");
   const std::string host = read_text(dir + ".host.txt");
   const bool host_ok = r.host_says.empty() ? host_rc == 0 : host_rc != 0 && host.find(r.host_says) != std::string::npos;
@@ -357,7 +378,10 @@ int run_files(const std::string& script, const std::string& elf, const std::stri
     return 1;
   }
   int failures = 0;
-  for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_rest_circle", circle, 2}}) {
+  // C2 on the file too: its q_d is solved again by IK where the update reads it
+  // (DesiredJoints), against the host's stored q_d.
+  for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_rest_circle", circle, 2},
+                        Case{"file_astroid_joint_ilc", astroid, 2, "joint-ilc"}}) {
     if (!compare(script, elf, sim, work, c, true, failures)) return 1;
   }
   const auto same = [](int, double x) { return x; };

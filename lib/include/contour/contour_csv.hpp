@@ -1,8 +1,8 @@
-// A contour from CSV text into a SampledReference: the rules a file must meet, the same
-// on the host (sim_host's load_csv_reference) and on the controller (a file read over a
-// link at run time). No heap: the text comes a line at a time from a byte source
-// (byte_source.hpp), which a port implements (semihosting file I/O under QEMU; a UART
-// or fieldbus driver on a controller).
+// A contour from CSV text into a SampledReference or a CompactReference (reference.hpp):
+// the rules a file must meet, the same on the host (sim_host's load_csv_reference) and on
+// the controller (a file read over a link at run time). No heap: the text comes a line at
+// a time from a byte source (byte_source.hpp), which a port implements (semihosting file
+// I/O under QEMU; a UART or fieldbus driver on a controller).
 //
 // Format: the exact header line
 //     t,x,y,z,qw,qx,qy,qz
@@ -451,8 +451,9 @@ CsvContourResult check_grid(Lines& lines, double t0, double dt, double tolerance
 // Pass 3: the samples into the reference, which is reset to the grid first. Every value
 // was checked by the passes before; a refusal here (a source that changed between the
 // passes, or a broken invariant) empties the reference and says so.
-template <typename S, std::int32_t N, typename Lines>
-CsvContourResult store_rows(Lines& lines, SampledReference<S, N>& out, double t0, double dt, std::int32_t rows) {
+template <typename Reference, typename Lines>
+CsvContourResult store_rows(Lines& lines, Reference& out, double t0, double dt, std::int32_t rows) {
+  using S = typename Reference::scalar;
   const auto refused = [&](Status s, std::int32_t line) {
     out.reset(S(0), S(1)).ignore();
     CsvContourResult e = problem(s.code(), CsvProblem::not_stored, line);
@@ -487,8 +488,8 @@ CsvContourResult store_rows(Lines& lines, SampledReference<S, N>& out, double t0
 // stores it in `out` (reset to the file's grid, velocities fitted, finalized). On a
 // problem the checks find, `out` is left as it was; if the source changes between the
 // passes (not_stored), `out` is emptied.
-template <typename Source, typename S, std::int32_t N>
-[[nodiscard]] CsvContourResult read_csv_contour(Source& source, SampledReference<S, N>& out,
+template <typename Source, typename Reference>
+[[nodiscard]] CsvContourResult read_csv_contour(Source& source, Reference& out,
                                                 const CsvContourOptions& options = {}) {
   using namespace csv_detail;
   const double tolerance = options.time_tolerance;
@@ -497,7 +498,8 @@ template <typename Source, typename S, std::int32_t N>
   if (!lines.rewind()) return problem(StatusCode::invalid_argument, CsvProblem::cannot_read, 0);
   TimeCheck times;
   std::int32_t last_line = 0;
-  CsvContourResult r = check_lines<S>(lines, N, tolerance, times, last_line);
+  using S = typename Reference::scalar;
+  CsvContourResult r = check_lines<S>(lines, Reference::max_samples, tolerance, times, last_line);
   if (!r.ok()) return r;
   const double t0 = times.first;
   const double dt = (times.previous - t0) / static_cast<double>(times.rows - 1);

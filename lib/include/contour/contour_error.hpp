@@ -347,13 +347,13 @@ class ClosestPointSearch {
     using Knot = typename ReferenceView<S>::Knot;
     Knot next = ref_.knot(first);
     S next_distance = (next.position - p_).norm();
-    S next_speed = dt_ * next.velocity->norm();
+    S next_speed = dt_ * next.velocity.norm();
     for (std::int32_t k = first; k <= last; ++k) {
       const Knot at = next;
       const S at_distance = next_distance, at_speed = next_speed;
       next = ref_.knot(k + 1);
       next_distance = (next.position - p_).norm();
-      next_speed = dt_ * next.velocity->norm();
+      next_speed = dt_ * next.velocity.norm();
       if (best_distance_ < huge) {
         // |r_k|_inf <= |p|_inf + D_k: a margin at least the box's own, without the knots'
         // magnitudes.

@@ -46,8 +46,10 @@
 //    The roundings (< 1 um and 1 urad at the TCP) are bounded in
 //    tests/learning/test_compact.cpp.
 // Nothing of it is duplicated; JointIlc reads q_d (24 bytes a sample in float) from a
-// caller buffer, which may be in flash. Fixed extras: the filter pad (PadCapacity x 6
-// scalars), one ChainData, a few scalars.
+// caller buffer, which may be in flash, or solves it from the original task reference
+// as it reads it (DesiredJoints), so that a contour received at run time needs no q_d
+// at all: reset_by_ik() solves S^0 = q_d straight into S. Fixed extras: the filter pad
+// (PadCapacity x 6 scalars), one ChainData, a few scalars.
 //
 // The guard. The update is refused, S keeps its values bit for bit, and the status says
 // why, when:
@@ -62,7 +64,10 @@
 //  * non_finite_input (index = the sample) in the log; invalid_argument for sizes that do
 //    not match or bad options; empty_input when the pass is shorter than the filter pad.
 //  * out_of_range (index = the sample), compact log only: an error or a correction
-//    beyond its codes' range (after the score, which is complete).
+//    beyond its codes' range (after the score, which is complete);
+//  * C2 with q_d by IK (DesiredJoints): the IK's status (index = the sample) where q_d
+//    cannot be solved, in the learning error (after the score, which is complete) or in
+//    the candidate.
 // The guard's error is the score below (the same for every controller). After a refusal
 // the log holds partial work; S is intact. The pass still counts for the best rms.
 //
@@ -74,9 +79,11 @@
 // scored (for a trace), before the log sample is overwritten.
 //
 // Memory budget (float): a contour of n grid samples needs 24 n bytes here (S) plus the
-// caller's log, 24 n bytes dense or 12 n compact, plus the reference (40 n bytes of
-// SampledReference, which a fixed contour can keep in flash). Case 1 at 500 Hz (2,641
-// samples) is 95 KB for S + a compact log; Case 2 at 500 Hz (1,001 samples) 36 KB.
+// caller's log, 24 n bytes dense or 12 n compact, plus the reference (42 n bytes of
+// SampledReference with its search bounds, which a fixed contour can keep in flash, or
+// 22 n of CompactReference in RAM), plus q_d where it is stored (24 n; none with
+// reset_by_ik and DesiredJoints). Case 1 at 500 Hz (2,641 samples) is 95 KB for S + a
+// compact log; Case 2 at 500 Hz (1,001 samples) 36 KB.
 #pragma once
 
 #include "contour/compact_log.hpp"
@@ -328,13 +335,97 @@ class CompactWork {
   Sample error_inv_ = Sample::Ones();
 };
 
+}  // namespace detail
+
+// The joint reference of a task reference, S^0 = IK(X) sample by sample, each solve
+// warm-started from the previous sample's solution (the first from `seed`), so the
+// whole path stays on the seed's IK branch. `out` must hold ref.size() samples
+// (invalid_argument otherwise). On an IK failure the status is the IK's code with the
+// sample as index (`report`, if given, is that sample's IK report); out[0, index) then
+// hold the solutions found so far and the rest is untouched.
+template <typename S>
+[[nodiscard]] inline Status joint_reference_by_ik(const SerialChain<S, learning_dof>& model,
+                                                  ChainData<S, learning_dof>& data, const ReferenceView<S>& ref,
+                                                  const JointVector<S, learning_dof>& seed, const IkOptions<S>& options,
+                                                  Span<LearningSample<S>> out, IkReport<S>* report = nullptr) {
+  if (out.size() != ref.size()) return Status(StatusCode::invalid_argument, ref.size());
+  JointVector<S, learning_dof> previous = seed;
+  for (std::int32_t k = 0; k < ref.size(); ++k) {
+    Pose<S> target;
+    target.position = ref.sample_position(k);
+    target.rotation = ref.sample_orientation(k).toRotationMatrix();
+    JointVector<S, learning_dof> q = previous;
+    const Status s = solve_inverse_kinematics(model, data, target, previous, options, q, report);
+    if (!s.ok()) return Status(s.code(), k);
+    out[k] = q;
+    previous = q;
+  }
+  return Status::success();
+}
+
+// q_d, the original joint reference C2 learns against: a table of it (the caller's, in
+// RAM or flash), or the inverse kinematics of the original task reference at each sample
+// as it is needed, so that a controller keeps no copy (24 bytes a sample in float). The
+// solve at sample k is solve_inverse_kinematics(X_d[k]) seeded with S^j[k], the joint
+// reference the pass tracked: on a chain with a spherical wrist the closed form takes
+// the seed's branch and its 2 pi turns and otherwise does not depend on it, so where it
+// is well conditioned (ik_spherical.hpp) it gives back, bit for bit, the q_d that
+// joint_reference_by_ik solved sample by sample; elsewhere its polish leaves it within
+// the IK tolerances of that q_d. The cost is an IK solve at each read (an update reads
+// each sample once in the increment form, three times in the accumulated one). It must
+// be of the reference the update is given (JointIlc checks: invalid_argument).
+template <typename S>
+class DesiredJoints {
+ public:
+  using Sample = LearningSample<S>;
+
+  // The table q_d.
+  explicit DesiredJoints(Span<const Sample> table) : table_(table), size_(table.size()) {}
+  // IK of `ref` (which must outlive this): size ref.size().
+  DesiredJoints(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
+                const IkOptions<S>& options = {})
+      : model_(&model), ref_(&ref), options_(options), size_(ref.size()) {}
+
+  [[nodiscard]] std::int32_t size() const { return size_; }
+  [[nodiscard]] bool stored() const { return ref_ == nullptr; }
+  // The reference it solves from (nullptr for a table).
+  [[nodiscard]] const ReferenceView<S>* reference() const { return ref_; }
+  [[nodiscard]] const Span<const Sample>& table() const { return table_; }
+
+  // q_d[k]: the table's, or the IK of the reference's sample k from `seed` with `data`
+  // as scratch (its status with index k when the solve fails; `out` is then untouched).
+  [[nodiscard]] Status at(std::int32_t k, const Sample& seed, ChainData<S, learning_dof>& data, Sample& out) const {
+    if (ref_ == nullptr) {
+      out = table_[k];
+      return Status::success();
+    }
+    Pose<S> target;
+    target.position = ref_->sample_position(k);
+    target.rotation = ref_->sample_orientation(k).toRotationMatrix();
+    const Status s = solve_inverse_kinematics(*model_, data, target, seed, options_, out);
+    return s.ok() ? s : Status(s.code(), k);
+  }
+
+ private:
+  Span<const Sample> table_{};
+  const SerialChain<S, learning_dof>* model_ = nullptr;
+  const ReferenceView<S>* ref_ = nullptr;
+  IkOptions<S> options_{};
+  std::int32_t size_ = 0;
+};
+
+namespace detail {
+
 // What pass 1 of an update stores as the learning error (measure_pass): the error of
-// `from` (q_d is read for LearnFrom::joint) times `gain`, shifted by `lead` samples (the
-// phase lead), the C4 estimate in a window of `learning_window` s when > 0.
+// `from` (q_d is read for LearnFrom::joint, seeded with seeds[k], S^j, with ik_data as
+// scratch) times `gain`, shifted by `lead` samples (the phase lead), the C4 estimate in a
+// window of `learning_window` s when > 0.
 template <typename S>
 struct LearningErrorSpec {
   LearnFrom from = LearnFrom::newton;
-  const LearningSample<S>* q_d = nullptr;
+  const DesiredJoints<S>* q_d = nullptr;
+  const LearningSample<S>* seeds = nullptr;
+  ChainData<S, learning_dof>* ik_data = nullptr;
   S gain = S(1);
   std::int32_t lead = 0;
   S learning_window = S(0);
@@ -351,7 +442,9 @@ template <typename S>
                                            const NewtonCeeOptions<S>& cee, const LearningErrorSpec<S>& spec,
                                            LearningSample<S>& e) {
   if (spec.from == LearnFrom::joint) {
-    e = spec.q_d[k] - q;
+    LearningSample<S> q_d;
+    CONTOUR_TRY(spec.q_d->at(k, spec.seeds[k], *spec.ik_data, q_d));
+    e = q_d - q;
     return Status::success();
   }
   ContourError<S> local;
@@ -379,13 +472,17 @@ template <typename S>
 // work buffer: the error of sample k into slot k - lead (the phase lead; the last
 // `lead` slots take the last sample's error). Slot k still holds the log when sample k
 // is read, since the writes so far went to slots up to k - lead. The first slot whose
-// error cannot be stored is `unstored` (-1: none); the score goes on to the end.
+// error cannot be stored is `unstored` (-1: none), and the first sample whose learning
+// error cannot be formed (q_d's IK, DesiredJoints) is `unlearned` (its status, index =
+// the sample; success: none); the score goes on to the end either way.
 template <typename S, typename Work, typename Visitor>
 [[nodiscard]] inline Status measure_pass(const SerialChain<S, learning_dof>& model, ChainData<S, learning_dof>& data,
                                          const ReferenceView<S>& ref, const Work& work,
                                          const NewtonCeeOptions<S>& cee, const LearningErrorSpec<S>* learn,
-                                         IndexAccumulator<S>& acc, Visitor& visit, std::int32_t& unstored) {
+                                         IndexAccumulator<S>& acc, Visitor& visit, std::int32_t& unstored,
+                                         Status& unlearned) {
   unstored = -1;
+  unlearned = Status::success();
   const std::int32_t n = ref.size();
   // The options once for the pass (refused at the first sample, as newton_contour_error
   // would), and the pose of each sample from forward kinematics of finite joints: the
@@ -409,7 +506,10 @@ template <typename S, typename Work, typename Visitor>
     visit(k, tcp, score);
     if (learn == nullptr) continue;
     const Status le = learning_error(ref, k, q, tcp, score, newton_start, cee, *learn, e);
-    if (!le.ok()) return Status(le.code(), k);
+    if (!le.ok()) {
+      if (unlearned.ok()) unlearned = Status(le.code(), k);
+      continue;
+    }
     e *= learn->gain;
     const std::int32_t slot = k - learn->lead;
     if (slot >= 0 && !work.put_error(slot, e) && unstored < 0) unstored = slot;
@@ -513,6 +613,28 @@ class IlcBase {
     return Status::success();
   }
 
+  // S^0 = IK(X) of `ref` sample by sample (joint_reference_by_ik, from `seed`), solved
+  // straight into S: a controller whose q_d is not stored elsewhere (DesiredJoints by IK).
+  // Forgets the passes. capacity_exceeded (index = Capacity), empty_input (fewer than 2
+  // samples), invalid_argument (the reference is not finalized): the controller is then
+  // as it was; or the IK's status with the sample as index (`report`: that sample's IK
+  // report), and the controller is left empty (size 0).
+  [[nodiscard]] Status reset_by_ik(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
+                                   const JointVector<S, learning_dof>& seed, const IkOptions<S>& options = {},
+                                   IkReport<S>* report = nullptr) {
+    const std::int32_t n = ref.size();
+    if (n > Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
+    if (n < 2) return Status(StatusCode::empty_input, n);
+    if (!ref.finalized()) return Status(StatusCode::invalid_argument);
+    size_ = 0;
+    passes_ = 0;
+    best_position_rms_ = std::numeric_limits<S>::infinity();
+    best_orientation_rms_ = std::numeric_limits<S>::infinity();
+    CONTOUR_TRY(joint_reference_by_ik(model, data_, ref, seed, options, Span<Sample>(reference_.data(), n), report));
+    size_ = n;
+    return Status::success();
+  }
+
   [[nodiscard]] std::int32_t size() const { return size_; }
   [[nodiscard]] std::int32_t passes() const { return passes_; }
   [[nodiscard]] S best_position_rms() const { return best_position_rms_; }
@@ -527,11 +649,26 @@ class IlcBase {
   IlcBase(const IlcBase&) = delete;
   IlcBase& operator=(const IlcBase&) = delete;
 
+  // Q of the options on the reference's grid, and its pad: invalid_argument (index =
+  // PadCapacity) for a pad beyond it, empty_input (index = pad + 1) for a pass of n
+  // samples too short for it, or make_q_filter's status.
+  [[nodiscard]] static Status make_filter(const LearningOptions<S>& o, const ReferenceView<S>& ref, std::int32_t n,
+                                          Biquad<S>& q, std::int32_t& pad) {
+    const Result<Biquad<S>> made = make_q_filter<S>(o.q_cutoff_hz, o.q_zeta, S(1) / ref.dt());
+    if (!made.ok()) return made.status();
+    q = made.value();
+    pad = o.pad > 0 ? o.pad : suggested_pad(q, S(3), PadCapacity);
+    if (pad > PadCapacity) return Status(StatusCode::invalid_argument, PadCapacity);
+    if (n < pad + 1) return Status(StatusCode::empty_input, pad + 1);
+    return Status::success();
+  }
+
   // Checks, pass 1 (the score, and L times the error into the work buffer, shifted by
   // the lead) and the divergence guard; `q` is the options' filter.
   template <typename Work, typename Visitor>
-  void measure(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work, const Sample* q_d,
-               LearnFrom from, const LearningOptions<S>& o, Visitor& visit, LearningReport<S>& r, Biquad<S>& q) {
+  void measure(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work,
+               const DesiredJoints<S>* q_d, LearnFrom from, const LearningOptions<S>& o, Visitor& visit,
+               LearningReport<S>& r, Biquad<S>& q) {
     r.status = check_learning_options(o);
     if (!r.status.ok()) return;
     const std::int32_t n = size_;
@@ -540,21 +677,8 @@ class IlcBase {
       return;
     }
     if (o.apply_q) {
-      const Result<Biquad<S>> made = make_q_filter<S>(o.q_cutoff_hz, o.q_zeta, S(1) / ref.dt());
-      if (!made.ok()) {
-        r.status = made.status();
-        return;
-      }
-      q = made.value();
-      r.pad = o.pad > 0 ? o.pad : suggested_pad(q, S(3), PadCapacity);
-      if (r.pad > PadCapacity) {
-        r.status = Status(StatusCode::invalid_argument, PadCapacity);
-        return;
-      }
-      if (n < r.pad + 1) {
-        r.status = Status(StatusCode::empty_input, r.pad + 1);
-        return;
-      }
+      r.status = make_filter(o, ref, n, q, r.pad);
+      if (!r.status.ok()) return;
     }
     r.status = work.check();
     if (!r.status.ok()) return;
@@ -564,10 +688,13 @@ class IlcBase {
     LearningErrorSpec<S> learn;
     learn.from = from;
     learn.q_d = q_d;
+    learn.seeds = reference_.data();
+    learn.ik_data = &data_;  // free while the error is formed: the pose was taken from it
     learn.gain = o.gain;
     learn.lead = o.lead;
     learn.learning_window = o.learning_window;
-    r.status = measure_pass(model, data_, ref, work, o.cee, &learn, acc, visit, unstored);
+    Status unlearned;
+    r.status = measure_pass(model, data_, ref, work, o.cee, &learn, acc, visit, unstored, unlearned);
     if (!r.status.ok()) return;
     r.indexes = acc.result();
     r.position_rms = r.indexes.eps_p_rms;
@@ -585,7 +712,11 @@ class IlcBase {
       r.status = Status(StatusCode::learning_diverged);
       return;
     }
-    if (unstored >= 0) r.status = Status(StatusCode::out_of_range, unstored);
+    if (!unlearned.ok()) {
+      r.status = unlearned;
+    } else if (unstored >= 0) {
+      r.status = Status(StatusCode::out_of_range, unstored);
+    }
   }
 
   // LearningForm::accumulated: slot k += u^j[k], the correction the pass tracked
@@ -612,8 +743,8 @@ class IlcBase {
   // controller (`candidate(k, current, out)`, a Status), stored, checked against the
   // joint limits and the step bound; S is committed only when every sample passed.
   template <typename Work, typename Visitor, typename Correction, typename Candidate>
-  void learn(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work, const Sample* q_d,
-             LearnFrom from, const LearningOptions<S>& o, Visitor& visit, Correction&& correction,
+  void learn(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref, Work& work,
+             const DesiredJoints<S>* q_d, LearnFrom from, const LearningOptions<S>& o, Visitor& visit, Correction&& correction,
              Candidate&& candidate, LearningReport<S>& r) {
     Biquad<S> q;
     measure(model, ref, work, q_d, from, o, visit, r, q);
@@ -642,7 +773,7 @@ class IlcBase {
 
   std::array<Sample, static_cast<std::size_t>(Capacity)> reference_{};
   ZeroPhaseScratch<S, learning_dof, PadCapacity> scratch_{};
-  ChainData<S, learning_dof> data_{};
+  ChainData<S, learning_dof> data_{};  // the pass's FK, and DesiredJoints' IK between
   std::int32_t size_ = 0;
   std::int32_t passes_ = 0;
   S best_position_rms_ = std::numeric_limits<S>::infinity();
@@ -650,32 +781,6 @@ class IlcBase {
 };
 
 }  // namespace detail
-
-// The joint reference of a task reference, S^0 = IK(X) sample by sample, each solve
-// warm-started from the previous sample's solution (the first from `seed`), so the
-// whole path stays on the seed's IK branch. `out` must hold ref.size() samples
-// (invalid_argument otherwise). On an IK failure the status is the IK's code with the
-// sample as index (`report`, if given, is that sample's IK report); out[0, index) then
-// hold the solutions found so far and the rest is untouched.
-template <typename S>
-[[nodiscard]] inline Status joint_reference_by_ik(const SerialChain<S, learning_dof>& model,
-                                                  ChainData<S, learning_dof>& data, const ReferenceView<S>& ref,
-                                                  const JointVector<S, learning_dof>& seed, const IkOptions<S>& options,
-                                                  Span<LearningSample<S>> out, IkReport<S>* report = nullptr) {
-  if (out.size() != ref.size()) return Status(StatusCode::invalid_argument, ref.size());
-  JointVector<S, learning_dof> previous = seed;
-  for (std::int32_t k = 0; k < ref.size(); ++k) {
-    Pose<S> target;
-    target.position = ref.sample_position(k);
-    target.rotation = ref.sample_orientation(k).toRotationMatrix();
-    JointVector<S, learning_dof> q = previous;
-    const Status s = solve_inverse_kinematics(model, data, target, previous, options, q, report);
-    if (!s.ok()) return Status(s.code(), k);
-    out[k] = q;
-    previous = q;
-  }
-  return Status::success();
-}
 
 namespace detail {
 // A read-only dense log, for the score.
@@ -693,8 +798,9 @@ template <typename S, typename Work, typename Visitor>
                                                               const NewtonCeeOptions<S>& cee, Visitor& visit) {
   IndexAccumulator<S> acc;
   std::int32_t unstored = -1;
+  Status unlearned;
   CONTOUR_TRY(measure_pass(model, data, ref, work, cee, static_cast<const LearningErrorSpec<S>*>(nullptr), acc,
-                           visit, unstored));
+                           visit, unstored, unlearned));
   return acc.result();
 }
 }  // namespace detail
@@ -743,10 +849,17 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
   using Sample = typename Base::Sample;
 
   // After pass j: `log` holds q^j at the reference's grid samples and is consumed as the
-  // work buffer; q_d is the original joint reference. Scored against `ref`.
+  // work buffer; q_d is the original joint reference (a table, or DesiredJoints: a table
+  // or the IK of `ref` at each sample). Scored against `ref`.
   template <typename Visitor = detail::NoVisit>
   LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
                            Span<const Sample> q_d, Span<Sample> log, const LearningOptions<S>& options = {},
+                           Visitor&& visit = Visitor{}) {
+    return update(model, ref, DesiredJoints<S>(q_d), log, options, visit);
+  }
+  template <typename Visitor = detail::NoVisit>
+  LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
+                           const DesiredJoints<S>& q_d, Span<Sample> log, const LearningOptions<S>& options = {},
                            Visitor&& visit = Visitor{}) {
     detail::DenseWork<S> work(log);
     return run(model, ref, q_d, work, options, visit);
@@ -760,6 +873,12 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
   LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
                            Span<const Sample> q_d, const CompactPassLog<S, learning_dof>& log,
                            const LearningOptions<S>& options = {}, Visitor&& visit = Visitor{}) {
+    return update(model, ref, DesiredJoints<S>(q_d), log, options, visit);
+  }
+  template <typename Visitor = detail::NoVisit>
+  LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
+                           const DesiredJoints<S>& q_d, const CompactPassLog<S, learning_dof>& log,
+                           const LearningOptions<S>& options = {}, Visitor&& visit = Visitor{}) {
     detail::CompactWork<S> work(log, this->reference_.data(), options.compact);
     work.set_error_lsb(Sample::Constant(options.compact.joint_error));
     return run(model, ref, q_d, work, options, visit);
@@ -768,15 +887,17 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
  private:
   template <typename Work, typename Visitor>
   LearningReport<S> run(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
-                        Span<const Sample> q_d, Work& work, const LearningOptions<S>& options, Visitor& visit) {
+                        const DesiredJoints<S>& q_d, Work& work, const LearningOptions<S>& options, Visitor& visit) {
     LearningReport<S> r;
-    if (q_d.size() != this->size_) {
+    if (q_d.size() != this->size_ || (!q_d.stored() && q_d.reference() != &ref)) {
       r.status = Status(StatusCode::invalid_argument, this->size_);
       return r;
     }
-    if (const Status s = detail::check_log(q_d.data(), q_d.size()); !s.ok()) {
-      r.status = s;
-      return r;
+    if (q_d.stored()) {
+      if (const Status s = detail::check_log(q_d.table().data(), q_d.size()); !s.ok()) {
+        r.status = s;
+        return r;
+      }
     }
     if (!valid(options.compact)) {
       r.status = Status(StatusCode::invalid_argument);
@@ -784,14 +905,23 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
     }
     const bool accumulated = options.form == LearningForm::accumulated;
     // u^j = S^j - q_d; the candidate S^j + Q L e (increment) or q_d + Q (u^j + L e)
-    // (accumulated).
+    // (accumulated). q_d of sample k is read with S^j[k] as its IK seed.
     this->learn(
-        model, ref, work, q_d.data(), detail::LearnFrom::joint, options, visit,
+        model, ref, work, &q_d, detail::LearnFrom::joint, options, visit,
         [&](std::int32_t k) -> Result<Sample> {
-          return Sample(this->reference_[static_cast<std::size_t>(k)] - q_d[k]);
+          const Sample& current = this->reference_[static_cast<std::size_t>(k)];
+          Sample desired;
+          CONTOUR_TRY(q_d.at(k, current, this->data_, desired));
+          return Sample(current - desired);
         },
         [&](std::int32_t k, const Sample& current, Sample& next) {
-          next = (accumulated ? Sample(q_d[k]) : current) + work.get(k);
+          if (!accumulated) {
+            next = current + work.get(k);
+            return Status::success();
+          }
+          Sample desired;
+          CONTOUR_TRY(q_d.at(k, current, this->data_, desired));
+          next = desired + work.get(k);
           return Status::success();
         },
         r);
@@ -904,7 +1034,8 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
       }
       return Status::success();
     };
-    this->learn(model, ref, work, static_cast<const Sample*>(nullptr), from, options, visit, correction, candidate, r);
+    this->learn(model, ref, work, static_cast<const DesiredJoints<S>*>(nullptr), from, options, visit, correction,
+                candidate, r);
     return r;
   }
 

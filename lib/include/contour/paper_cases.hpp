@@ -1,6 +1,6 @@
 // The two end-effector references of the paper's experiments as ANALYTIC references:
 // r_p(t), r_p'(t), r_p''(t) (a PathPoint) and the orientation r_o(t) at any time, and
-// sample_reference(), which fills a SampledReference from either of them.
+// sample_reference(), which fills a SampledReference or a CompactReference from either of them.
 //
 // Case 1, eq. (29): the spatial ellipse
 //     r_p(u) = [-(sqrt3/400) sin u + 0.55;  (1/10) cos u;  (1/400) sin u + 0.65],
@@ -334,15 +334,17 @@ class Case2Astroid {
 // precision than the reference (a double case into a float reference keeps the
 // positions' digits, see SampledReference::push_back); it is evaluated at the
 // reference's own sample times. Errors: invalid_argument (rate not finite and
-// positive), capacity_exceeded (index = N; the reference is left untouched), or a
+// positive), capacity_exceeded (index = the reference's capacity; it is left untouched), or a
 // sample's error (index = sample; the reference is then left empty).
-template <typename Case, typename S, std::int32_t N>
-[[nodiscard]] Status sample_reference(const Case& paper_case, S sample_rate, SampledReference<S, N>& out) {
+template <typename Case, typename Reference>
+[[nodiscard]] Status sample_reference(const Case& paper_case, typename Reference::scalar sample_rate, Reference& out) {
   using P = typename Case::scalar;
+  using S = typename Reference::scalar;
+  constexpr std::int32_t capacity = Reference::max_samples;
   if (!std::isfinite(sample_rate) || !(sample_rate > S(0))) return Status(StatusCode::invalid_argument);
   const S slack = S(1e-3);
   const S last = std::ceil(static_cast<S>(paper_case.duration()) * sample_rate - slack);  // last sample's index
-  if (!(last + S(1) <= S(N))) return Status(StatusCode::capacity_exceeded, N);
+  if (!(last + S(1) <= S(capacity))) return Status(StatusCode::capacity_exceeded, capacity);
   const std::int32_t count = static_cast<std::int32_t>(last) + 1;
   const S dt = S(1) / sample_rate;
   CONTOUR_TRY(out.reset(S(0), dt));

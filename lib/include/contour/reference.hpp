@@ -29,13 +29,18 @@
 // its Bezier control points; the contouring error search uses them to prove a local
 // closest point global within its window (see contour_error.hpp).
 //
-// SampledReference owns its storage. A ReferenceView can also read storage that the
-// caller owns (tables in flash, a buffer of the firmware's own): attach() takes its
+// SampledReference owns its storage; CompactReference (below) owns the same reference
+// in 16-bit codes against per-block anchors, 22 bytes a sample in float instead of 42,
+// for a contour a controller receives at run time and keeps in RAM. A ReferenceView
+// reads either: every sample goes through its accessors (local_position,
+// sample_velocity, sample_orientation), which decode a compact sample where they read
+// it. A ReferenceView can also read storage that the caller owns (tables in flash, a buffer of the firmware's own): attach() takes its
 // description (ReferenceStorage), checks the samples and proves that every stored
 // bound holds what finalize() would build from them, since a bound that is too small
 // makes the search miss the closest point without any sign.
 #pragma once
 
+#include "contour/compact_log.hpp"
 #include "contour/hermite.hpp"
 #include "contour/rotation.hpp"
 #include "contour/span.hpp"
@@ -57,6 +62,27 @@ struct ReferenceSample {
   Eigen::Quaternion<S, Eigen::DontAlign> orientation = Eigen::Quaternion<S, Eigen::DontAlign>::Identity();
 };
 static_assert(sizeof(ReferenceSample<float>) == 10 * sizeof(float), "ReferenceSample<float>: 10 floats, no padding");
+
+// A sample of a CompactReference: 16-bit codes against its block (CompactReferenceBlock),
+// 18 bytes instead of ReferenceSample<float>'s 40.
+struct CompactReferenceSample {
+  Code16<3> position{};  // r_p(t_k) - origin - its block's anchor, in position_lsb
+  Code16<3> velocity{};  // r_p'(t_k), in velocity_lsb
+  Code16<3> rotation{};  // q_a^-1 q_k as modified Rodrigues parameters v / (1 + w), w >= 0, in rotation_lsb
+};
+static_assert(sizeof(CompactReferenceSample) == 18, "CompactReferenceSample: nine 16-bit codes");
+
+// What the codes of one block of a CompactReference are against: the anchor quaternion
+// q_a (the orientation of the block's middle sample) and the three lsbs, each a power of
+// two (so code * lsb is exact, the same on every target) chosen from the block's own
+// range (CompactReference::seal_block).
+template <typename S>
+struct CompactReferenceBlock {
+  Eigen::Quaternion<S, Eigen::DontAlign> orientation = Eigen::Quaternion<S, Eigen::DontAlign>::Identity();
+  S position_lsb = S(1);  // m
+  S velocity_lsb = S(1);  // m/s
+  S rotation_lsb = S(1);  // of the modified Rodrigues parameters (tan of a quarter of the angle)
+};
 
 // r_p and its first two time derivatives at one point of the reference.
 template <typename S>
@@ -152,8 +178,8 @@ struct ReferenceStorage {
 };
 
 // The interface of every reference, whatever its capacity: the algorithms take this,
-// so they are compiled once per scalar type. A SampledReference is one; a view of its
-// own reads a ReferenceStorage in place through attach().
+// so they are compiled once per scalar type. A SampledReference and a CompactReference
+// are one; a view of its own reads a ReferenceStorage in place through attach().
 //
 // Not copyable: a copy of a SampledReference's view would keep reading its buffers
 // while the reference is refilled, with a size and bounds that no longer match them,
@@ -171,7 +197,8 @@ class ReferenceView {
   // Read `storage` in place as a finalized reference; it must outlive the view and not
   // change while the view is in use. Checks (the Status of the first fault found):
   //   invalid_argument   a null table, t0 not finite, dt not finite and > 0, or this
-  //                      view is a SampledReference (which reads only its own buffers);
+  //                      view is a SampledReference or a CompactReference (which read
+  //                      only their own buffers);
   //   empty_input        size < 2 (index = size);
   //   out_of_range       metric range not 0 <= begin < end <= size (index = begin, or
   //                      end when begin is good), as set_metric_range();
@@ -195,7 +222,8 @@ class ReferenceView {
   [[nodiscard]] Status attach(const ReferenceStorage<S>& storage);
 
   // The tables and grid this reference reads: a SampledReference's own buffers, for
-  // writing them out (finalize() first), or what attach() was given.
+  // writing them out (finalize() first), or what attach() was given. A CompactReference
+  // has no sample table (samples = nullptr: attach() refuses it).
   [[nodiscard]] ReferenceStorage<S> storage() const {
     ReferenceStorage<S> s;
     s.samples = samples_;
@@ -225,7 +253,8 @@ class ReferenceView {
   // attach() has checked them.
   [[nodiscard]] bool finalized() const { return finalized_; }
   // A closed contour: the last sample's position is the first's (to 64 ulps of the
-  // reference's extent), as a loop run once round. The contouring-error search then
+  // reference's extent, and for a CompactReference its first and last blocks' position
+  // lsbs), as a loop run once round. The contouring-error search then
   // continues across the seam (contour_error.hpp). Set by finalize() and attach().
   [[nodiscard]] bool closed() const { return closed_; }
 
@@ -233,26 +262,33 @@ class ReferenceView {
   // r_p(t_k) in the base frame, and relative to origin().
   [[nodiscard]] Vec3<S> sample_position(std::int32_t k) const { return origin_ + relative_sample_position(k); }
   [[nodiscard]] Vec3<S> relative_sample_position(std::int32_t k) const {
-    return anchors_[k / reference_block_size] + samples_[k].local_position;
+    return anchors_[k / reference_block_size] + local_position(k);
   }
-  [[nodiscard]] const Vec3<S>& sample_velocity(std::int32_t k) const { return samples_[k].velocity; }
-  [[nodiscard]] Quat<S> sample_orientation(std::int32_t k) const { return Quat<S>(samples_[k].orientation); }
+  [[nodiscard]] Vec3<S> sample_velocity(std::int32_t k) const {
+    if (compact_ == nullptr) return samples_[k].velocity;
+    return decode_codes(compact_[k].velocity, compact_blocks_[k / reference_block_size].velocity_lsb);
+  }
+  [[nodiscard]] Quat<S> sample_orientation(std::int32_t k) const {
+    if (compact_ == nullptr) return Quat<S>(samples_[k].orientation);
+    const CompactReferenceBlock<S>& b = compact_blocks_[k / reference_block_size];
+    return Quat<S>(b.orientation) * relative_rotation(decode_codes(compact_[k].rotation, b.rotation_lsb));
+  }
   // r_p(t_j) - r_p(t_i), with the precision of the offsets where both share a block.
   [[nodiscard]] Vec3<S> displacement(std::int32_t i, std::int32_t j) const {
     const std::int32_t bi = i / reference_block_size, bj = j / reference_block_size;
-    const Vec3<S> local = samples_[j].local_position - samples_[i].local_position;
+    const Vec3<S> local = local_position(j) - local_position(i);
     return bi == bj ? local : Vec3<S>(local + (anchors_[bj] - anchors_[bi]));
   }
+  // True when the samples are stored as 16-bit codes (CompactReference).
+  [[nodiscard]] bool compact() const { return compact_ != nullptr; }
 
   [[nodiscard]] HermiteSegment<S> segment(std::int32_t k) const {
-    const ReferenceSample<S>& s0 = samples_[k];
-    const ReferenceSample<S>& s1 = samples_[k + 1];
     HermiteSegment<S> h;
     h.anchor = anchors_[k / reference_block_size];
-    h.start = s0.local_position;
+    h.start = local_position(k);
     const Vec3<S> delta = displacement(k, k + 1);
-    const Vec3<S> m0 = dt_ * s0.velocity;
-    const Vec3<S> m1 = dt_ * s1.velocity;
+    const Vec3<S> m0 = dt_ * sample_velocity(k);
+    const Vec3<S> m1 = dt_ * sample_velocity(k + 1);
     hermite_coefficients(delta, m0, m1, h.a, h.b, h.c);
     return h;
   }
@@ -310,9 +346,9 @@ class ReferenceView {
   // once.
   struct Knot {
     Vec3<S> position;
-    const Vec3<S>* velocity;
+    Vec3<S> velocity;
   };
-  [[nodiscard]] Knot knot(std::int32_t k) const { return Knot{relative_sample_position(k), &samples_[k].velocity}; }
+  [[nodiscard]] Knot knot(std::int32_t k) const { return Knot{relative_sample_position(k), sample_velocity(k)}; }
   // The box's roundoff margin for knots whose largest coordinate magnitudes sum to at
   // most `magnitudes`.
   [[nodiscard]] static S box_margin(S magnitudes) { return S(64) * std::numeric_limits<S>::epsilon() * magnitudes; }
@@ -325,8 +361,8 @@ class ReferenceView {
     S d2 = S(0);
     for (int i = 0; i < 3; ++i) {
       const S p0 = a.position[i], p1 = b.position[i];
-      const S c1 = p0 + third * (*a.velocity)[i];
-      const S c2 = p1 - third * (*b.velocity)[i];
+      const S c1 = p0 + third * a.velocity[i];
+      const S c2 = p1 - third * b.velocity[i];
       const S lo = std::min(std::min(p0, c1), std::min(c2, p1)) - grow;
       const S hi = std::max(std::max(p0, c1), std::max(c2, p1)) + grow;
       const S d = std::max(std::max(lo - x[i], x[i] - hi), S(0));
@@ -342,7 +378,7 @@ class ReferenceView {
     const S third = dt_ / S(3);
     const Vec3<S> p0 = relative_sample_position(k);
     const Vec3<S> p1 = relative_sample_position(k + 1);
-    return {p0, Vec3<S>(p0 + third * samples_[k].velocity), Vec3<S>(p1 - third * samples_[k + 1].velocity), p1};
+    return {p0, Vec3<S>(p0 + third * sample_velocity(k)), Vec3<S>(p1 - third * sample_velocity(k + 1)), p1};
   }
 
  protected:
@@ -351,14 +387,37 @@ class ReferenceView {
   explicit ReferenceView(std::int32_t capacity) : capacity_(capacity), external_(false) {}
 
   // closed(), from the seam and `extent`, the largest |c| + r of the super-block spheres
-  // that finalize() builds.
-  void set_closed(S extent) {
+  // that finalize() builds, and `resolution`, what the storage's rounding may add to the
+  // seam (CompactReference: its first and last blocks' position lsbs).
+  void set_closed(S extent, S resolution = S(0)) {
     const Vec3<S> seam = relative_sample_position(size_ - 1) - relative_sample_position(0);
-    closed_ = seam.norm() <= S(64) * std::numeric_limits<S>::epsilon() * extent;
+    closed_ = seam.norm() <= S(64) * std::numeric_limits<S>::epsilon() * extent + resolution;
   }
 
-  // Set by the owner (SampledReference) or by attach(): the view only reads through them.
+  // r_p(t_k) - origin - its block's anchor.
+  [[nodiscard]] Vec3<S> local_position(std::int32_t k) const {
+    if (compact_ == nullptr) return samples_[k].local_position;
+    return decode_codes(compact_[k].position, compact_blocks_[k / reference_block_size].position_lsb);
+  }
+  // code * lsb per element: exact, the lsb being a power of two (CompactReference).
+  [[nodiscard]] static Vec3<S> decode_codes(const Code16<3>& c, S lsb) {
+    return Vec3<S>(S(c[0]) * lsb, S(c[1]) * lsb, S(c[2]) * lsb);
+  }
+  // The unit quaternion of modified Rodrigues parameters u (|u| <= 1):
+  // ((1 - |u|^2), 2 u) / (1 + |u|^2), unit for every u, exact (1, 0) at u = 0, and its
+  // angle moves by at most 4 |du| for a change du of u (the derivative of 4 atan|u|).
+  [[nodiscard]] static Quat<S> relative_rotation(const Vec3<S>& u) {
+    const S s = u.squaredNorm();
+    const S inv = S(1) / (S(1) + s);
+    const Vec3<S> v = (S(2) * inv) * u;
+    return Quat<S>((S(1) - s) * inv, v.x(), v.y(), v.z());
+  }
+
+  // Set by the owner (SampledReference, CompactReference) or by attach(): the view only
+  // reads through them. A view reads either samples_ or compact_ (with compact_blocks_).
   const ReferenceSample<S>* samples_ = nullptr;
+  const CompactReferenceSample* compact_ = nullptr;
+  const CompactReferenceBlock<S>* compact_blocks_ = nullptr;
   const Vec3<S>* anchors_ = nullptr;  // one a block, relative to origin_
   const BlockBound<S>* bounds_ = nullptr;
   const BlockBound<S>* super_bounds_ = nullptr;
@@ -375,6 +434,8 @@ class ReferenceView {
  private:
   void clear() {
     samples_ = nullptr;
+    compact_ = nullptr;
+    compact_blocks_ = nullptr;
     anchors_ = nullptr;
     bounds_ = nullptr;
     super_bounds_ = nullptr;
@@ -563,6 +624,30 @@ template <typename S>
 
 }  // namespace detail
 
+namespace detail {
+
+// finalize()'s search bounds of `ref` (its samples complete): the bound of every block
+// into bounds[0 .. blocks()) and of every super-block into super[0 .. super_blocks()),
+// and `extent`, the largest |c| + r of the super-block spheres (for closed()). The
+// status of compute_block_bound on the first block that fails.
+template <typename S>
+[[nodiscard]] Status build_bounds(const ReferenceView<S>& ref, BlockBound<S>* bounds, BlockBound<S>* super, S& extent) {
+  const std::int32_t block_count = ref.blocks();
+  for (std::int32_t b = 0; b < block_count; ++b) CONTOUR_TRY(compute_block_bound(ref, b, bounds[b]));
+  extent = S(0);
+  for (std::int32_t sb = 0; sb < ref.super_blocks(); ++sb) {
+    SuperBlockBound<S> sum;
+    const std::int32_t first = sb * reference_super_block_blocks;
+    const std::int32_t last = std::min(block_count, first + reference_super_block_blocks);  // exclusive
+    for (std::int32_t b = first; b < last; ++b) sum.add(bounds[b]);
+    super[sb] = sum.bound();
+    extent = std::max(extent, super[sb].centre.norm() + super[sb].radius);
+  }
+  return Status::success();
+}
+
+}  // namespace detail
+
 template <typename S>
 Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
   if (!external_) return Status(StatusCode::invalid_argument);
@@ -589,14 +674,107 @@ Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
   return Status::success();
 }
 
+namespace detail {
+
+// What SampledReference and CompactReference share: the grid, the metric range, the
+// checks and the split of an appended sample, and the end of finalize().
+template <typename S>
+class OwnedReference : public ReferenceView<S> {
+ public:
+  OwnedReference(const OwnedReference&) = delete;
+  OwnedReference& operator=(const OwnedReference&) = delete;
+
+  // Mark samples [begin, end) as the scored part (the rest is lead-in / lead-out).
+  [[nodiscard]] Status set_metric_range(std::int32_t begin, std::int32_t end) {
+    CONTOUR_TRY(check_metric_range(begin, end, this->size_));
+    this->metric_begin_ = begin;
+    this->metric_end_ = end;
+    metric_range_set_ = true;
+    return Status::success();
+  }
+
+ protected:
+  explicit OwnedReference(std::int32_t capacity) : ReferenceView<S>(capacity) {}
+  ~OwnedReference() = default;
+
+  // reset(): empty, on the grid (t0, dt); invalid_argument, nothing changed, unless dt > 0
+  // and both are finite.
+  [[nodiscard]] Status reset_grid(S t0, S dt) {
+    if (!valid_grid(t0, dt)) return Status(StatusCode::invalid_argument);
+    this->size_ = 0;
+    this->finalized_ = false;
+    this->metric_begin_ = 0;
+    this->metric_end_ = 0;
+    metric_range_set_ = false;
+    this->t0_ = t0;
+    this->dt_ = dt;
+    return Status::success();
+  }
+
+  // push_back()'s checks of sample k (capacity `capacity`): capacity_exceeded (index =
+  // capacity), non_finite_input and not_unit_quaternion (index = k).
+  template <typename P>
+  [[nodiscard]] Status check_sample(std::int32_t k, std::int32_t capacity, const Vec3<P>& position,
+                                    const Vec3<S>& velocity, const Quat<S>& orientation) const {
+    if (k >= capacity) return Status(StatusCode::capacity_exceeded, capacity);
+    if (!all_finite(position) || !all_finite(velocity) || !all_finite(orientation.coeffs())) {
+      return Status(StatusCode::non_finite_input, k);
+    }
+    if (!is_unit(orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
+    return Status::success();
+  }
+
+  // The split of sample k's position (base frame, precision P): the first sample is the
+  // origin, a block's first sample its anchor (block_start), S takes what it can hold of
+  // them (split_to, types.hpp) and the rest goes on, in P, to the offset `local` from
+  // `anchor` (given: the block's anchor when not block_start). False when a part is not
+  // finite in S (finite in P is not enough); `origin` is this->origin_ on entry.
+  template <typename P>
+  [[nodiscard]] static bool split_sample(const Vec3<P>& position, std::int32_t k, bool block_start, Vec3<S>& origin,
+                                         Vec3<S>& anchor, Vec3<S>& local) {
+    if (block_start) {
+      Vec3<P> relative, rest;
+      if (k == 0) {
+        split_to(position, origin, relative);
+      } else {
+        relative = position - origin.template cast<P>();
+      }
+      split_to(relative, anchor, rest);
+      local = rest.template cast<S>();
+    } else {
+      // Formed in P and rounded once to S: a double position keeps its digits.
+      local = ((position - origin.template cast<P>()) - anchor.template cast<P>()).template cast<S>();
+    }
+    return all_finite(origin) && all_finite(anchor) && all_finite(local);
+  }
+
+  // finalize()'s end, the bounds built (extent, resolution: set_closed): a metric range
+  // never set scores every sample; the reference is finalized.
+  void finish(S extent, S resolution = S(0)) {
+    if (!metric_range_set_) {
+      this->metric_begin_ = 0;
+      this->metric_end_ = this->size_;
+    }
+    this->set_closed(extent, resolution);
+    this->finalized_ = true;
+  }
+
+ private:
+  bool metric_range_set_ = false;  // by set_metric_range(), since the last reset()
+};
+
+}  // namespace detail
+
 // A reference of at most Capacity samples in a fixed buffer. Build it with reset(),
 // push_back() of each sample (or set_position() + fit_velocities()), then finalize().
 template <typename S, std::int32_t Capacity>
-class SampledReference : public ReferenceView<S> {
+class SampledReference : public detail::OwnedReference<S> {
   static_assert(Capacity >= 2, "a reference needs at least two samples");
-  using Base = ReferenceView<S>;
+  using Base = detail::OwnedReference<S>;
 
  public:
+  using scalar = S;
+  static constexpr std::int32_t max_samples = Capacity;
   static constexpr std::int32_t max_blocks = reference_block_count(Capacity);
   static constexpr std::int32_t max_super_blocks = reference_super_block_count(Capacity);
 
@@ -616,17 +794,7 @@ class SampledReference : public ReferenceView<S> {
 
   // Empty the reference and set its time grid. invalid_argument unless dt > 0 and
   // both are finite; the reference is then left as it was.
-  [[nodiscard]] Status reset(S t0, S dt) {
-    if (!valid_grid(t0, dt)) return Status(StatusCode::invalid_argument);
-    this->size_ = 0;
-    this->finalized_ = false;
-    this->metric_begin_ = 0;
-    this->metric_end_ = 0;
-    metric_range_set_ = false;
-    this->t0_ = t0;
-    this->dt_ = dt;
-    return Status::success();
-  }
+  [[nodiscard]] Status reset(S t0, S dt) { return this->reset_grid(t0, dt); }
 
   // Append a sample: position in the base frame, in any precision P (a double position
   // keeps its digits in a float reference: the offset from the origin is taken in P).
@@ -635,31 +803,14 @@ class SampledReference : public ReferenceView<S> {
   template <typename P>
   [[nodiscard]] Status push_back(const Vec3<P>& position, const Vec3<S>& velocity, const Quat<S>& orientation) {
     const std::int32_t k = this->size_;
-    if (k >= Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
-    if (!all_finite(position) || !all_finite(velocity) || !all_finite(orientation.coeffs())) {
-      return Status(StatusCode::non_finite_input, k);
-    }
-    if (!is_unit(orientation, unit_quaternion_tolerance<S>())) return Status(StatusCode::not_unit_quaternion, k);
-    // Finite in P is not enough: the stored offsets must stay finite once rounded to S.
+    CONTOUR_TRY(this->check_sample(k, Capacity, position, velocity, orientation));
     const std::int32_t block = k / reference_block_size;
-    // The first sample is the origin, a block's first sample its anchor: S takes what it
-    // can hold of them (split_to, types.hpp) and the rest goes on, in P, to the offset.
     Vec3<S> origin = this->origin_;
     Vec3<S> anchor = anchors_storage_[block];
     Vec3<S> local;
-    if (k % reference_block_size == 0) {
-      Vec3<P> relative, rest;
-      if (k == 0) {
-        split_to(position, origin, relative);
-      } else {
-        relative = position - origin.template cast<P>();
-      }
-      split_to(relative, anchor, rest);
-      local = rest.template cast<S>();
-    } else {
-      local = offset_in_block(position, block);
+    if (!this->split_sample(position, k, k % reference_block_size == 0, origin, anchor, local)) {
+      return Status(StatusCode::non_finite_input, k);
     }
-    if (!all_finite(origin) || !all_finite(anchor) || !all_finite(local)) return Status(StatusCode::non_finite_input, k);
     this->origin_ = origin;
     anchors_storage_[block] = anchor;
     ReferenceSample<S>& s = storage_[k];
@@ -724,15 +875,6 @@ class SampledReference : public ReferenceView<S> {
     return Status::success();
   }
 
-  // Mark samples [begin, end) as the scored part (the rest is lead-in / lead-out).
-  [[nodiscard]] Status set_metric_range(std::int32_t begin, std::int32_t end) {
-    CONTOUR_TRY(check_metric_range(begin, end, this->size_));
-    this->metric_begin_ = begin;
-    this->metric_end_ = end;
-    metric_range_set_ = true;
-    return Status::success();
-  }
-
   // Validate and build the search bounds. empty_input with fewer than two samples;
   // non_finite_input (index = sample) when a segment's polynomial or bounds overflow.
   // A reference whose metric range was never set scores every sample (all of them at
@@ -741,23 +883,9 @@ class SampledReference : public ReferenceView<S> {
   [[nodiscard]] Status finalize() {
     this->finalized_ = false;
     if (this->size_ < 2) return Status(StatusCode::empty_input, this->size_);
-    const std::int32_t block_count = this->blocks();
-    for (std::int32_t b = 0; b < block_count; ++b) CONTOUR_TRY(detail::compute_block_bound(*this, b, bounds_storage_[b]));
     S extent = S(0);
-    for (std::int32_t sb = 0; sb < this->super_blocks(); ++sb) {
-      detail::SuperBlockBound<S> super;
-      const std::int32_t first = sb * reference_super_block_blocks;
-      const std::int32_t last = std::min(block_count, first + reference_super_block_blocks);  // exclusive
-      for (std::int32_t b = first; b < last; ++b) super.add(bounds_storage_[b]);
-      super_bounds_storage_[sb] = super.bound();
-      extent = std::max(extent, super_bounds_storage_[sb].centre.norm() + super_bounds_storage_[sb].radius);
-    }
-    if (!metric_range_set_) {
-      this->metric_begin_ = 0;
-      this->metric_end_ = this->size_;
-    }
-    this->set_closed(extent);
-    this->finalized_ = true;
+    CONTOUR_TRY(detail::build_bounds(*this, bounds_storage_.data(), super_bounds_storage_.data(), extent));
+    this->finish(extent);
     return Status::success();
   }
 
@@ -787,7 +915,337 @@ class SampledReference : public ReferenceView<S> {
   std::array<Vec3<S>, reference_anchor_count(Capacity)> anchors_storage_{};
   std::array<BlockBound<S>, max_blocks> bounds_storage_{};
   std::array<BlockBound<S>, max_super_blocks> super_bounds_storage_{};
-  bool metric_range_set_ = false;  // by set_metric_range(), since the last reset()
+};
+
+
+// A reference of at most Capacity samples in 16-bit codes: the storage of a contour that
+// a controller receives at run time and must keep in RAM. Per sample 18 bytes
+// (CompactReferenceSample: position, velocity and orientation as three codes each);
+// per block of 16 samples its anchor (12 bytes in float), its CompactReferenceBlock (28)
+// and its search bound (24): 22.1 bytes a sample in float with the super-block bounds,
+// against 42.3 for SampledReference<float>. The view reads it like any reference; its
+// storage() has no sample table (samples = nullptr), so no other view attaches to it.
+//
+// The codes of a block are against what the block itself spans, so the resolution
+// follows the contour (each lsb a power of two, above 1/32000 of the block's range and
+// at most twice that):
+//  - position: the offset from the block's anchor, the centre of its samples' box (so
+//    half the block's extent is the range): on Case 1 at 500 Hz (0.15 m/s, 4.8 mm a
+//    block) the lsb is 2^-23 m, 0.12 um, so a sample is within 0.06 um of the float
+//    reference; at 5 kHz within 7 nm;
+//  - velocity: the block's largest |r_p'| component is the range (0.15 m/s: lsb 2^-17 m/s,
+//    7.6 um/s, so a Hermite tangent dt v is within 7.6 nm at 500 Hz);
+//  - orientation: q_a^-1 q_k, q_a the block's middle sample, as modified Rodrigues
+//    parameters u = v / (1 + w) (w >= 0: |u| = tan(angle / 4) <= 1), decoded to a unit
+//    quaternion for any u and within 4 |du| in angle: a block that turns by 30 mrad
+//    (15 on each side of its middle sample) has the lsb 2^-23, an angle step of 0.5 urad.
+//    The decoded quaternions of a block share q_a's hemisphere, not always their
+//    neighbours' (a sample half a turn from q_a); slerp and the errors take either sign.
+// The search bounds (finalize) are built from the decoded samples, so they hold the
+// stored contour exactly as SampledReference's hold its own.
+//
+// Building is SampledReference's: reset(), push_back() of each sample (a block is
+// encoded when its 16th sample arrives; its samples are kept in full until then),
+// fit_velocities() when only positions are known, set_metric_range(), finalize(). The
+// accessors read encoded blocks only: read the samples after finalize() (or
+// fit_velocities(), which encodes the last block).
+// There is no set_position(): a code's range is its block's. fit_velocities() fits the
+// same C2 spline, block by block from the stored positions, each block's rows solved
+// over a window of `fit_window` rows beyond it on both sides (see there).
+template <typename S, std::int32_t Capacity>
+class CompactReference : public detail::OwnedReference<S> {
+  static_assert(Capacity >= 2, "a reference needs at least two samples");
+  using Base = detail::OwnedReference<S>;
+
+ public:
+  using scalar = S;
+  static constexpr std::int32_t max_samples = Capacity;
+  static constexpr std::int32_t max_blocks = reference_block_count(Capacity);
+  static constexpr std::int32_t max_super_blocks = reference_super_block_count(Capacity);
+  static constexpr std::int32_t max_anchors = reference_anchor_count(Capacity);
+  // The rows solved beyond a block on each side in fit_velocities(): the spline's
+  // influence falls by 2 - sqrt(3) = 0.268 a row, so the truncation is 0.268^16 = 7e-10
+  // (float) and 0.268^30 = 7e-18 (double) of the velocities, below their rounding.
+  static constexpr std::int32_t fit_window = std::numeric_limits<S>::digits <= 24 ? 16 : 30;
+
+  CompactReference() : Base(Capacity) {
+    this->compact_ = codes_.data();
+    this->compact_blocks_ = blocks_.data();
+    this->anchors_ = anchors_storage_.data();
+    this->bounds_ = bounds_storage_.data();
+    this->super_bounds_ = super_bounds_storage_.data();
+  }
+  CompactReference(const CompactReference&) = delete;
+  CompactReference& operator=(const CompactReference&) = delete;
+  ~CompactReference() = default;
+
+  // A CompactReference reads its own buffers only.
+  Status attach(const ReferenceStorage<S>& storage) = delete;
+
+  // What the codes of block b (samples [16 b, 16 b + 16)) are against, once encoded.
+  [[nodiscard]] const CompactReferenceBlock<S>& code_block(std::int32_t b) const {
+    return blocks_[static_cast<std::size_t>(b)];
+  }
+
+  // As SampledReference::reset.
+  [[nodiscard]] Status reset(S t0, S dt) {
+    CONTOUR_TRY(this->reset_grid(t0, dt));
+    staged_ = 0;
+    return Status::success();
+  }
+
+  // As SampledReference::push_back, with the same errors (nothing appended):
+  // capacity_exceeded (index = capacity), non_finite_input (index = this sample, also
+  // when its block's anchor or codes would overflow as the block is encoded with it),
+  // not_unit_quaternion (index = this sample); and invalid_argument (index = this
+  // sample) for a sample that would join a block already encoded short of 16 samples
+  // (by fit_velocities() or finalize(): a reference is built whole, then finalized).
+  template <typename P>
+  [[nodiscard]] Status push_back(const Vec3<P>& position, const Vec3<S>& velocity, const Quat<S>& orientation) {
+    const std::int32_t k = this->size_;
+    if (k < Capacity && staged_ != k % reference_block_size) return Status(StatusCode::invalid_argument, k);
+    CONTOUR_TRY(this->check_sample(k, Capacity, position, velocity, orientation));
+    // As SampledReference, against the anchor of the block's first sample (first_anchor_).
+    Vec3<S> origin = this->origin_;
+    Vec3<S> anchor = first_anchor_;
+    Vec3<S> local;
+    if (!this->split_sample(position, k, staged_ == 0, origin, anchor, local)) return Status(StatusCode::non_finite_input, k);
+    Quat<S> q = orientation.normalized();
+    if (k > 0 && last_orientation_.dot(q) < S(0)) q.coeffs() *= S(-1);
+    Staged& slot = staging_[static_cast<std::size_t>(staged_)];
+    const Staged kept = slot;
+    slot.local = local;
+    slot.velocity = velocity;
+    slot.orientation = q;
+    const std::int32_t staged = staged_ + 1;
+    if (staged == reference_block_size) {
+      staged_ = staged;
+      const Vec3<S> kept_anchor = first_anchor_;
+      first_anchor_ = anchor;
+      if (!seal_block(k / reference_block_size)) {
+        staged_ = staged - 1;
+        first_anchor_ = kept_anchor;
+        slot = kept;
+        return Status(StatusCode::non_finite_input, k);
+      }
+    } else {
+      staged_ = staged;
+      first_anchor_ = anchor;
+    }
+    this->origin_ = origin;
+    last_orientation_ = q;
+    this->size_ = k + 1;
+    this->finalized_ = false;
+    return Status::success();
+  }
+
+  // The velocities of the C2 cubic spline through the stored positions, with the ends of
+  // SampledReference::fit_velocities (one-sided third-order differences). Each block's
+  // interior rows of [1 4 1] v = 3 (r_{k+1} - r_{k-1}) / dt are solved by the Thomas
+  // algorithm over the rows from fit_window before the block to fit_window after it
+  // (clipped to the contour), the velocities just outside that window taken from the
+  // central chord; the error this leaves falls by 0.268 a row (fit_window). Errors:
+  // empty_input (fewer than two samples), non_finite_input (index = a block's first
+  // sample) when a block's velocities overflow; the blocks before it are then refit.
+  // Either way the reference is not finalized until finalize() runs again.
+  [[nodiscard]] Status fit_velocities() {
+    this->finalized_ = false;  // the bounds are the old velocities' from here on
+    const std::int32_t n = this->size_;
+    if (n < 2) return Status(StatusCode::empty_input, n);
+    CONTOUR_TRY(seal_pending());
+    const S h = this->dt_;
+    Vec3<S> v_first = Vec3<S>::Zero(), v_last = Vec3<S>::Zero();
+    if (n >= 4) {
+      v_first = (S(18) * this->displacement(0, 1) - S(9) * this->displacement(0, 2) + S(2) * this->displacement(0, 3)) /
+                (S(6) * h);
+      v_last = (S(18) * this->displacement(n - 2, n - 1) - S(9) * this->displacement(n - 3, n - 1) +
+                S(2) * this->displacement(n - 4, n - 1)) / (S(6) * h);
+    }
+    for (std::int32_t b = 0; b < reference_anchor_count(n); ++b) {
+      const std::int32_t k0 = b * reference_block_size;
+      const std::int32_t k1 = std::min(n, k0 + reference_block_size);  // exclusive
+      std::array<Vec3<S>, reference_block_size> v{};
+      if (n < 4) {  // too short for a spline: chord slopes
+        for (std::int32_t k = k0; k < k1; ++k) {
+          const std::int32_t a = k > 0 ? k - 1 : 0, c = k + 1 < n ? k + 1 : n - 1;
+          v[static_cast<std::size_t>(k - k0)] = this->displacement(a, c) / (S(c - a) * h);
+        }
+      } else {
+        solve_block(k0, k1, v_first, v_last, v);
+      }
+      if (!encode_velocities(b, k1 - k0, v)) return Status(StatusCode::non_finite_input, k0);
+    }
+    this->finalized_ = false;
+    return Status::success();
+  }
+
+  // As SampledReference::finalize; the last block is encoded first.
+  [[nodiscard]] Status finalize() {
+    this->finalized_ = false;
+    if (this->size_ < 2) return Status(StatusCode::empty_input, this->size_);
+    CONTOUR_TRY(seal_pending());
+    S extent = S(0);
+    CONTOUR_TRY(detail::build_bounds(*this, bounds_storage_.data(), super_bounds_storage_.data(), extent));
+    // Each sample is within half its block's lsb (per coordinate) of what was pushed: a
+    // seam that closed before the codes is within the two lsbs after.
+    const S resolution = blocks_[0].position_lsb + blocks_[static_cast<std::size_t>((this->size_ - 1) / reference_block_size)].position_lsb;
+    this->finish(extent, resolution);
+    return Status::success();
+  }
+
+ private:
+  // A sample of the block being built, before its codes.
+  struct Staged {
+    Vec3<S> local = Vec3<S>::Zero();  // relative to origin and first_anchor_
+    Vec3<S> velocity = Vec3<S>::Zero();
+    Quat<S> orientation = Quat<S>::Identity();
+  };
+
+  // The power of two at least x / code_limit (at least the least normal S; that for
+  // x = 0, a block at rest or of one orientation): the lsb of codes whose largest
+  // magnitude is x, so that |value / lsb| <= code_limit exactly.
+  [[nodiscard]] static S lsb_for(S x) {
+    if (!(x > S(0))) return std::numeric_limits<S>::min();
+    int e = 0;
+    (void)std::frexp(x / S(code_limit), &e);  // x / code_limit = m 2^e, 0.5 <= m < 1
+    return std::max(std::ldexp(S(1), e), std::numeric_limits<S>::min());
+  }
+  // The codes of v in units of lsb (lsb_for a bound on |v|'s components): false when v
+  // is not finite.
+  [[nodiscard]] static bool encode(const Vec3<S>& v, S lsb, Code16<3>& out) {
+    return encode16(v, Vec3<S>(Vec3<S>::Constant(S(1) / lsb)), out);
+  }
+
+  // Encode the staged_ samples of block b (the block's first sample is b * 16): its
+  // anchor moved to the centre of their box, the anchor quaternion of its middle
+  // sample, the three lsbs and every code. False, nothing written, when a value
+  // overflows.
+  [[nodiscard]] bool seal_block(std::int32_t b) {
+    const std::int32_t m = staged_;
+    Vec3<S> lo = staging_[0].local, hi = lo;
+    for (std::int32_t i = 1; i < m; ++i) {
+      lo = lo.cwiseMin(staging_[static_cast<std::size_t>(i)].local);
+      hi = hi.cwiseMax(staging_[static_cast<std::size_t>(i)].local);
+    }
+    // The anchor in S, and its shift from the first anchor (exact where both are within a
+    // factor 2, else to an ulp of the shift), by which every offset moves.
+    const Vec3<S> anchor = first_anchor_ + (S(0.5) * lo + S(0.5) * hi);  // halves first: no overflow of lo + hi
+    const Vec3<S> shift = anchor - first_anchor_;
+    if (!all_finite(anchor) || !all_finite(shift)) return false;
+    CompactReferenceBlock<S> block;
+    block.orientation = staging_[static_cast<std::size_t>(m / 2)].orientation;
+    const Quat<S> inverse = Quat<S>(block.orientation).conjugate();
+    S p_max = S(0), v_max = S(0), r_max = S(0);
+    std::array<Vec3<S>, reference_block_size> offsets{}, rotations{};
+    for (std::int32_t i = 0; i < m; ++i) {
+      const Staged& st = staging_[static_cast<std::size_t>(i)];
+      offsets[static_cast<std::size_t>(i)] = st.local - shift;
+      Quat<S> rel = inverse * st.orientation;
+      if (rel.w() < S(0)) rel.coeffs() *= S(-1);
+      // Modified Rodrigues parameters: |u| <= 1 for w >= 0, well conditioned up to half a
+      // turn from the anchor (the vector part alone loses its scalar part's sign there).
+      rotations[static_cast<std::size_t>(i)] = rel.vec() / (S(1) + rel.w());
+      p_max = std::max(p_max, offsets[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
+      v_max = std::max(v_max, st.velocity.cwiseAbs().maxCoeff());
+      r_max = std::max(r_max, rotations[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
+    }
+    if (!std::isfinite(p_max) || !std::isfinite(v_max) || !std::isfinite(r_max)) return false;
+    block.position_lsb = lsb_for(p_max);
+    block.velocity_lsb = lsb_for(v_max);
+    block.rotation_lsb = lsb_for(r_max);
+    std::array<CompactReferenceSample, reference_block_size> codes{};
+    for (std::int32_t i = 0; i < m; ++i) {
+      CompactReferenceSample& c = codes[static_cast<std::size_t>(i)];
+      if (!encode(offsets[static_cast<std::size_t>(i)], block.position_lsb, c.position) ||
+          !encode(staging_[static_cast<std::size_t>(i)].velocity, block.velocity_lsb, c.velocity) ||
+          !encode(rotations[static_cast<std::size_t>(i)], block.rotation_lsb, c.rotation)) {
+        return false;
+      }
+    }
+    const std::int32_t k0 = b * reference_block_size;
+    for (std::int32_t i = 0; i < m; ++i) codes_[static_cast<std::size_t>(k0 + i)] = codes[static_cast<std::size_t>(i)];
+    anchors_storage_[static_cast<std::size_t>(b)] = anchor;
+    blocks_[static_cast<std::size_t>(b)] = block;
+    staged_ = 0;
+    return true;
+  }
+
+  // The last block, when it is short of 16 samples. non_finite_input (index = its first
+  // sample) when it overflows.
+  [[nodiscard]] Status seal_pending() {
+    if (staged_ == 0) return Status::success();
+    const std::int32_t b = (this->size_ - 1) / reference_block_size;
+    if (!seal_block(b)) return Status(StatusCode::non_finite_input, b * reference_block_size);
+    return Status::success();
+  }
+
+  // Block b's m velocities, re-encoded with their own lsb (positions and rotations
+  // unchanged). False, nothing written, when one is not finite.
+  [[nodiscard]] bool encode_velocities(std::int32_t b, std::int32_t m, const std::array<Vec3<S>, reference_block_size>& v) {
+    S v_max = S(0);
+    for (std::int32_t i = 0; i < m; ++i) v_max = std::max(v_max, v[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
+    if (!std::isfinite(v_max)) return false;
+    const S lsb = lsb_for(v_max);
+    std::array<Code16<3>, reference_block_size> codes{};
+    for (std::int32_t i = 0; i < m; ++i) {
+      if (!encode(v[static_cast<std::size_t>(i)], lsb, codes[static_cast<std::size_t>(i)])) return false;
+    }
+    const std::int32_t k0 = b * reference_block_size;
+    for (std::int32_t i = 0; i < m; ++i) codes_[static_cast<std::size_t>(k0 + i)].velocity = codes[static_cast<std::size_t>(i)];
+    blocks_[static_cast<std::size_t>(b)].velocity_lsb = lsb;
+    return true;
+  }
+
+  // fit_velocities() for the samples [k0, k1) of one block (n >= 4): the ends' own
+  // formulas at samples 0 and n - 1, the windowed Thomas solve of the interior rows.
+  void solve_block(std::int32_t k0, std::int32_t k1, const Vec3<S>& v_first, const Vec3<S>& v_last,
+                   std::array<Vec3<S>, reference_block_size>& v) const {
+    const std::int32_t n = this->size_;
+    const S h = this->dt_;
+    const std::int32_t lo_row = std::max<std::int32_t>(1, k0), hi_row = std::min(n - 2, k1 - 1);
+    if (lo_row <= hi_row) {
+      const std::int32_t m = std::max<std::int32_t>(1, lo_row - fit_window);
+      const std::int32_t e = std::min(n - 2, hi_row + fit_window);
+      // The velocities just outside the rows: the clamped ends, or the central chord.
+      const Vec3<S> left = m == 1 ? v_first : Vec3<S>(this->displacement(m - 2, m) / (S(2) * h));
+      const Vec3<S> right = e == n - 2 ? v_last : Vec3<S>(this->displacement(e, e + 2) / (S(2) * h));
+      std::array<Vec3<S>, reference_block_size + fit_window> d{};  // rows lo_row .. e
+      std::array<S, reference_block_size + fit_window> cp{};
+      S c = S(0);
+      Vec3<S> prev = Vec3<S>::Zero();
+      for (std::int32_t r = m; r <= e; ++r) {
+        Vec3<S> rhs = S(3) * this->displacement(r - 1, r + 1) / h;
+        if (r == m) rhs -= left;
+        if (r == e) rhs -= right;
+        const S denom = S(4) - c;
+        prev = (rhs - prev) / denom;
+        c = S(1) / denom;
+        if (r >= lo_row) {
+          d[static_cast<std::size_t>(r - lo_row)] = prev;
+          cp[static_cast<std::size_t>(r - lo_row)] = c;
+        }
+      }
+      Vec3<S> next = Vec3<S>::Zero();  // v_{e+1} is in row e's right-hand side
+      for (std::int32_t r = e; r >= lo_row; --r) {
+        const std::size_t i = static_cast<std::size_t>(r - lo_row);
+        next = d[i] - cp[i] * next;
+        if (r < k1) v[static_cast<std::size_t>(r - k0)] = next;
+      }
+    }
+    if (k0 == 0) v[0] = v_first;
+    if (k1 == n) v[static_cast<std::size_t>(n - 1 - k0)] = v_last;
+  }
+
+  std::array<CompactReferenceSample, Capacity> codes_{};
+  std::array<CompactReferenceBlock<S>, max_anchors> blocks_{};
+  std::array<Vec3<S>, max_anchors> anchors_storage_{};
+  std::array<BlockBound<S>, max_blocks> bounds_storage_{};
+  std::array<BlockBound<S>, max_super_blocks> super_bounds_storage_{};
+  // The block being built: its samples so far and the anchor of its first sample.
+  std::array<Staged, reference_block_size> staging_{};
+  std::int32_t staged_ = 0;
+  Vec3<S> first_anchor_ = Vec3<S>::Zero();
+  Quat<S> last_orientation_ = Quat<S>::Identity();  // the last sample's, as pushed (hemisphere)
 };
 
 }  // namespace contour

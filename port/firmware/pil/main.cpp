@@ -11,7 +11,8 @@
 // The two images are this file with two sources of the contour (pil_case_source.hpp,
 // chosen by the image's include path): `pil` learns the paper's cases from tables
 // generated into flash at build time (flash/); `pil_load` reads a CSV file at run time,
-// checks it, and builds its task reference and q_d in RAM on the target (file/).
+// checks it, and builds its task reference in RAM on the target (file/), and its q_d by
+// IK into the learning state (reset_learner).
 //
 // Command line (semihosting SYS_GET_CMDLINE; qemu -append "..."):
 //   --case astroid|ellipse (pil) or FILE.csv (pil_load)
@@ -28,8 +29,10 @@
 //
 // Memory (what lives where), per learning sample of the contour:
 //   the contour  pil: the task reference (ReferenceSample<Real>) and q_d (6 Real) in flash,
-//          generated at build time by sim_host/tools/pil_make_tables.cpp; pil_load: the
-//          same in RAM (file/pil_case_source.hpp);
+//          generated at build time by sim_host/tools/pil_make_tables.cpp; pil_load: in
+//          RAM, the task reference in 16-bit codes (CompactReference), and q_d nowhere
+//          but in S^0 (solved there by IK) and, for C2, solved again where it is read
+//          (DesiredJoints; file/pil_case_source.hpp);
 //   RAM    the learning controller's joint reference S^j (6 Real: 24 B, 48 in double), which the servo
 //          tracks directly through a view (no per-pass copy), and the servo's compact
 //          pass log (12 B: 16-bit codes of q - S^j[k], compact_log.hpp), which the
@@ -120,10 +123,10 @@ Gravity gravity(contour::racer3::rigid_body_model<Real>(sim::racer3::payload_kg<
 ServoType servo(gravity);
 // The contour: the paper's cases in flash (pil), or a file read at run time (pil_load).
 pil::CaseSource<capacity> case_source;
-// The case's task reference, read where the case source keeps it (flash, or RAM for a
-// file), and the joint reference the servo tracks, read where the learning controller
-// keeps it (or q_d itself for pid).
-contour::ReferenceView<Real> ref;
+// The case's task reference where the case source keeps it (a view of flash tables, or
+// the compact reference built in RAM from a file), and the joint reference the servo
+// tracks, read where the learning controller keeps it (or q_d itself for pid).
+const contour::ReferenceView<Real>* task_reference = nullptr;
 contour::JointReferenceView<Real, dof> joint_reference;
 // The plant (constructed with the run's seed) and the one learning controller the run
 // uses share no storage; each is built in place at run time.
@@ -302,6 +305,8 @@ void write_summary(const Options& o, int passes, Real dt) {
   console::write(contour::port::precision_name);
   console::write("\",\n  \"plant_precision\": \"");
   console::write(contour::port::precision_name);
+  console::write("\",\n  \"reference\": \"");
+  console::write(task_reference->compact() ? "compact" : "full");
   console::write("\",\n  \"seed\": ");
   console::write_unsigned(o.seed);
   console::write(",\n  \"grid_rate_hz\": ");
@@ -349,9 +354,10 @@ void write_summary(const Options& o, int passes, Real dt) {
 
 // The learning step of one pass behind one out-of-line function, so that the audit
 // (port/audit) finds the learning update's stack path by this name.
-template <typename Joint, typename Task, typename Model, typename Ref, typename Qd, typename Work, typename Options>
+template <typename Joint, typename Task, typename Model, typename Ref, typename Work, typename Options>
 [[gnu::noinline]] contour::LearningReport<Real> pil_learning_update(Joint* joint, Task* task, const Model& chain,
-                                                                     const Ref& reference, const Qd& joints_d,
+                                                                     const Ref& reference,
+                                                                     const contour::DesiredJoints<Real>& joints_d,
                                                                      const Work& log, const Options& options) {
   return joint != nullptr ? joint->update(chain, reference, joints_d, log, options)
                           : task->update(chain, reference, log, options);
@@ -400,27 +406,54 @@ TickHistogram tick_histogram;
 Bench bench;
 // NOLINTEND(cppcoreguidelines-avoid-non-const-global-variables)
 
-// The learning controller of the run, built in place (none for pid), and the joint
-// reference the servo tracks: its S^j, or q_d itself.
+// The learning controller of the run, built in place (none for pid), the joint
+// reference the servo tracks (its S^j, or q_d itself) and q_d as C2 reads it.
 struct Learner {
   JointIlcType* joint = nullptr;
   TaskIlcType* task = nullptr;
   Span<const Sample> tracked;
+  contour::DesiredJoints<Real> q_d{Span<const Sample>()};
 };
+
+// S^0 of `ilc`: the table q_d, or (an empty table: a contour read at run time) the IK of
+// the task reference solved straight into S, which then holds the only q_d there is.
+template <typename Ilc>
+int reset_learner(Ilc& ilc, Span<const Sample> q_d) {
+  if (q_d.size() > 0) {
+    if (const Status s = ilc.reset(q_d); !s.ok()) return fail("learning", s);
+    return 0;
+  }
+  const Status ik = ilc.reset_by_ik(model, *task_reference, contour::racer3::contour_seed<Real>());
+  if (ik.ok()) return 0;
+  const contour::StatusCode c = ik.code();
+  if (c != contour::StatusCode::ik_not_converged && c != contour::StatusCode::ik_singular &&
+      c != contour::StatusCode::ik_joint_limit) {
+    return fail("learning", ik);
+  }
+  console::write("pil: error: unreachable contour: sample ");
+  console::write_int(ik.index());
+  console::write(": ");
+  console::write(ik.message());
+  console::write("; nothing moved\n");
+  return 1;
+}
 
 int make_learner(const Options& o, Span<const Sample> q_d, Learner& l) {
   l.tracked = q_d;
+  l.q_d = q_d.size() > 0 ? contour::DesiredJoints<Real>(q_d) : contour::DesiredJoints<Real>(model, *task_reference);
   if (o.controller == Controller::joint_ilc) {
     // Placement new into static storage: nothing is owned, nothing is ever deleted.
     l.joint = new (ilc_storage) JointIlcType();  // NOLINT(cppcoreguidelines-owning-memory)
-    if (const Status s = l.joint->reset(q_d); !s.ok()) return fail("learning", s);
+    if (const int rc = reset_learner(*l.joint, q_d); rc != 0) return rc;
     l.tracked = l.joint->joint_reference();
-  } else if (o.controller != Controller::pid) {
+  } else if (o.controller != Controller::pid || q_d.size() == 0) {
     // NOLINTNEXTLINE(cppcoreguidelines-owning-memory): placement new into static storage, as above
-    l.task = new (ilc_storage) TaskIlcType(o.controller == Controller::ccilc ? contour::TaskErrorEstimate::line
-                                                                             : contour::TaskErrorEstimate::newton);
-    if (const Status s = l.task->reset(q_d); !s.ok()) return fail("learning", s);
-    l.tracked = l.task->joint_reference();
+    TaskIlcType* task = new (ilc_storage) TaskIlcType(
+        o.controller == Controller::ccilc ? contour::TaskErrorEstimate::line : contour::TaskErrorEstimate::newton);
+    if (const int rc = reset_learner(*task, q_d); rc != 0) return rc;
+    l.tracked = task->joint_reference();
+    // pid on a contour read at run time: the controller only holds q_d (S^0), never updated.
+    if (o.controller != Controller::pid) l.task = task;
   }
   return 0;
 }
@@ -465,20 +498,19 @@ int run_ticks(const Options& o, int pass, Plant& plant, const Plant::State& star
 
 // 5. Score (every controller the same way) and learn; the log is the work buffer. A
 // committed update changed S^j in place: the servo's view already shows S^{j+1}.
-int score_or_learn(const Options& o, int pass, const Learner& l, Span<const Sample> q_d,
-                   const contour::LearningOptions<Real>& learning) {
+int score_or_learn(const Options& o, int pass, const Learner& l, const contour::LearningOptions<Real>& learning) {
   const bool last = pass == o.iterations;
   const contour::CompactPassLog<Real, dof> work = servo.compact_log();
   Figures& f = figures[pass];
   contour::PerformanceIndexes<Real> indexes;
   if (last || o.controller == Controller::pid) {
     const contour::Result<contour::PerformanceIndexes<Real>> scored =
-        contour::score_pass(model, chain_data, ref, work, l.tracked, learning.cee);
+        contour::score_pass(model, chain_data, *task_reference, work, l.tracked, learning.cee);
     if (!scored.ok()) return fail("score", scored.status(), pass);
     indexes = scored.value();
   } else {
     const std::uint64_t before = o.bench ? console::systick_now() : 0u;
-    const contour::LearningReport<Real> r = pil_learning_update(l.joint, l.task, model, ref, q_d, work, learning);
+    const contour::LearningReport<Real> r = pil_learning_update(l.joint, l.task, model, *task_reference, l.q_d, work, learning);
     if (o.bench && !bench.update_measured) {
       bench.update_counts = console::systick_now() - before;
       bench.update_measured = true;
@@ -529,10 +561,10 @@ bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<Real>& gues
   const contour::Pose<Real> tcp = chain_data.tcp;
   contour::ContourError<Real> e;
   clocks.cee.start();
-  const Status c = contour::newton_contour_error(ref, k, tcp.position, tcp.rotation, options, e, &guess);
+  const Status c = contour::newton_contour_error(*task_reference, k, tcp.position, tcp.rotation, options, e, &guess);
   clocks.cee.stop();
   if (!c.ok()) return false;
-  guess = contour::next_guess(ref, e.t_star);
+  guess = contour::next_guess(*task_reference, e.t_star);
   contour::Pose<Real> target;
   clocks.so3.start();
   const contour::Vec3<Real> w = contour::so3_log(e.rotation);
@@ -561,7 +593,7 @@ void report_stages(Span<const Sample> tracked) {
     empty.stop();
   }
   const std::uint64_t overhead = empty.total / 64u;
-  contour::GridPoint<Real> guess = ref.at_sample(0);
+  contour::GridPoint<Real> guess = task_reference->at_sample(0);
   Real sink = 0;
   for (std::int32_t k = 0; k < n; ++k) {
     Vector q = tracked[k];
@@ -638,16 +670,18 @@ int check_contour(Span<const Sample> q_d, Real dt) {
 
 int run(const Options& o) {
   // 1. The original task reference and q_d (pil_case_source.hpp: flash tables, or a file
-  // read, checked and inverted at run time).
+  // read and checked at run time, whose q_d the learning state solves by IK, below).
   Span<const Sample> q_d;
   Real dt = 0;
   std::int32_t ticks_per_sample = 0;  // servo ticks a grid sample
-  if (const int rc = case_source.load(model, chain_data, tick_rate_hz, ref, q_d, dt, ticks_per_sample); rc != 0) {
-    return rc;
-  }
-  const std::int32_t n = q_d.size();
+  if (const int rc = case_source.load(tick_rate_hz, task_reference, q_d, dt, ticks_per_sample); rc != 0) return rc;
+  // The learning state, S^0 = q_d, and the joint reference the servo tracks.
+  Learner learner;
+  if (const int rc = make_learner(o, q_d, learner); rc != 0) return rc;
+  const Span<const Sample> start_joints = learner.tracked;  // q_d (S^0: no pass has run)
+  const std::int32_t n = start_joints.size();
   // 2. Before anything moves: q_d within the arm's limits.
-  if (const int rc = check_contour(q_d, dt); rc != 0) return rc;
+  if (const int rc = check_contour(start_joints, dt); rc != 0) return rc;
 
   // 3. The plant, the servo and the learning state: one parameter set for everything.
   const sim::PlantParameters<Real, dof> plant_parameters =
@@ -658,19 +692,17 @@ int run(const Options& o) {
       !s.ok()) {
     return fail("servo configuration", s);
   }
-  Learner learner;
-  if (const int rc = make_learner(o, q_d, learner); rc != 0) return rc;
   // The servo reads S^j where the learning controller keeps it.
   if (const Status s = joint_reference.attach(learner.tracked, ticks_per_sample, Real(1) / tick_rate_hz); !s.ok()) {
     return fail("joint reference", s);
   }
   const contour::LearningOptions<Real> learning{};
   Plant::State start;
-  if (const int rc = rest_state(plant_parameters, q_d, start); rc != 0) return rc;
+  if (const int rc = rest_state(plant_parameters, start_joints, start); rc != 0) return rc;
 
   for (int pass = 0; pass <= o.iterations; ++pass) {
     if (const int rc = run_ticks(o, pass, plant, start); rc != 0) return rc;
-    if (const int rc = score_or_learn(o, pass, learner, q_d, learning); rc != 0) return rc;
+    if (const int rc = score_or_learn(o, pass, learner, learning); rc != 0) return rc;
     report_pass(pass, figures[pass]);
   }
   write_summary(o, o.iterations + 1, dt);

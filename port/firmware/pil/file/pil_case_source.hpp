@@ -1,12 +1,16 @@
 // Where the pil_load image's contour comes from: a CSV file read at run time over
 // semihosting (the port's SemihostingFile; a UART or fieldbus driver implements the same
 // byte source), checked by the library's reader with the rules of the host's
-// `./run sim --case FILE.csv`, its task reference built in RAM and its joint reference
-// q_d by inverse kinematics on the target, warm-started from the Racer3's contour seed as
-// the host does. The image's main (../main.cpp) is the pil's: the same passes.
+// `./run sim --case FILE.csv`, its task reference built in RAM in 16-bit codes
+// (CompactReference). Its joint reference q_d is solved by inverse kinematics on the
+// target straight into the learning state's S^0 (main.cpp, reset_learner), warm-started
+// from the Racer3's contour seed as the host does, and C2 solves q_d again where it reads
+// it (DesiredJoints): no copy of q_d is kept. The image's main (../main.cpp) is the
+// pil's: the same passes.
 //
-// RAM per sample of Capacity: the task reference (40 B in float, 42.3 with its share of the
-// block search bounds) and q_d (24 B), beside the learning state of main.cpp (36 B).
+// RAM per sample of Capacity: the task reference (18 B of codes, 22.1 with its share of
+// the block anchors and search bounds, in float), beside the learning state of main.cpp
+// (S and the log, 36 B).
 #pragma once
 
 #include "report_fields.hpp"
@@ -48,14 +52,13 @@ class CaseSource {
   }
   [[nodiscard]] const char* name() const { return path_; }
 
-  // Reads the file into the task reference, builds q_d by inverse kinematics, and
-  // attaches `ref` to the reference, with the grid's dt and its servo ticks: 0, or 1
-  // after a message that names the file's line and column (the reader's problem) or the
-  // sample (inverse kinematics). The spacing must be a whole number of ticks of
-  // `tick_rate_hz` (grid_ticks, joint_reference.hpp), as the host runner requires.
-  [[nodiscard]] int load(const SerialChain<port::Real, learning_dof>& model, ChainData<port::Real, learning_dof>& data,
-                         port::Real tick_rate_hz, ReferenceView<port::Real>& ref, Span<const Sample>& q_d, port::Real& dt,
-                         std::int32_t& ticks_per_sample) {
+  // Reads the file into the task reference and points `ref` at it, with the grid's dt
+  // and its servo ticks; q_d is left empty: the learning state solves it by inverse
+  // kinematics (main.cpp, reset_learner). 0, or 1 after a message that names the file's
+  // line and column (the reader's problem). The spacing must be a whole number of ticks
+  // of `tick_rate_hz` (grid_ticks, joint_reference.hpp), as the host runner requires.
+  [[nodiscard]] int load(port::Real tick_rate_hz, const ReferenceView<port::Real>*& ref, Span<const Sample>& q_d,
+                         port::Real& dt, std::int32_t& ticks_per_sample) {
     if (!file_.open(path_)) {
       port::write("pil: error: cannot open ");
       port::write_line(path_);
@@ -85,24 +88,8 @@ class CaseSource {
       port::write_line("; nothing moved");
       return 1;
     }
-    const Span<Sample> joints(q_d_, reference_.size());
-    const Status ik = joint_reference_by_ik(model, data, reference_, racer3::contour_seed<port::Real>(), IkOptions<port::Real>{},
-                                            joints);
-    if (!ik.ok()) {
-      port::write("pil: error: unreachable contour: sample ");
-      port::write_int(ik.index());
-      port::write(": ");
-      port::write(ik.message());
-      port::write("; nothing moved\n");
-      return 1;
-    }
-    if (const Status s = ref.attach(reference_.storage()); !s.ok()) {
-      port::write("pil: error: the contour's reference: ");
-      firmware::write_status(s);
-      port::write("\n");
-      return 1;
-    }
-    q_d = Span<const Sample>(q_d_, reference_.size());
+    ref = &reference_;
+    q_d = Span<const Sample>();
     dt = reference_.dt();
     return 0;
   }
@@ -110,8 +97,7 @@ class CaseSource {
  private:
   const char* path_ = nullptr;
   port::SemihostingFile file_;
-  SampledReference<port::Real, Capacity> reference_;
-  Sample q_d_[Capacity];
+  CompactReference<port::Real, Capacity> reference_;
 };
 
 }  // namespace contour::pil

@@ -44,12 +44,11 @@ class CaseSource {
   }
   [[nodiscard]] const char* name() const { return table_->name; }
 
-  // Attaches `ref` to the case's flash tables and points q_d at its joint reference, with
-  // the grid's dt and its servo ticks: 0, or 1 after the message (a case longer than
-  // Capacity, tables that do not check, a grid that is not whole ticks).
-  [[nodiscard]] int load(const SerialChain<port::Real, learning_dof>&, ChainData<port::Real, learning_dof>&, port::Real tick_rate_hz,
-                         ReferenceView<port::Real>& ref, Span<const Sample>& q_d, port::Real& dt,
-                         std::int32_t& ticks_per_sample) const {
+  // Attaches its view to the case's flash tables, points `ref` at it and q_d at the case's
+  // joint reference, with the grid's dt and its servo ticks: 0, or 1 after the message (a
+  // case longer than Capacity, tables that do not check, a grid that is not whole ticks).
+  [[nodiscard]] int load(port::Real tick_rate_hz, const ReferenceView<port::Real>*& ref, Span<const Sample>& q_d,
+                         port::Real& dt, std::int32_t& ticks_per_sample) {
     const CaseTable& table = *table_;
     if (table.size > Capacity) {
       port::write("pil: error: case ");
@@ -61,7 +60,7 @@ class CaseSource {
       port::write(" (CONTOUR_PIL_CAPACITY)\n");
       return 1;
     }
-    if (const Status s = ref.attach(table_storage(table)); !s.ok()) {
+    if (const Status s = view_.attach(table_storage(table)); !s.ok()) {
       port::write("pil: error: the case's flash tables are not a valid reference (samples, grid or search bounds): ");
       firmware::write_status(s);
       port::write("\n");
@@ -71,6 +70,7 @@ class CaseSource {
       port::write_line("pil: error: the case's flash tables' grid is not a whole number of servo ticks");
       return 1;
     }
+    ref = &view_;
     q_d = table_q_d(table);
     dt = table.dt;
     return 0;
@@ -78,6 +78,7 @@ class CaseSource {
 
  private:
   const CaseTable* table_ = nullptr;
+  ReferenceView<port::Real> view_;
 };
 
 }  // namespace contour::pil

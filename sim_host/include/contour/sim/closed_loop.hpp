@@ -32,9 +32,11 @@ inline std::string status_text(const Status& s) {
   return out;
 }
 
-// The task reference of a case at the grid rate; an error message on failure.
-template <typename S, std::int32_t N>
-std::string load_case(const std::string& name, double rate, SampledReference<S, N>& ref) {
+// The task reference of a case at the grid rate, into a SampledReference or a
+// CompactReference; an error message on failure.
+template <typename Reference>
+std::string load_case(const std::string& name, double rate, Reference& ref) {
+  using S = typename Reference::scalar;
   Status s;
   if (name == "ellipse") {
     s = paper::sample_reference(paper::Case1Ellipse<double>{}, S(rate), ref);

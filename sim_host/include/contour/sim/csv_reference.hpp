@@ -1,10 +1,10 @@
-// A user contour from a CSV file into a SampledReference (host side): the library's
-// reader (contour/contour_csv.hpp, whose rules and numbers are the controller's own)
-// over a std::istream, with a message that names the line, the column and the problem,
-// e.g. "line 17, column qx: not a number ('abc')". See contour_csv.hpp for the format and
-// the rules. The report's status index is the line, except for capacity_exceeded,
-// whose index is the capacity as everywhere in the library. On error the reference is
-// left as it was.
+// A user contour from a CSV file into a SampledReference or a CompactReference (host
+// side): the library's reader (contour/contour_csv.hpp, whose rules and numbers are the
+// controller's own) over a std::istream, with a message that names the line, the column
+// and the problem, e.g. "line 17, column qx: not a number ('abc')". See contour_csv.hpp
+// for the format and the rules. The report's status index is the line, except for
+// capacity_exceeded, whose index is the capacity as everywhere in the library. On error
+// the reference is left as it was.
 #pragma once
 
 #include <contour/contour_csv.hpp>
@@ -120,16 +120,16 @@ inline CsvReferenceReport csv_report(const CsvContourResult& r) {
 }  // namespace detail
 
 // Read a contour from `in` into `out` (see the top of this file).
-template <typename S, std::int32_t N>
-[[nodiscard]] CsvReferenceReport read_csv_reference(std::istream& in, SampledReference<S, N>& out,
+template <typename Reference>
+[[nodiscard]] CsvReferenceReport read_csv_reference(std::istream& in, Reference& out,
                                                     const CsvReferenceOptions& options = {}) {
   detail::IstreamSource source(in);
   return detail::csv_report(read_csv_contour(source, out, options));
 }
 
 // Read a contour from the file at `path`; invalid_argument (line 0) if it cannot be opened.
-template <typename S, std::int32_t N>
-[[nodiscard]] CsvReferenceReport load_csv_reference(const std::string& path, SampledReference<S, N>& out,
+template <typename Reference>
+[[nodiscard]] CsvReferenceReport load_csv_reference(const std::string& path, Reference& out,
                                                     const CsvReferenceOptions& options = {}) {
   std::ifstream in(path, std::ios::binary);
   if (!in.is_open()) {

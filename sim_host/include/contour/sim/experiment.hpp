@@ -201,6 +201,9 @@ struct ExperimentOptions {
   // learning update from it (compact_log.hpp). In float (either plant), or all in double
   // (the Cortex-M7's pil).
   bool compact_log = false;
+  // The task reference in 16-bit codes (CompactReference, reference.hpp), as the pil_load
+  // image keeps a contour it reads at run time; else SampledReference.
+  bool compact_reference = false;
 };
 
 struct ExperimentResult {

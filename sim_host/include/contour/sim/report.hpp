@@ -48,6 +48,7 @@ struct SummaryHeader {
   std::string case_name;
   std::string controller;
   std::string precision;
+  std::string reference = "full";  // the task reference's storage: full | compact
   unsigned long long seed = 0;
   double grid_rate_hz = 0;
   double tick_rate_hz = 0;
@@ -99,6 +100,7 @@ inline bool write_summary_json(const std::string& path, const SummaryHeader& h,
                h.seed);
   int refused = 0;
   for (const IterationFigures& p : passes) refused += p.accepted ? 0 : 1;
+  std::fprintf(f, "  \"reference\": \"%s\",\n", json_escape(h.reference).c_str());
   std::fprintf(f, "  \"learning\": \"%s\",\n  \"updates_refused\": %d,\n", json_escape(h.learning).c_str(), refused);
   const FeasibilityFigures& fe = h.feasibility;
   std::fprintf(f,
