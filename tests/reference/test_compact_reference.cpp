@@ -62,7 +62,7 @@ Differences compare(const CompactReference<S, N>& c, const SampledReference<S, N
   Differences d;
   REQUIRE(c.size() == f.size());
   REQUIRE(c.origin() == f.origin());
-  const double eps = std::numeric_limits<S>::epsilon();
+  const double eps = double(std::numeric_limits<S>::epsilon());
   for (std::int32_t k = 0; k < c.size(); ++k) {
     const contour::CompactReferenceBlock<S>& b = c.code_block(k / block);
     const Vec3<S> pc = c.relative_sample_position(k), pf = f.relative_sample_position(k);
@@ -277,13 +277,12 @@ TEST_CASE_TEMPLATE("CompactReference::fit_velocities: the windowed spline agrees
 TEST_CASE_TEMPLATE("CompactReference refuses what SampledReference refuses, and a sample after a short block is encoded",
                    S, float, double) {
   auto ref = std::make_unique<CompactReference<S, 40>>();
-  const S nan = std::numeric_limits<S>::quiet_NaN();
   REQUIRE(ref->reset(S(0), S(0.01)).ok());
   CHECK(ref->reset(S(0), S(0)) == Status(StatusCode::invalid_argument));
   CHECK(ref->finalize() == Status(StatusCode::empty_input, 0));
   CHECK(ref->fit_velocities() == Status(StatusCode::empty_input, 0));
   const auto x = [](double v) { return Vec3d(v, 0.2, 0.3); };
-  CHECK(ref->push_back(Vec3d(nan, 0, 0), Vec3<S>::Zero(), Quat<S>::Identity()) ==
+  CHECK(ref->push_back(Vec3d(std::numeric_limits<double>::quiet_NaN(), 0, 0), Vec3<S>::Zero(), Quat<S>::Identity()) ==
         Status(StatusCode::non_finite_input, 0));
   CHECK(ref->push_back(x(0), Vec3<S>::Zero(), Quat<S>(S(2), S(0), S(0), S(0))) ==
         Status(StatusCode::not_unit_quaternion, 0));
