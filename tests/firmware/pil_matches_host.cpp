@@ -82,13 +82,18 @@ struct Pass {
 
 std::string quoted(const std::string& s) { return "'" + s + "'"; }
 
-// The image's own account of its run (summary.json): the target it ran on and the
-// precision of its library and plant must be the run's.
-bool image_summary_is_the_targets(const std::string& path) {
+// The whole text of a file ("" when it cannot be read).
+std::string read_text(const std::string& path) {
   std::ifstream in(path);
   std::stringstream buffer;
   buffer << in.rdbuf();
-  const std::string text = buffer.str();
+  return buffer.str();
+}
+
+// The image's own account of its run (summary.json): the target it ran on and the
+// precision of its library and plant must be the run's.
+bool image_summary_is_the_targets(const std::string& path) {
+  const std::string text = read_text(path);
   const std::string p = target_of_run.precision;
   if (text.find("\"precision\": \"" + p + "\"") == std::string::npos ||
       text.find("\"plant_precision\": \"" + p + "\"") == std::string::npos) {
@@ -104,10 +109,7 @@ bool image_summary_is_the_targets(const std::string& path) {
 
 // A run's summary.json says its task reference was stored as `storage` (full | compact).
 bool says_reference(const std::string& path, const std::string& storage) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  if (buffer.str().find("\"reference\": \"" + storage + "\"") != std::string::npos) return true;
+  if (read_text(path).find("\"reference\": \"" + storage + "\"") != std::string::npos) return true;
   std::cerr << "FAIL: " << path << ": the task reference was not stored " << storage << "\n";
   return false;
 }
@@ -319,13 +321,6 @@ std::string slow_line(int n, double dt, Edit edit) {
   std::string text = csv_header;
   for (int k = 0; k < n; ++k) text += csv_row(k * dt, edit(k, 0.45 + 0.002 * k * dt), 0, 0.2, 0, 0, 1, 0);
   return text;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
 }
 
 struct Refusal {

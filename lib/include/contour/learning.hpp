@@ -417,15 +417,13 @@ class DesiredJoints {
 namespace detail {
 
 // What pass 1 of an update stores as the learning error (measure_pass): the error of
-// `from` (q_d is read for LearnFrom::joint, seeded with seeds[k], S^j, with ik_data as
-// scratch) times `gain`, shifted by `lead` samples (the phase lead), the C4 estimate in a
+// `from` (q_d is read for LearnFrom::joint, seeded with seeds[k], S^j) times `gain`, shifted by `lead` samples (the phase lead), the C4 estimate in a
 // window of `learning_window` s when > 0.
 template <typename S>
 struct LearningErrorSpec {
   LearnFrom from = LearnFrom::newton;
   const DesiredJoints<S>* q_d = nullptr;
   const LearningSample<S>* seeds = nullptr;
-  ChainData<S, learning_dof>* ik_data = nullptr;
   S gain = S(1);
   std::int32_t lead = 0;
   S learning_window = S(0);
@@ -434,16 +432,17 @@ struct LearningErrorSpec {
 // The learning error of sample k (before the gain): q_d - q for C2; for C3 the line
 // estimate; for C4 the contouring error `score` itself, or the paper's local estimate
 // (the same search without the arc extension) where the extension was searched to an
-// end or improved on the window, since only there can the two differ.
+// end or improved on the window, since only there can the two differ. `data` is the
+// scratch of q_d's IK (DesiredJoints): the pass's FK workspace, whose pose `tcp` was taken.
 template <typename S>
-[[nodiscard]] inline Status learning_error(const ReferenceView<S>& ref, std::int32_t k,
+[[nodiscard]] inline Status learning_error(const ReferenceView<S>& ref, std::int32_t k, ChainData<S, learning_dof>& data,
                                            const JointVector<S, learning_dof>& q, const Pose<S>& tcp,
                                            const ContourError<S>& score, const GridPoint<S>& newton_start,
                                            const NewtonCeeOptions<S>& cee, const LearningErrorSpec<S>& spec,
                                            LearningSample<S>& e) {
   if (spec.from == LearnFrom::joint) {
     LearningSample<S> q_d;
-    CONTOUR_TRY(spec.q_d->at(k, spec.seeds[k], *spec.ik_data, q_d));
+    CONTOUR_TRY(spec.q_d->at(k, spec.seeds[k], data, q_d));
     e = q_d - q;
     return Status::success();
   }
@@ -505,7 +504,7 @@ template <typename S, typename Work, typename Visitor>
     if (k >= ref.metric_begin() && k < ref.metric_end()) acc.add(score);
     visit(k, tcp, score);
     if (learn == nullptr) continue;
-    const Status le = learning_error(ref, k, q, tcp, score, newton_start, cee, *learn, e);
+    const Status le = learning_error(ref, k, data, q, tcp, score, newton_start, cee, *learn, e);
     if (!le.ok()) {
       if (unlearned.ok()) unlearned = Status(le.code(), k);
       continue;
@@ -602,14 +601,10 @@ class IlcBase {
   // non_finite_input (index = sample); nothing written on error.
   [[nodiscard]] Status reset(Span<const Sample> initial) {
     const std::int32_t n = initial.size();
-    if (n > Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
-    if (n < 2) return Status(StatusCode::empty_input, n);
+    CONTOUR_TRY(check_size(n));
     CONTOUR_TRY(check_log(initial.data(), n));
     std::copy(initial.begin(), initial.end(), reference_.begin());
-    size_ = n;
-    passes_ = 0;
-    best_position_rms_ = std::numeric_limits<S>::infinity();
-    best_orientation_rms_ = std::numeric_limits<S>::infinity();
+    start(n);
     return Status::success();
   }
 
@@ -623,13 +618,9 @@ class IlcBase {
                                    const JointVector<S, learning_dof>& seed, const IkOptions<S>& options = {},
                                    IkReport<S>* report = nullptr) {
     const std::int32_t n = ref.size();
-    if (n > Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
-    if (n < 2) return Status(StatusCode::empty_input, n);
+    CONTOUR_TRY(check_size(n));
     if (!ref.finalized()) return Status(StatusCode::invalid_argument);
-    size_ = 0;
-    passes_ = 0;
-    best_position_rms_ = std::numeric_limits<S>::infinity();
-    best_orientation_rms_ = std::numeric_limits<S>::infinity();
+    start(0);
     CONTOUR_TRY(joint_reference_by_ik(model, data_, ref, seed, options, Span<Sample>(reference_.data(), n), report));
     size_ = n;
     return Status::success();
@@ -646,6 +637,20 @@ class IlcBase {
  protected:
   IlcBase() = default;
   ~IlcBase() = default;
+
+  // A new S^0 of n samples: capacity_exceeded (index = Capacity) or empty_input (index = n).
+  [[nodiscard]] static Status check_size(std::int32_t n) {
+    if (n > Capacity) return Status(StatusCode::capacity_exceeded, Capacity);
+    if (n < 2) return Status(StatusCode::empty_input, n);
+    return Status::success();
+  }
+  // S^0 of n samples in place: the passes forgotten.
+  void start(std::int32_t n) {
+    size_ = n;
+    passes_ = 0;
+    best_position_rms_ = std::numeric_limits<S>::infinity();
+    best_orientation_rms_ = std::numeric_limits<S>::infinity();
+  }
   IlcBase(const IlcBase&) = delete;
   IlcBase& operator=(const IlcBase&) = delete;
 
@@ -689,7 +694,6 @@ class IlcBase {
     learn.from = from;
     learn.q_d = q_d;
     learn.seeds = reference_.data();
-    learn.ik_data = &data_;  // free while the error is formed: the pose was taken from it
     learn.gain = o.gain;
     learn.lead = o.lead;
     learn.learning_window = o.learning_window;

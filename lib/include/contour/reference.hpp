@@ -684,6 +684,10 @@ class OwnedReference : public ReferenceView<S> {
   OwnedReference(const OwnedReference&) = delete;
   OwnedReference& operator=(const OwnedReference&) = delete;
 
+  // An owning reference reads its own buffers only (ReferenceView::attach() refuses it
+  // with invalid_argument); a view of caller-owned storage is a ReferenceView.
+  Status attach(const ReferenceStorage<S>& storage) = delete;
+
   // Mark samples [begin, end) as the scored part (the rest is lead-in / lead-out).
   [[nodiscard]] Status set_metric_range(std::int32_t begin, std::int32_t end) {
     CONTOUR_TRY(check_metric_range(begin, end, this->size_));
@@ -787,10 +791,6 @@ class SampledReference : public detail::OwnedReference<S> {
   SampledReference(const SampledReference&) = delete;
   SampledReference& operator=(const SampledReference&) = delete;
   ~SampledReference() = default;
-
-  // A SampledReference reads its own buffers only (ReferenceView::attach() refuses it
-  // with invalid_argument); a view of caller-owned storage is a ReferenceView.
-  Status attach(const ReferenceStorage<S>& storage) = delete;
 
   // Empty the reference and set its time grid. invalid_argument unless dt > 0 and
   // both are finite; the reference is then left as it was.
@@ -979,9 +979,6 @@ class CompactReference : public detail::OwnedReference<S> {
   CompactReference& operator=(const CompactReference&) = delete;
   ~CompactReference() = default;
 
-  // A CompactReference reads its own buffers only.
-  Status attach(const ReferenceStorage<S>& storage) = delete;
-
   // What the codes of block b (samples [16 b, 16 b + 16)) are against, once encoded.
   [[nodiscard]] const CompactReferenceBlock<S>& code_block(std::int32_t b) const {
     return blocks_[static_cast<std::size_t>(b)];
@@ -1064,7 +1061,7 @@ class CompactReference : public detail::OwnedReference<S> {
     for (std::int32_t b = 0; b < reference_anchor_count(n); ++b) {
       const std::int32_t k0 = b * reference_block_size;
       const std::int32_t k1 = std::min(n, k0 + reference_block_size);  // exclusive
-      std::array<Vec3<S>, reference_block_size> v{};
+      BlockValues v{};
       if (n < 4) {  // too short for a spline: chord slopes
         for (std::int32_t k = k0; k < k1; ++k) {
           const std::int32_t a = k > 0 ? k - 1 : 0, c = k + 1 < n ? k + 1 : n - 1;
@@ -1094,6 +1091,9 @@ class CompactReference : public detail::OwnedReference<S> {
   }
 
  private:
+  using BlockValues = std::array<Vec3<S>, reference_block_size>;
+  using BlockCodes = std::array<Code16<3>, reference_block_size>;
+
   // A sample of the block being built, before its codes.
   struct Staged {
     Vec3<S> local = Vec3<S>::Zero();  // relative to origin and first_anchor_
@@ -1110,10 +1110,18 @@ class CompactReference : public detail::OwnedReference<S> {
     (void)std::frexp(x / S(code_limit), &e);  // x / code_limit = m 2^e, 0.5 <= m < 1
     return std::max(std::ldexp(S(1), e), std::numeric_limits<S>::min());
   }
-  // The codes of v in units of lsb (lsb_for a bound on |v|'s components): false when v
-  // is not finite.
-  [[nodiscard]] static bool encode(const Vec3<S>& v, S lsb, Code16<3>& out) {
-    return encode16(v, Vec3<S>(Vec3<S>::Constant(S(1) / lsb)), out);
+  // The first m of `v` as codes of one lsb, lsb_for their largest component: false, with
+  // `lsb` and `codes` unspecified, when one is not finite.
+  [[nodiscard]] static bool encode_block(const BlockValues& v, std::int32_t m, S& lsb, BlockCodes& codes) {
+    S largest = S(0);
+    for (std::int32_t i = 0; i < m; ++i) largest = std::max(largest, v[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
+    if (!std::isfinite(largest)) return false;
+    lsb = lsb_for(largest);
+    const Vec3<S> inv = Vec3<S>::Constant(S(1) / lsb);
+    for (std::int32_t i = 0; i < m; ++i) {
+      if (!encode16(v[static_cast<std::size_t>(i)], inv, codes[static_cast<std::size_t>(i)])) return false;
+    }
+    return true;
   }
 
   // Encode the staged_ samples of block b (the block's first sample is b * 16): its
@@ -1135,35 +1143,28 @@ class CompactReference : public detail::OwnedReference<S> {
     CompactReferenceBlock<S> block;
     block.orientation = staging_[static_cast<std::size_t>(m / 2)].orientation;
     const Quat<S> inverse = Quat<S>(block.orientation).conjugate();
-    S p_max = S(0), v_max = S(0), r_max = S(0);
-    std::array<Vec3<S>, reference_block_size> offsets{}, rotations{};
+    BlockValues offsets{}, velocities{}, rotations{};
     for (std::int32_t i = 0; i < m; ++i) {
       const Staged& st = staging_[static_cast<std::size_t>(i)];
       offsets[static_cast<std::size_t>(i)] = st.local - shift;
+      velocities[static_cast<std::size_t>(i)] = st.velocity;
       Quat<S> rel = inverse * st.orientation;
       if (rel.w() < S(0)) rel.coeffs() *= S(-1);
       // Modified Rodrigues parameters: |u| <= 1 for w >= 0, well conditioned up to half a
       // turn from the anchor (the vector part alone loses its scalar part's sign there).
       rotations[static_cast<std::size_t>(i)] = rel.vec() / (S(1) + rel.w());
-      p_max = std::max(p_max, offsets[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
-      v_max = std::max(v_max, st.velocity.cwiseAbs().maxCoeff());
-      r_max = std::max(r_max, rotations[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
     }
-    if (!std::isfinite(p_max) || !std::isfinite(v_max) || !std::isfinite(r_max)) return false;
-    block.position_lsb = lsb_for(p_max);
-    block.velocity_lsb = lsb_for(v_max);
-    block.rotation_lsb = lsb_for(r_max);
-    std::array<CompactReferenceSample, reference_block_size> codes{};
-    for (std::int32_t i = 0; i < m; ++i) {
-      CompactReferenceSample& c = codes[static_cast<std::size_t>(i)];
-      if (!encode(offsets[static_cast<std::size_t>(i)], block.position_lsb, c.position) ||
-          !encode(staging_[static_cast<std::size_t>(i)].velocity, block.velocity_lsb, c.velocity) ||
-          !encode(rotations[static_cast<std::size_t>(i)], block.rotation_lsb, c.rotation)) {
-        return false;
-      }
+    BlockCodes position_codes{}, velocity_codes{}, rotation_codes{};
+    if (!encode_block(offsets, m, block.position_lsb, position_codes) ||
+        !encode_block(velocities, m, block.velocity_lsb, velocity_codes) ||
+        !encode_block(rotations, m, block.rotation_lsb, rotation_codes)) {
+      return false;
     }
     const std::int32_t k0 = b * reference_block_size;
-    for (std::int32_t i = 0; i < m; ++i) codes_[static_cast<std::size_t>(k0 + i)] = codes[static_cast<std::size_t>(i)];
+    for (std::int32_t i = 0; i < m; ++i) {
+      const std::size_t j = static_cast<std::size_t>(i);
+      codes_[static_cast<std::size_t>(k0 + i)] = CompactReferenceSample{position_codes[j], velocity_codes[j], rotation_codes[j]};
+    }
     anchors_storage_[static_cast<std::size_t>(b)] = anchor;
     blocks_[static_cast<std::size_t>(b)] = block;
     staged_ = 0;
@@ -1181,15 +1182,10 @@ class CompactReference : public detail::OwnedReference<S> {
 
   // Block b's m velocities, re-encoded with their own lsb (positions and rotations
   // unchanged). False, nothing written, when one is not finite.
-  [[nodiscard]] bool encode_velocities(std::int32_t b, std::int32_t m, const std::array<Vec3<S>, reference_block_size>& v) {
-    S v_max = S(0);
-    for (std::int32_t i = 0; i < m; ++i) v_max = std::max(v_max, v[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
-    if (!std::isfinite(v_max)) return false;
-    const S lsb = lsb_for(v_max);
-    std::array<Code16<3>, reference_block_size> codes{};
-    for (std::int32_t i = 0; i < m; ++i) {
-      if (!encode(v[static_cast<std::size_t>(i)], lsb, codes[static_cast<std::size_t>(i)])) return false;
-    }
+  [[nodiscard]] bool encode_velocities(std::int32_t b, std::int32_t m, const BlockValues& v) {
+    S lsb = S(1);
+    BlockCodes codes{};
+    if (!encode_block(v, m, lsb, codes)) return false;
     const std::int32_t k0 = b * reference_block_size;
     for (std::int32_t i = 0; i < m; ++i) codes_[static_cast<std::size_t>(k0 + i)].velocity = codes[static_cast<std::size_t>(i)];
     blocks_[static_cast<std::size_t>(b)].velocity_lsb = lsb;
@@ -1199,7 +1195,7 @@ class CompactReference : public detail::OwnedReference<S> {
   // fit_velocities() for the samples [k0, k1) of one block (n >= 4): the ends' own
   // formulas at samples 0 and n - 1, the windowed Thomas solve of the interior rows.
   void solve_block(std::int32_t k0, std::int32_t k1, const Vec3<S>& v_first, const Vec3<S>& v_last,
-                   std::array<Vec3<S>, reference_block_size>& v) const {
+                   BlockValues& v) const {
     const std::int32_t n = this->size_;
     const S h = this->dt_;
     const std::int32_t lo_row = std::max<std::int32_t>(1, k0), hi_row = std::min(n - 2, k1 - 1);
