@@ -20,7 +20,7 @@ For one image (the ELF, its .map and the .su/.ci files beside its objects) it re
   * the RAM slope per learning sample between two links that differ only in the sample
     capacity (port/audit/probe/: the pil image when the project has it, and a probe);
   * the RAM a contour learned at run time costs (runtime_contour: the pil_load image's
-    slope: its task reference in 16-bit codes, S and the log; it keeps no q_d) and the
+    slope: its task reference in 16-bit codes, S in 16-bit codes and the log; it keeps no q_d) and the
     longest such contour that fits beside its fixed RAM and stack (max_runtime_samples).
   * the longest contour the pil image can learn (learned_contour: its RAM a sample, S
     and the log, beside its fixed RAM and stack; its contour is in flash),
@@ -861,14 +861,16 @@ def shipped_image(build, name, cache_key, ns):
 
 def runtime_contour(load, slope_pil, slope_load, capacity):
     """The pil_load image, which learns a contour read at run time and so holds it in RAM:
-    its RAM a sample (the slope of its two builds: the task reference, S and the log;
-    less the pil's slope, S and the log, for the contour's own share), its fixed RAM (the
-    intercept: RAM(n) = fixed + n x per sample), its reserved stack, and the longest
-    contour that fits beside them. None without the image and both slopes."""
+    its RAM a sample (the slope of its two builds: the task reference, S and the log; the
+    contour's own share is the growth of its case source, the rest the learning state's),
+    its fixed RAM (the intercept: RAM(n) = fixed + n x per sample), its reserved stack,
+    and the longest contour that fits beside them. None without the image and both slopes."""
     if not (load and slope_pil and slope_load):
         return None
-    learning = slope_pil["ram_bytes_per_sample"]
     per_sample = slope_load["ram_bytes_per_sample"]
+    contour = sum(g["bytes_per_sample"] for g in slope_load["per_sample_by_symbol"]
+                  if "case_source" in (g["demangled"] or g["symbol"]))
+    learning = per_sample - contour if contour > 0 else slope_pil["ram_bytes_per_sample"]
     fixed = slope_load["ram_bytes"][0] - per_sample * slope_load["capacities"][0]
     free = RAM_SIZE - load["stack_reserved_bytes"] - fixed
     samples = int(free // per_sample) if per_sample > 0 and free > 0 else 0

@@ -101,7 +101,9 @@ target_compile_definitions(contour_load PRIVATE CONTOUR_LOAD_CAPACITY=${CONTOUR_
 # measures it, and the longest contour that fits); the stack reserved is
 # the pil's worst-case bound with the reader's and the inverse kinematics' frames and a
 # margin (the audit checks it).
-set(CONTOUR_PIL_LOAD_CAPACITY 1760 CACHE STRING "Samples of a run-time contour the pil_load image learns")
+include(${CMAKE_CURRENT_SOURCE_DIR}/pil_load_capacity.cmake)
+set(CONTOUR_PIL_LOAD_CAPACITY ${contour_pil_load_capacity_default} CACHE STRING
+    "Samples of a run-time contour the pil_load image learns")
 contour_add_firmware(pil_load
   SOURCES pil/main.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp

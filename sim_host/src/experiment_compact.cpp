@@ -20,6 +20,12 @@ ExperimentResult run_experiment_compact(const ExperimentOptions& opt) {
 }  // namespace detail
 
 ExperimentResult run_experiment(const ExperimentOptions& opt) {
+  if (opt.compact_reference && !opt.compact_log) {
+    ExperimentResult r;
+    r.exit_code = 1;
+    r.error = "the compact reference is the pil_load image's storage: --reference compact needs --log compact";
+    return r;
+  }
   if (opt.compact_log) {
     if (!opt.use_float && opt.plant_float) {
       ExperimentResult r;

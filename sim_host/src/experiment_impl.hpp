@@ -142,7 +142,20 @@ class Experiment {
   std::string build() {
     const Span<const Sample> q_d(q_d_.data(), n_);
     if (std::string e = loop_.setup(opt_, q_d, ticks_per_sample_); !e.empty()) return e;
-    task_ilc_->set_estimate(opt_.controller == Controller::ccilc ? TaskErrorEstimate::line : TaskErrorEstimate::newton);
+    const TaskErrorEstimate estimate =
+        opt_.controller == Controller::ccilc ? TaskErrorEstimate::line : TaskErrorEstimate::newton;
+    if constexpr (compact) {
+      if (opt_.compact_reference) {
+        // S in 16-bit codes, as pil_load keeps it: every pass, the first included, tracks
+        // S decoded (pid too: pil_load holds its S^0 in a controller never updated).
+        joint_coded_ = std::make_unique<JointIlc<S, capacity, 256, JointStorage::compact>>();
+        task_coded_ = std::make_unique<TaskIlc<S, capacity, 256, JointStorage::compact>>(estimate);
+        if (const Status s = joint_coded_->reset(q_d); !s.ok()) return "learning: " + status_text(s);
+        if (const Status s = task_coded_->reset(q_d); !s.ok()) return "learning: " + status_text(s);
+        if (std::string e = loop_.set_reference(task_coded_->joint_samples()); !e.empty()) return e;
+      }
+    }
+    task_ilc_->set_estimate(estimate);
     if (const Status s = joint_ilc_->reset(q_d); !s.ok()) return "learning: " + status_text(s);
     if (const Status s = task_ilc_->reset(q_d); !s.ok()) return "learning: " + status_text(s);
     work_.resize(static_cast<std::size_t>(n_));
@@ -248,21 +261,27 @@ class Experiment {
     } else {
       const bool joint = opt_.controller == Controller::joint_ilc;
       LearningReport<S> r;
+      JointSamples<S, dof> next;
       if constexpr (compact) {
-        r = joint ? joint_ilc_->update(model_, *ref_, q_d, codes_, learning_, visit)
-                  : task_ilc_->update(model_, *ref_, codes_, learning_, visit);
+        if (opt_.compact_reference) {
+          r = joint ? joint_coded_->update(model_, *ref_, q_d, codes_, learning_, visit)
+                    : task_coded_->update(model_, *ref_, codes_, learning_, visit);
+          next = joint ? joint_coded_->joint_samples() : task_coded_->joint_samples();
+        } else {
+          r = joint ? joint_ilc_->update(model_, *ref_, q_d, codes_, learning_, visit)
+                    : task_ilc_->update(model_, *ref_, codes_, learning_, visit);
+          next = joint ? joint_ilc_->joint_samples() : task_ilc_->joint_samples();
+        }
       } else {
         r = joint ? joint_ilc_->update(model_, *ref_, q_d, work, learning_, visit)
                   : task_ilc_->update(model_, *ref_, work, learning_, visit);
+        next = joint ? joint_ilc_->joint_samples() : task_ilc_->joint_samples();
       }
       indexes = r.indexes;
       figures.accepted = r.committed;
       if (!r.committed) figures.note = std::string("update refused: ") + status_text(r.status);
       if (r.committed) {
-        if (std::string e = loop_.set_reference(joint ? joint_ilc_->joint_reference() : task_ilc_->joint_reference());
-            !e.empty()) {
-          return e;
-        }
+        if (std::string e = loop_.set_reference(next); !e.empty()) return e;
       }
     }
     figures.eps_p_rms_mm = 1e3 * double(indexes.eps_p_rms);
@@ -367,6 +386,9 @@ class Experiment {
   Loop loop_;
   std::unique_ptr<JointIlc<S, capacity>> joint_ilc_ = std::make_unique<JointIlc<S, capacity>>();
   std::unique_ptr<TaskIlc<S, capacity>> task_ilc_ = std::make_unique<TaskIlc<S, capacity>>();
+  // With the compact reference (and log): the same controllers keeping S in 16-bit codes.
+  std::unique_ptr<JointIlc<S, capacity, 256, JointStorage::compact>> joint_coded_;
+  std::unique_ptr<TaskIlc<S, capacity, 256, JointStorage::compact>> task_coded_;
   LearningOptions<S> learning_;  // set by load(), on the reference's grid
   std::vector<Sample> work_;
   CompactPassLog<S, dof> codes_;

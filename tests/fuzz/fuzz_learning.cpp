@@ -1,8 +1,8 @@
-// One learning update (lib/include/contour/learning.hpp), C2, C3 or C4, on an arbitrary
-// pass log (NaN, infinities, huge or tiny deviations from the joint reference) and gain,
-// dense or compact (arbitrary 16-bit codes, log lsb and code scales): a committed update
-// leaves a finite joint reference within the joint limits; a refused one leaves it bit
-// for bit as it was.
+// One learning update (lib/include/contour/learning.hpp), C2, C3 or C4, with S as it is
+// or in 16-bit codes (JointStorage::compact), on an arbitrary pass log (NaN, infinities,
+// huge or tiny deviations from the joint reference) and gain, dense or compact
+// (arbitrary 16-bit codes, log lsb and code scales): a committed update leaves a finite
+// joint reference within the joint limits; a refused one leaves it bit for bit as it was.
 #include <contour/learning.hpp>
 #include <contour/paper_cases.hpp>
 #include <contour/racer3.hpp>
@@ -44,19 +44,17 @@ struct Setup {
   }
 };
 
-}  // namespace
-
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static Setup setup;
-  if (!setup.ok) contour::fuzz::fail("learning", "setup failed");
-  contour::fuzz::Input in(data, size);
-  static contour::JointIlc<double, n, 64> joint;
-  static contour::TaskIlc<double, n, 64> task;
-  const int controller = in.byte() % 3;
+// The update of the input on one pair of controllers (S as it is, or in codes).
+template <typename Joint, typename Task>
+void fuzz_update(const Setup& setup, contour::fuzz::Input& in, int controller, Joint& joint, Task& task) {
   const bool compact = in.byte() % 2 == 1;
   task.set_estimate(controller == 1 ? contour::TaskErrorEstimate::line : contour::TaskErrorEstimate::newton);
   const contour::Span<const Sample> q_d(setup.q_d.data(), n);
   if (!joint.reset(q_d).ok() || !task.reset(q_d).ok()) contour::fuzz::fail("learning", "reset failed");
+  // S^0 as the controller holds it (q_d itself, or q_d decoded from its codes).
+  static std::array<Sample, n> before;
+  const contour::JointSamples<double, 6> s0 = controller == 2 ? joint.joint_samples() : task.joint_samples();
+  for (std::int32_t k = 0; k < n; ++k) before[std::size_t(k)] = s0[k];
   contour::LearningOptions<double> options;
   if (in.byte() % 2) options.gain = in.real(4);
   options.apply_q = in.byte() % 4 != 0;
@@ -96,17 +94,39 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } else {
     r = task.update(setup.model, setup.ref, log_span, options);
   }
-  const contour::Span<const Sample> s = controller == 2 ? joint.joint_reference() : task.joint_reference();
+  const contour::JointSamples<double, 6> s = controller == 2 ? joint.joint_samples() : task.joint_samples();
+  if (s.size() != n) contour::fuzz::fail("learning", "the joint reference changed its size");
   for (std::int32_t k = 0; k < n; ++k) {
+    const Sample q = s[k];
     if (r.committed) {
-      if (!contour::fuzz::finite(s[k])) contour::fuzz::fail("learning", "committed a non-finite joint reference");
-      if (!contour::check_joint_limits(setup.model, contour::JointVector<double, 6>(s[k])).ok()) {
+      if (!contour::fuzz::finite(q)) contour::fuzz::fail("learning", "committed a non-finite joint reference");
+      if (!contour::check_joint_limits(setup.model, contour::JointVector<double, 6>(q)).ok()) {
         contour::fuzz::fail("learning", "committed a joint reference beyond the limits");
       }
-    } else if (std::memcmp(s[k].data(), setup.q_d[std::size_t(k)].data(), sizeof(Sample)) != 0) {
+    } else if (std::memcmp(q.data(), before[std::size_t(k)].data(), sizeof(Sample)) != 0) {
       contour::fuzz::fail("learning", "refused but the joint reference changed");
     }
   }
   if (r.committed != r.status.ok()) contour::fuzz::fail("learning", "committed does not match the status");
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static Setup setup;
+  if (!setup.ok) contour::fuzz::fail("learning", "setup failed");
+  contour::fuzz::Input in(data, size);
+  // The first byte: the controller (C2, C3 or C4), and S as it is or in codes.
+  const unsigned first = in.byte();
+  const int controller = static_cast<int>(first % 3);
+  if ((first / 3) % 2 == 0) {
+    static contour::JointIlc<double, n, 64> joint;
+    static contour::TaskIlc<double, n, 64> task;
+    fuzz_update(setup, in, controller, joint, task);
+  } else {
+    static contour::JointIlc<double, n, 64, contour::JointStorage::compact> joint;
+    static contour::TaskIlc<double, n, 64, contour::JointStorage::compact> task;
+    fuzz_update(setup, in, controller, joint, task);
+  }
   return 0;
 }

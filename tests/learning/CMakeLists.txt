@@ -7,4 +7,5 @@ contour_add_suite(test_learning_suite NO_HEAP TESTS
   test_learning_compact test_compact.cpp
   test_learning_no_heap test_learning_no_heap.cpp
   test_learning_errors test_learning_errors.cpp
-  test_learning_desired_joints test_desired_joints.cpp)
+  test_learning_desired_joints test_desired_joints.cpp
+  test_learning_joint_samples test_joint_samples.cpp)

@@ -41,6 +41,7 @@
 #pragma once
 
 #include "contour/dynamics.hpp"
+#include "contour/joint_samples.hpp"
 #include "contour/kinematics.hpp"
 #include "contour/span.hpp"
 #include "contour/status.hpp"
@@ -209,7 +210,7 @@ struct Checks {
   DynamicsData<S, Dof>& dynamics_data;
   const MotionLimits<S, Dof>& limits;
   const FeasibilityOptions<S>& o;
-  Span<const JointVector<S, Dof>> q_d;
+  JointSamples<S, Dof> q_d;
   S dt;
   std::int32_t allowed_over = 0;  // samples in a row above a bound, at most
   std::array<std::int32_t, static_cast<std::size_t>(Dof)> over_acceleration{};
@@ -219,7 +220,7 @@ struct Checks {
 // 1. Position limits less the margin.
 template <typename S, int Dof>
 [[nodiscard]] inline bool check_position(const Checks<S, Dof>& c, std::int32_t k, FeasibilityReport<S>& r) {
-  const JointVector<S, Dof>& q = c.q_d[k];
+  const JointVector<S, Dof> q = c.q_d[k];
   for (int i = 0; i < Dof; ++i) {
     const DhJoint<S>& j = c.chain.joints[static_cast<std::size_t>(i)];
     const S margin = std::min(q[i] - j.q_min, j.q_max - q[i]);
@@ -323,7 +324,7 @@ template <typename S, int Dof>
                                                             const RigidBodyModel<S, Dof>& body,
                                                             DynamicsData<S, Dof>& dynamics_data,
                                                             const MotionLimits<S, Dof>& limits,
-                                                            Span<const JointVector<S, Dof>> q_d, S dt,
+                                                            const detail::no_deduce<JointSamples<S, Dof>>& q_d, S dt,
                                                             const FeasibilityOptions<S>& o = {}) {
   namespace fd = feasibility_detail;
   FeasibilityReport<S> r;

@@ -26,7 +26,9 @@
 // between two interior samples.
 //
 // Storage is the joint vectors only (Dof scalars a sample: 24 bytes in float for six
-// joints); tangents and polynomial coefficients are formed when a segment is entered.
+// joints), or, for a view, the 16-bit codes of a learning controller's compact store
+// (joint_samples.hpp), decoded where a sample is read; tangents and polynomial
+// coefficients are formed when a segment is entered.
 // The size-erased JointReferenceView is what the servo and the learning step take, so
 // they are compiled once per scalar type whatever the capacity. A view of its own reads
 // a buffer that someone else owns (the learning controller's S^j, q_d in flash) in
@@ -34,6 +36,7 @@
 #pragma once
 
 #include "contour/hermite.hpp"
+#include "contour/joint_samples.hpp"
 #include "contour/span.hpp"
 #include "contour/status.hpp"
 #include "contour/types.hpp"
@@ -128,9 +131,10 @@ class JointReferenceView {
   //   out_of_range      a pass through the samples would last more ticks than an int32
   //                     counts (index = the last sample);
   //   non_finite_input  a NaN or infinity in sample k (index = k).
-  [[nodiscard]] Status attach(Span<const Vector> samples, std::int32_t ticks_per_sample, S tick_period) {
+  [[nodiscard]] Status attach(const JointSamples<S, Dof>& samples, std::int32_t ticks_per_sample, S tick_period) {
     if (!external_) return Status(StatusCode::invalid_argument);
     samples_ = nullptr;
+    coded_ = JointSamples<S, Dof>();
     capacity_ = 0;
     size_ = 0;
     if (!valid_joint_grid(ticks_per_sample, tick_period)) return Status(StatusCode::invalid_argument);
@@ -139,7 +143,11 @@ class JointReferenceView {
     for (std::int32_t k = 0; k < samples.size(); ++k) {
       if (!all_finite(samples[k])) return Status(StatusCode::non_finite_input, k);
     }
-    samples_ = samples.data();
+    if (samples.compact()) {
+      coded_ = samples;
+    } else {
+      samples_ = samples.data();
+    }
     capacity_ = samples.size();
     size_ = samples.size();
     ticks_per_sample_ = ticks_per_sample;
@@ -163,16 +171,19 @@ class JointReferenceView {
   // A pass can run on it: at least two samples.
   [[nodiscard]] bool ready() const { return size_ >= 2; }
 
-  [[nodiscard]] const Vector& sample(std::int32_t k) const { return samples_[k]; }
-  [[nodiscard]] Span<const Vector> samples() const { return Span<const Vector>(samples_, size_); }
+  // Sample k (decoded, for a view of codes).
+  [[nodiscard]] Vector sample(std::int32_t k) const { return samples_ != nullptr ? samples_[k] : coded_[k]; }
+  [[nodiscard]] JointSamples<S, Dof> samples() const {
+    return samples_ != nullptr || size_ == 0 ? JointSamples<S, Dof>(Span<const Vector>(samples_, size_)) : coded_;
+  }
 
   // The Catmull-Rom tangent m_k (file comment), in rad per grid interval. Needs ready().
   [[nodiscard]] Vector tangent(std::int32_t k) const {
     const std::int32_t n = size_;
-    if (n == 2) return samples_[1] - samples_[0];
-    if (k == 0) return S(0.5) * (S(4) * samples_[1] - S(3) * samples_[0] - samples_[2]);
-    if (k == n - 1) return S(0.5) * (S(3) * samples_[n - 1] - S(4) * samples_[n - 2] + samples_[n - 3]);
-    return S(0.5) * (samples_[k + 1] - samples_[k - 1]);
+    if (n == 2) return sample(1) - sample(0);
+    if (k == 0) return S(0.5) * (S(4) * sample(1) - S(3) * sample(0) - sample(2));
+    if (k == n - 1) return S(0.5) * (S(3) * sample(n - 1) - S(4) * sample(n - 2) + sample(n - 3));
+    return S(0.5) * (sample(k + 1) - sample(k - 1));
   }
 
   // The polynomial form of segment k, 0 <= k < segments().
@@ -180,8 +191,9 @@ class JointReferenceView {
     JointSegment<S, Dof> s;
     const Vector m0 = tangent(k);
     const Vector m1 = tangent(k + 1);
-    const Vector delta = samples_[k + 1] - samples_[k];
-    s.start = samples_[k];
+    const Vector start = sample(k);
+    const Vector delta = sample(k + 1) - start;
+    s.start = start;
     hermite_coefficients(delta, m0, m1, s.a, s.b, s.c);
     return s;
   }
@@ -205,6 +217,7 @@ class JointReferenceView {
   explicit JointReferenceView(std::int32_t capacity) : capacity_(capacity), external_(false) {}
 
   const Vector* samples_ = nullptr;  // set by the owner (JointReference) or by attach(); read only
+  JointSamples<S, Dof> coded_{};     // or, attached to codes, their view
   std::int32_t capacity_;
   std::int32_t size_ = 0;
   std::int32_t ticks_per_sample_ = 1;
@@ -235,7 +248,7 @@ class JointReference : public JointReferenceView<S, Dof> {
 
   // A JointReference reads its own buffer only (JointReferenceView::attach() refuses it
   // with invalid_argument); a view of someone else's buffer is a JointReferenceView.
-  Status attach(Span<const Vector> samples, std::int32_t ticks_per_sample, S tick_period) = delete;
+  Status attach(const JointSamples<S, Dof>& samples, std::int32_t ticks_per_sample, S tick_period) = delete;
 
   // Empty the reference and set its grid: 1 <= ticks_per_sample <= max_ticks_per_sample
   // ticks of tick_period seconds (finite, > 0) per grid interval. invalid_argument

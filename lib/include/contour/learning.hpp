@@ -45,6 +45,10 @@
 //    Case 1 (2,641 samples at 500 Hz) fit the Cortex-M4's 128 KB (port/firmware/pil).
 //    The roundings (< 1 um and 1 urad at the TCP) are bounded in
 //    tests/learning/test_compact.cpp.
+// S itself can be kept in 16-bit codes (JointStorage::compact, joint_samples.hpp: the
+// deviation from 16-sample chords, 13.9 bytes a sample in float, within half an lsb of
+// 2^-25 rad or finer on a smooth reference), which with the compact log and a compact
+// task reference is how a contour received at run time fits (port/firmware/pil).
 // Nothing of it is duplicated; JointIlc reads q_d (24 bytes a sample in float) from a
 // caller buffer, which may be in flash, or solves it from the original task reference
 // as it reads it (DesiredJoints), so that a contour received at run time needs no q_d
@@ -89,6 +93,7 @@
 #include "contour/compact_log.hpp"
 #include "contour/contour_error.hpp"
 #include "contour/ik_spherical.hpp"
+#include "contour/joint_samples.hpp"
 #include "contour/kinematics.hpp"
 #include "contour/q_filter.hpp"
 #include "contour/reference.hpp"
@@ -259,9 +264,12 @@ class DenseWork {
     return set(k, candidate);
   }
   [[nodiscard]] Sample candidate(std::int32_t k, const Sample&) const { return log_[k]; }
-  template <std::size_t N>
-  void commit(std::array<Sample, N>& reference) const {
-    std::copy(log_.begin(), log_.end(), reference.begin());
+  // The candidates into S (a joint store, joint_samples.hpp), in order.
+  template <typename Store>
+  [[nodiscard]] Status commit(Store& reference) const {
+    reference.begin(log_.size());
+    for (std::int32_t k = 0; k < log_.size(); ++k) reference.put(k, log_[k]);
+    return reference.finish();
   }
 
   // non_finite_input (index = the sample) for a NaN or infinity.
@@ -286,7 +294,8 @@ class CompactWork {
   // Every value get() returns is a code (|c| <= 32767) times an error lsb of
   // CompactScales, which valid() bounds by 1: finite and within the Q filter's range.
   static constexpr bool bounded_samples = true;
-  CompactWork(const CompactPassLog<S, learning_dof>& log, const Sample* base, const CompactScales<S>& scales)
+  CompactWork(const CompactPassLog<S, learning_dof>& log, const JointSamples<S, learning_dof>& base,
+              const CompactScales<S>& scales)
       : codes_(log.codes),
         size_(log.size),
         base_(base),
@@ -300,7 +309,7 @@ class CompactWork {
   [[nodiscard]] std::int32_t size() const { return size_; }
   // invalid_argument for a log without codes or with an lsb that is not finite and > 0.
   [[nodiscard]] Status check() const {
-    if (codes_ == nullptr || base_ == nullptr) return Status(StatusCode::invalid_argument);
+    if (codes_ == nullptr || base_.size() != size_) return Status(StatusCode::invalid_argument);
     for (int i = 0; i < learning_dof; ++i) {
       if (!std::isfinite(log_lsb_[i]) || !(log_lsb_[i] > S(0))) return Status(StatusCode::invalid_argument, i);
     }
@@ -316,18 +325,22 @@ class CompactWork {
   [[nodiscard]] Sample candidate(std::int32_t k, const Sample& current) const {
     return current + decode16<S, learning_dof>(codes_[k], correction_lsb_);
   }
-  template <std::size_t N>
-  void commit(std::array<Sample, N>& reference) const {
+  // The candidates into S (a joint store, joint_samples.hpp), in order: each sample is
+  // read before it is put, as a store allows.
+  template <typename Store>
+  [[nodiscard]] Status commit(Store& reference) const {
+    reference.begin(size_);
     for (std::int32_t k = 0; k < size_; ++k) {
-      Sample& r = reference[static_cast<std::size_t>(k)];
-      r = candidate(k, r);
+      const Sample current = reference.get(k);
+      reference.put(k, candidate(k, current));
     }
+    return reference.finish();
   }
 
  private:
   Code16<learning_dof>* codes_;
   std::int32_t size_;
-  const Sample* base_;
+  JointSamples<S, learning_dof> base_;
   Sample log_lsb_;
   Sample correction_lsb_;
   Sample correction_inv_;
@@ -343,12 +356,13 @@ class CompactWork {
 // (invalid_argument otherwise). On an IK failure the status is the IK's code with the
 // sample as index (`report`, if given, is that sample's IK report); out[0, index) then
 // hold the solutions found so far and the rest is untouched.
-template <typename S>
-[[nodiscard]] inline Status joint_reference_by_ik(const SerialChain<S, learning_dof>& model,
-                                                  ChainData<S, learning_dof>& data, const ReferenceView<S>& ref,
-                                                  const JointVector<S, learning_dof>& seed, const IkOptions<S>& options,
-                                                  Span<LearningSample<S>> out, IkReport<S>* report = nullptr) {
-  if (out.size() != ref.size()) return Status(StatusCode::invalid_argument, ref.size());
+namespace detail {
+// joint_reference_by_ik with each solution handed to put(k, q) in order.
+template <typename S, typename Put>
+[[nodiscard]] inline Status joint_reference_by_ik_to(const SerialChain<S, learning_dof>& model,
+                                                     ChainData<S, learning_dof>& data, const ReferenceView<S>& ref,
+                                                     const JointVector<S, learning_dof>& seed,
+                                                     const IkOptions<S>& options, Put&& put, IkReport<S>* report) {
   JointVector<S, learning_dof> previous = seed;
   for (std::int32_t k = 0; k < ref.size(); ++k) {
     Pose<S> target;
@@ -357,10 +371,21 @@ template <typename S>
     JointVector<S, learning_dof> q = previous;
     const Status s = solve_inverse_kinematics(model, data, target, previous, options, q, report);
     if (!s.ok()) return Status(s.code(), k);
-    out[k] = q;
+    put(k, q);
     previous = q;
   }
   return Status::success();
+}
+}  // namespace detail
+
+template <typename S>
+[[nodiscard]] inline Status joint_reference_by_ik(const SerialChain<S, learning_dof>& model,
+                                                  ChainData<S, learning_dof>& data, const ReferenceView<S>& ref,
+                                                  const JointVector<S, learning_dof>& seed, const IkOptions<S>& options,
+                                                  Span<LearningSample<S>> out, IkReport<S>* report = nullptr) {
+  if (out.size() != ref.size()) return Status(StatusCode::invalid_argument, ref.size());
+  return detail::joint_reference_by_ik_to(
+      model, data, ref, seed, options, [&](std::int32_t k, const LearningSample<S>& q) { out[k] = q; }, report);
 }
 
 // q_d, the original joint reference C2 learns against: a table of it (the caller's, in
@@ -423,7 +448,7 @@ template <typename S>
 struct LearningErrorSpec {
   LearnFrom from = LearnFrom::newton;
   const DesiredJoints<S>* q_d = nullptr;
-  const LearningSample<S>* seeds = nullptr;
+  JointSamples<S, learning_dof> seeds{};
   S gain = S(1);
   std::int32_t lead = 0;
   S learning_window = S(0);
@@ -583,18 +608,25 @@ template <typename S>
   return Status::success();
 }
 
-// The state shared by both controllers: the joint reference S, the filter pad, the
-// kinematics workspace and the best pass so far.
-template <typename S, std::int32_t Capacity, std::int32_t PadCapacity>
+// The state shared by both controllers: the joint reference S (as it is, or in the codes
+// of joint_samples.hpp), the filter pad, the kinematics workspace and the best pass so far.
+template <typename S, std::int32_t Capacity, std::int32_t PadCapacity, JointStorage Storage = JointStorage::dense>
 class IlcBase {
   static_assert(Capacity >= 2, "a learning grid needs at least two samples");
   static_assert(PadCapacity >= 1, "the Q filter needs a pad of at least one sample");
+  using Store = std::conditional_t<Storage == JointStorage::dense, DenseJointStore<S, learning_dof, Capacity>,
+                                   CompactJointStore<S, learning_dof, Capacity>>;
 
  public:
   using Sample = LearningSample<S>;
   static constexpr std::int32_t capacity = Capacity;
-  // Bytes of per-sample state (the joint reference); the pass log is the caller's.
-  static constexpr std::size_t bytes_per_sample = sizeof(Sample);
+  static constexpr JointStorage storage = Storage;
+  // Bytes of per-sample state (the joint reference; the codes with their share of the
+  // blocks' anchors and exponents when compact); the pass log is the caller's.
+  static constexpr double bytes_per_sample =
+      Storage == JointStorage::dense
+          ? double(sizeof(Sample))
+          : double(sizeof(Code16<learning_dof>)) + double(sizeof(Sample) + learning_dof) / double(joint_block_size);
 
   // S^0 = `initial` (usually q_d, the IK of the original reference); forgets the passes.
   // capacity_exceeded (index = Capacity), empty_input (fewer than 2 samples),
@@ -603,8 +635,11 @@ class IlcBase {
     const std::int32_t n = initial.size();
     CONTOUR_TRY(check_size(n));
     CONTOUR_TRY(check_log(initial.data(), n));
-    std::copy(initial.begin(), initial.end(), reference_.begin());
-    start(n);
+    start(0);
+    reference_.begin(n);
+    for (std::int32_t k = 0; k < n; ++k) reference_.put(k, initial[k]);
+    CONTOUR_TRY(reference_.finish());
+    size_ = n;
     return Status::success();
   }
 
@@ -621,7 +656,10 @@ class IlcBase {
     CONTOUR_TRY(check_size(n));
     if (!ref.finalized()) return Status(StatusCode::invalid_argument);
     start(0);
-    CONTOUR_TRY(joint_reference_by_ik(model, data_, ref, seed, options, Span<Sample>(reference_.data(), n), report));
+    reference_.begin(n);
+    CONTOUR_TRY(joint_reference_by_ik_to(
+        model, data_, ref, seed, options, [&](std::int32_t k, const Sample& q) { reference_.put(k, q); }, report));
+    CONTOUR_TRY(reference_.finish());
     size_ = n;
     return Status::success();
   }
@@ -630,9 +668,15 @@ class IlcBase {
   [[nodiscard]] std::int32_t passes() const { return passes_; }
   [[nodiscard]] S best_position_rms() const { return best_position_rms_; }
   [[nodiscard]] S best_orientation_rms() const { return best_orientation_rms_; }
-  // The joint input the servo tracks, S^j.
-  [[nodiscard]] Span<const Sample> joint_reference() const { return Span<const Sample>(reference_.data(), size_); }
-  [[nodiscard]] const Sample& joint_reference(std::int32_t k) const { return reference_[static_cast<std::size_t>(k)]; }
+  // The joint input the servo tracks, S^j, as a view of either storage.
+  [[nodiscard]] JointSamples<S, learning_dof> joint_samples() const { return reference_.view(size_); }
+  // The same as the samples themselves (JointStorage::dense only).
+  template <JointStorage T = Storage, std::enable_if_t<T == JointStorage::dense, int> = 0>
+  [[nodiscard]] Span<const Sample> joint_reference() const {
+    return reference_.span(size_);
+  }
+  // Sample k of S^j, 0 <= k < size().
+  [[nodiscard]] Sample joint_reference(std::int32_t k) const { return reference_.get(k); }
 
  protected:
   IlcBase() = default;
@@ -693,7 +737,7 @@ class IlcBase {
     LearningErrorSpec<S> learn;
     learn.from = from;
     learn.q_d = q_d;
-    learn.seeds = reference_.data();
+    learn.seeds = joint_samples();
     learn.gain = o.gain;
     learn.lead = o.lead;
     learn.learning_window = o.learning_window;
@@ -760,7 +804,7 @@ class IlcBase {
     filter(q, o, work, r);
     if (!r.status.ok()) return;
     for (std::int32_t k = 0; k < size_; ++k) {
-      const Sample& current = reference_[static_cast<std::size_t>(k)];
+      const Sample current = reference_.get(k);
       Sample next = current;
       r.status = candidate(k, current, next);
       if (!r.status.ok()) return;
@@ -771,11 +815,17 @@ class IlcBase {
       r.status = check_candidate(model, o, work.candidate(k, current), current, k, r.joint);
       if (!r.status.ok()) return;
     }
-    work.commit(reference_);
+    r.status = work.commit(reference_);
+    if (!r.status.ok()) {
+      // Not reached for candidates that passed the checks above (finite, within the
+      // joint limits); S is then partly rewritten and the controller is emptied.
+      size_ = 0;
+      return;
+    }
     r.committed = true;
   }
 
-  std::array<Sample, static_cast<std::size_t>(Capacity)> reference_{};
+  Store reference_{};
   ZeroPhaseScratch<S, learning_dof, PadCapacity> scratch_{};
   ChainData<S, learning_dof> data_{};  // the pass's FK, and DesiredJoints' IK between
   std::int32_t size_ = 0;
@@ -833,21 +883,21 @@ template <typename S, typename Visitor = detail::NoVisit>
                                                               ChainData<S, learning_dof>& data,
                                                               const ReferenceView<S>& ref,
                                                               const CompactPassLog<S, learning_dof>& log,
-                                                              Span<const LearningSample<S>> tracked,
+                                                              const detail::no_deduce<JointSamples<S, learning_dof>>& tracked,
                                                               const NewtonCeeOptions<S>& cee = {},
                                                               Visitor&& visit = Visitor{}) {
   if (!ref.finalized() || log.size != ref.size() || tracked.size() != ref.size()) {
     return Status(StatusCode::invalid_argument, ref.size());
   }
-  const detail::CompactWork<S> work(log, tracked.data(), CompactScales<S>{});
+  const detail::CompactWork<S> work(log, tracked, CompactScales<S>{});
   CONTOUR_TRY(work.check());
   return detail::score_work(model, data, ref, work, cee, visit);
 }
 
 // C2: P-type joint-space ILC, S^{j+1} = S^j + Q L (q_d - q^j) (eq. 23 with the joint error).
-template <typename S, std::int32_t Capacity, std::int32_t PadCapacity = 256>
-class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
-  using Base = detail::IlcBase<S, Capacity, PadCapacity>;
+template <typename S, std::int32_t Capacity, std::int32_t PadCapacity = 256, JointStorage Storage = JointStorage::dense>
+class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity, Storage> {
+  using Base = detail::IlcBase<S, Capacity, PadCapacity, Storage>;
 
  public:
   using Sample = typename Base::Sample;
@@ -883,7 +933,7 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
   LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
                            const DesiredJoints<S>& q_d, const CompactPassLog<S, learning_dof>& log,
                            const LearningOptions<S>& options = {}, Visitor&& visit = Visitor{}) {
-    detail::CompactWork<S> work(log, this->reference_.data(), options.compact);
+    detail::CompactWork<S> work(log, this->joint_samples(), options.compact);
     work.set_error_lsb(Sample::Constant(options.compact.joint_error));
     return run(model, ref, q_d, work, options, visit);
   }
@@ -913,7 +963,7 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
     this->learn(
         model, ref, work, &q_d, detail::LearnFrom::joint, options, visit,
         [&](std::int32_t k) -> Result<Sample> {
-          const Sample& current = this->reference_[static_cast<std::size_t>(k)];
+          const Sample current = this->reference_.get(k);
           Sample desired;
           CONTOUR_TRY(q_d.at(k, current, this->data_, desired));
           return Sample(current - desired);
@@ -935,9 +985,9 @@ class JointIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
 
 // C3 (estimate = line) and C4 (estimate = newton): task-space ILC with compensation into
 // the task reference and the joint reference regenerated by inverse kinematics.
-template <typename S, std::int32_t Capacity, std::int32_t PadCapacity = 256>
-class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
-  using Base = detail::IlcBase<S, Capacity, PadCapacity>;
+template <typename S, std::int32_t Capacity, std::int32_t PadCapacity = 256, JointStorage Storage = JointStorage::dense>
+class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity, Storage> {
+  using Base = detail::IlcBase<S, Capacity, PadCapacity, Storage>;
 
  public:
   using Sample = typename Base::Sample;
@@ -951,7 +1001,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
   [[nodiscard]] Status compensated_pose(const SerialChain<S, learning_dof>& model, std::int32_t k,
                                         Pose<S>& out) {
     if (k < 0 || k >= this->size_) return Status(StatusCode::out_of_range, k);
-    CONTOUR_TRY(forward_kinematics(model, this->data_, this->reference_[static_cast<std::size_t>(k)]));
+    CONTOUR_TRY(forward_kinematics(model, this->data_, this->reference_.get(k)));
     out = this->data_.tcp;
     return Status::success();
   }
@@ -973,7 +1023,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
   LearningReport<S> update(const SerialChain<S, learning_dof>& model, const ReferenceView<S>& ref,
                            const CompactPassLog<S, learning_dof>& log, const LearningOptions<S>& options = {},
                            Visitor&& visit = Visitor{}) {
-    detail::CompactWork<S> work(log, this->reference_.data(), options.compact);
+    detail::CompactWork<S> work(log, this->joint_samples(), options.compact);
     Sample lsb;
     lsb.template head<3>().setConstant(options.compact.position);
     lsb.template tail<3>().setConstant(options.compact.orientation);
@@ -997,7 +1047,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
     // u^j = X_c^j - X_d: F(S^j[k]) against the reference sample, the rotation as
     // so3_log(R_c R_d^T) (base frame, as the orientation error).
     const auto correction = [&](std::int32_t k) -> Result<Sample> {
-      CONTOUR_TRY(forward_kinematics(model, data, this->reference_[static_cast<std::size_t>(k)]));
+      CONTOUR_TRY(forward_kinematics(model, data, this->reference_.get(k)));
       Sample u;
       u.template head<3>() = data.tcp.position - ref.sample_position(k);
       u.template tail<3>() =
@@ -1026,7 +1076,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity> {
       target.rotation.noalias() = so3_exp<S>(e.template tail<3>()) * base.rotation;
       JointVector<S, learning_dof> seed = current;
       if (k > 0) {
-        const Sample& before = this->reference_[static_cast<std::size_t>(k) - 1];
+        const Sample before = this->reference_.get(k - 1);
         seed = work.candidate(k - 1, before) + (current - before);
       }
       const Status ik = solve_inverse_kinematics(model, data, target, seed, options.ik, next, &r.ik);

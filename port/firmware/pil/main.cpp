@@ -33,11 +33,12 @@
 //          RAM, the task reference in 16-bit codes (CompactReference), and q_d nowhere
 //          but in S^0 (solved there by IK) and, for C2, solved again where it is read
 //          (DesiredJoints; file/pil_case_source.hpp);
-//   RAM    the learning controller's joint reference S^j (6 Real: 24 B, 48 in double), which the servo
-//          tracks directly through a view (no per-pass copy), and the servo's compact
+//   RAM    the learning controller's joint reference S^j (6 Real: 24 B, 48 in double;
+//          pil_load: in 16-bit codes against 16-sample chords, 13.9 B, joint_samples.hpp),
+//          which the servo tracks directly through a view (no per-pass copy), and the servo's compact
 //          pass log (12 B: 16-bit codes of q - S^j[k], compact_log.hpp), which the
 //          learning update consumes in place as its work buffer (the error, then the
-//          correction, as codes): 36 B.
+//          correction, as codes): 36 B (pil_load: 25.9 B).
 // Output between the lines "pil summary begin" and "pil summary end" is summary.json.
 #include "pil_case_source.hpp"
 #include "report_fields.hpp"
@@ -92,8 +93,11 @@ using Vector = contour::JointVector<Real, dof>;
 using Plant = sim::LumpedPlant<Real, dof>;
 using Gravity = contour::RigidBodyGravity<Real, dof>;
 using ServoType = contour::Servo<Real, dof, capacity, Gravity, contour::LogFormat::compact>;
-using JointIlcType = contour::JointIlc<Real, capacity, pad_capacity>;
-using TaskIlcType = contour::TaskIlc<Real, capacity, pad_capacity>;
+using Joints = contour::JointSamples<Real, dof>;
+// S^j as the case source's image keeps it: as it is (pil), in 16-bit codes (pil_load).
+constexpr contour::JointStorage joint_storage = pil::CaseSource<capacity>::joint_storage;
+using JointIlcType = contour::JointIlc<Real, capacity, pad_capacity, joint_storage>;
+using TaskIlcType = contour::TaskIlc<Real, capacity, pad_capacity, joint_storage>;
 
 using sim::Controller;
 using sim::controller_name;
@@ -411,7 +415,7 @@ Bench bench;
 struct Learner {
   JointIlcType* joint = nullptr;
   TaskIlcType* task = nullptr;
-  Span<const Sample> tracked;
+  Joints tracked;
   contour::DesiredJoints<Real> q_d{Span<const Sample>()};
 };
 
@@ -445,13 +449,13 @@ int make_learner(const Options& o, Span<const Sample> q_d, Learner& l) {
     // Placement new into static storage: nothing is owned, nothing is ever deleted.
     l.joint = new (ilc_storage) JointIlcType();  // NOLINT(cppcoreguidelines-owning-memory)
     if (const int rc = reset_learner(*l.joint, q_d); rc != 0) return rc;
-    l.tracked = l.joint->joint_reference();
+    l.tracked = l.joint->joint_samples();
   } else if (o.controller != Controller::pid || q_d.size() == 0) {
     // NOLINTNEXTLINE(cppcoreguidelines-owning-memory): placement new into static storage, as above
     TaskIlcType* task = new (ilc_storage) TaskIlcType(
         o.controller == Controller::ccilc ? contour::TaskErrorEstimate::line : contour::TaskErrorEstimate::newton);
     if (const int rc = reset_learner(*task, q_d); rc != 0) return rc;
-    l.tracked = task->joint_reference();
+    l.tracked = task->joint_samples();
     // pid on a contour read at run time: the controller only holds q_d (S^0), never updated.
     if (o.controller != Controller::pid) l.task = task;
   }
@@ -459,7 +463,7 @@ int make_learner(const Options& o, Span<const Sample> q_d, Learner& l) {
 }
 
 // The start of every pass: at rest, the motors at q_d[0], the links sagging by G/K.
-int rest_state(const sim::PlantParameters<Real, dof>& parameters, const Span<const Sample> q_d,
+int rest_state(const sim::PlantParameters<Real, dof>& parameters, const Joints& q_d,
                Plant::State& start) {
   start.theta_m = q_d[0];
   start.q = start.theta_m;
@@ -584,7 +588,7 @@ bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<Real>& gues
 // t*, the rotation log of the error and the exp of the correction, the inverse
 // kinematics seeded from the measured joints. The measured joints are the tracked
 // reference plus 1e-4 sin(0.003 k + i) rad, as the host bench's pass.
-void report_stages(Span<const Sample> tracked) {
+void report_stages(const Joints& tracked) {
   const std::int32_t n = tracked.size();
   StageClocks clocks;
   StageClock empty;
@@ -618,7 +622,7 @@ void report_stages(Span<const Sample> tracked) {
   if (sink == Real(12345)) console::write("\n");
 }
 
-void report_bench(std::int32_t n, Span<const Sample> tracked) {
+void report_bench(std::int32_t n, const Joints& tracked) {
   // What a count is: a loop of 2 x 100000 instructions (subs + bne), timed the same way.
   std::uint32_t loops = 100000u;
   const std::uint64_t loop_start = console::systick_now();
@@ -658,7 +662,7 @@ void report_bench(std::int32_t n, Span<const Sample> tracked) {
 
 // q_d within the arm's limits (feasibility.hpp), as the host runner checks it; 0, or 1
 // after the refusal's message.
-int check_contour(Span<const Sample> q_d, Real dt) {
+int check_contour(const Joints& q_d, Real dt) {
   using Scratch = contour::DynamicsData<Real, dof>;
   static_assert(sizeof(Scratch) <= sizeof(Plant), "the check's scratch borrows the plant's storage");
   Scratch& dynamics_data = *new (plant_storage) Scratch();
@@ -678,7 +682,7 @@ int run(const Options& o) {
   // The learning state, S^0 = q_d, and the joint reference the servo tracks.
   Learner learner;
   if (const int rc = make_learner(o, q_d, learner); rc != 0) return rc;
-  const Span<const Sample> start_joints = learner.tracked;  // q_d (S^0: no pass has run)
+  const Joints start_joints = learner.tracked;  // q_d (S^0: no pass has run)
   const std::int32_t n = start_joints.size();
   // 2. Before anything moves: q_d within the arm's limits.
   if (const int rc = check_contour(start_joints, dt); rc != 0) return rc;

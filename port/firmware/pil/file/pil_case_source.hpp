@@ -10,7 +10,7 @@
 //
 // RAM per sample of Capacity: the task reference (18 B of codes, 22.1 with its share of
 // the block anchors and search bounds, in float), beside the learning state of main.cpp
-// (S and the log, 36 B).
+// (S in 16-bit codes, 13.9 B, and the log, 12 B).
 #pragma once
 
 #include "report_fields.hpp"
@@ -36,6 +36,9 @@ template <std::int32_t Capacity>
 class CaseSource {
  public:
   using Sample = LearningSample<port::Real>;
+  // S^j as the learning state keeps it: in 16-bit codes (joint_samples.hpp), so that a
+  // contour in RAM leaves room for its samples.
+  static constexpr JointStorage joint_storage = JointStorage::compact;
 
   // The --case values the image takes, for its usage line.
   [[nodiscard]] static const char* words() { return "FILE.csv"; }

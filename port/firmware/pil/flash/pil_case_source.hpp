@@ -27,6 +27,8 @@ class CaseSource {
  public:
   using Sample = LearningSample<port::Real>;
   static_assert(Capacity >= astroid_samples, "the image must hold at least Case 2 (the astroid)");
+  // S^j as the learning state keeps it: as it is (the contour is in flash, RAM is S and the log).
+  static constexpr JointStorage joint_storage = JointStorage::dense;
 
   // The --case values the image takes, for its usage line.
   [[nodiscard]] static const char* words() { return "astroid|ellipse"; }

@@ -125,8 +125,9 @@ class ClosedLoop {
     return "";
   }
 
-  // The joint reference of the next pass, S^{j+1}.
-  std::string set_reference(Span<const Sample> next) {
+  // The joint reference of the next pass, S^{j+1} (as it is, or decoded from a learning
+  // controller's 16-bit codes).
+  std::string set_reference(const JointSamples<S, racer3::dof>& next) {
     for (std::int32_t k = 0; k < next.size(); ++k) {
       if (const Status s = reference_->set(k, next[k]); !s.ok()) return "joint reference update: " + status_text(s);
     }

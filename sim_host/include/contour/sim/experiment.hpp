@@ -201,8 +201,10 @@ struct ExperimentOptions {
   // learning update from it (compact_log.hpp). In float (either plant), or all in double
   // (the Cortex-M7's pil).
   bool compact_log = false;
-  // The task reference in 16-bit codes (CompactReference, reference.hpp), as the pil_load
-  // image keeps a contour it reads at run time; else SampledReference.
+  // The task reference in 16-bit codes (CompactReference, reference.hpp) and the learning
+  // controllers' joint reference S too (JointStorage::compact, joint_samples.hpp), as the
+  // pil_load image keeps a contour it reads at run time; else SampledReference and S as
+  // it is. Needs compact_log (the image's log).
   bool compact_reference = false;
 };
 
