@@ -63,9 +63,9 @@ double worst_against_bound(const std::vector<V6<S>>& q, const std::vector<V6<S>>
         const long double chord = len > 0 ? a0 + (a1 - a0) * m / len : a0;
         largest = std::max(largest, std::abs(static_cast<long double>(q[std::size_t(first + m)][i]) - chord));
       }
-      // The least power of two lsb with largest / lsb <= code_limit (at least 2^-126).
+      // The least power of two lsb with largest / lsb < code_limit (at least 2^-126).
       long double lsb = std::ldexp(1.0L, -126);
-      while (largest / lsb > static_cast<long double>(code_limit)) lsb *= 2;
+      while (largest / lsb >= static_cast<long double>(code_limit)) lsb *= 2;
       for (std::int32_t m = 0; m < count; ++m) {
         const long double value = static_cast<long double>(q[std::size_t(first + m)][i]);
         const long double ulp = std::abs(value) * static_cast<long double>(std::numeric_limits<S>::epsilon()) +
@@ -116,9 +116,16 @@ TEST_CASE_TEMPLATE("compact S: both paper cases at 500 Hz and 1 kHz within half 
       }
     }
   }
-  // 12 bytes of codes a sample, and a block's anchor (6 S) and exponents (6 bytes) per 16.
-  CHECK(CompactTask<S>::bytes_per_sample == 12.0 + (6.0 * sizeof(S) + 6.0) / 16.0);
-  CHECK(TaskIlc<S, cap>::bytes_per_sample == 6.0 * sizeof(S));
+  // What a sample costs, from the size of two controllers 1,600 samples apart: 12 bytes
+  // of codes and a block's anchor (6 S) and exponents (6 bytes) per 16.
+  const double slope =
+      double(sizeof(TaskIlc<S, 3200, 256, JointStorage::compact>) - sizeof(TaskIlc<S, 1600, 256, JointStorage::compact>)) /
+      1600.0;
+  // (The two sizes may differ in the class's padding: at most its alignment.)
+  const double padding = double(alignof(TaskIlc<S, 1600, 256, JointStorage::compact>)) / 1600.0;
+  CHECK(std::abs(slope - (12.0 + (6.0 * sizeof(S) + 6.0) / 16.0)) <= padding);
+  CHECK(std::abs(CompactTask<S>::bytes_per_sample - slope) <= padding);
+  CHECK(double(sizeof(TaskIlc<S, 3200>) - sizeof(TaskIlc<S, 1600>)) / 1600.0 == 6.0 * sizeof(S));
 }
 
 TEST_CASE_TEMPLATE("compact S: every length's last block, anchors bit for bit, and a rest of zero deviation", S, float,
@@ -131,7 +138,8 @@ TEST_CASE_TEMPLATE("compact S: every length's last block, anchors bit for bit, a
     CHECK(ilc->size() == n);
     CHECK(worst_against_bound(q, decoded(ilc->joint_samples())) <= 0.5);
   }
-  // A joint at rest on a chord: every code 0, every sample the chord's, to its rounding.
+  // A joint moving on a chord by steps of a power of two: decoded bit for bit (what the
+  // last block's chord rounds is coded far below an ulp).
   std::vector<V6<S>> line(40);
   for (std::size_t k = 0; k < line.size(); ++k) line[k] = V6<S>::Constant(S(0.25) + S(k) * S(0.0625));
   auto ilc = std::make_unique<CompactTask<S>>();
@@ -139,33 +147,96 @@ TEST_CASE_TEMPLATE("compact S: every length's last block, anchors bit for bit, a
   CHECK(same_bits(line, decoded(ilc->joint_samples())));
 }
 
+namespace {
+
+// A store of Capacity rewritten in place from path q to path next, n samples: every
+// sample read before it is put is the old one, and the result is a fresh store's.
+template <typename S, std::int32_t Capacity>
+void rewrite_in_place(std::int32_t n) {
+  CAPTURE(n);
+  CAPTURE(Capacity);
+  const std::vector<V6<S>> q = smooth_path<S>(n, 0.5);
+  const std::vector<V6<S>> next = smooth_path<S>(n, 0.52);
+  auto store = std::make_unique<detail::CompactJointStore<S, 6, Capacity>>();
+  store->begin(n);
+  for (std::int32_t k = 0; k < n; ++k) store->put(k, q[std::size_t(k)]);
+  REQUIRE(store->finish().ok());
+  const std::vector<V6<S>> old = decoded(store->view(n));
+  store->begin(n);
+  bool reads_old = true;
+  for (std::int32_t k = 0; k < n; ++k) {
+    const V6<S> read = store->get(k);
+    reads_old = reads_old && std::memcmp(&read, &old[std::size_t(k)], sizeof(V6<S>)) == 0;
+    store->put(k, next[std::size_t(k)]);
+  }
+  REQUIRE(store->finish().ok());
+  CHECK(reads_old);
+  auto fresh = std::make_unique<detail::CompactJointStore<S, 6, Capacity>>();
+  fresh->begin(n);
+  for (std::int32_t k = 0; k < n; ++k) fresh->put(k, next[std::size_t(k)]);
+  REQUIRE(fresh->finish().ok());
+  const std::vector<V6<S>> result = decoded(store->view(n));
+  CHECK(same_bits(result, decoded(fresh->view(n))));
+  // check_coding gives, without writing, the values the codes then hold.
+  std::vector<V6<S>> previewed(static_cast<std::size_t>(n));
+  REQUIRE(detail::CompactJointStore<S, 6, Capacity>::check_coding(
+              n, [&](std::int32_t k) { return next[std::size_t(k)]; },
+              [&](std::int32_t k, const V6<S>& v) {
+                previewed[std::size_t(k)] = v;
+                return Status::success();
+              })
+              .ok());
+  CHECK(same_bits(previewed, result));
+}
+
+}  // namespace
+
 TEST_CASE_TEMPLATE("compact S: rewritten in place, every sample read before it is put is the old one", S, float,
                    double) {
-  const std::int32_t n = 203;
-  const std::vector<V6<S>> q = smooth_path<S>(n, 0.5);
-  std::vector<V6<S>> next = smooth_path<S>(n, 0.52);
-  detail::CompactJointStore<S, 6, 256> store;
-  store.begin(n);
-  for (std::int32_t k = 0; k < n; ++k) store.put(k, q[std::size_t(k)]);
-  REQUIRE(store.finish().ok());
-  const std::vector<V6<S>> old = decoded(store.view(n));
-  store.begin(n);
-  for (std::int32_t k = 0; k < n; ++k) {
-    const V6<S> read = store.get(k);
-    REQUIRE(std::memcmp(&read, &old[std::size_t(k)], sizeof(V6<S>)) == 0);
-    store.put(k, next[std::size_t(k)]);
+  for (const std::int32_t n : {2, 16, 17, 33, 203, 256}) rewrite_in_place<S, 256>(n);
+  for (const std::int32_t n : {2, 49, 249, 250}) rewrite_in_place<S, 250>(n);  // a capacity of part of a block
+  // A sample that is not finite is not stored, and named: by finish() after writing, by
+  // check_coding before; at a block's anchor too (sample 64), not at the chord before it.
+  for (const std::int32_t bad : {57, 64}) {
+    CAPTURE(bad);
+    std::vector<V6<S>> q = smooth_path<S>(203, 0.5);
+    q[std::size_t(bad)][3] = std::numeric_limits<S>::quiet_NaN();
+    auto store = std::make_unique<detail::CompactJointStore<S, 6, 256>>();
+    store->begin(203);
+    for (std::int32_t k = 0; k < 203; ++k) store->put(k, q[std::size_t(k)]);
+    CHECK(store->finish() == Status(StatusCode::non_finite_input, bad));
+    CHECK(detail::CompactJointStore<S, 6, 256>::check_coding(
+              203, [&](std::int32_t k) { return q[std::size_t(k)]; },
+              [](std::int32_t, const V6<S>&) { return Status::success(); }) ==
+          Status(StatusCode::non_finite_input, bad));
   }
-  REQUIRE(store.finish().ok());
-  detail::CompactJointStore<S, 6, 256> fresh;
-  fresh.begin(n);
-  for (std::int32_t k = 0; k < n; ++k) fresh.put(k, next[std::size_t(k)]);
-  REQUIRE(fresh.finish().ok());
-  CHECK(same_bits(decoded(store.view(n)), decoded(fresh.view(n))));
-  // A sample that is not finite is not coded: finish() names it.
-  next[57][3] = std::numeric_limits<S>::quiet_NaN();
-  fresh.begin(n);
-  for (std::int32_t k = 0; k < n; ++k) fresh.put(k, next[std::size_t(k)]);
-  CHECK(fresh.finish() == Status(StatusCode::non_finite_input, 57));
+  // A finish() before every sample of begin(n) was put.
+  auto store = std::make_unique<detail::CompactJointStore<S, 6, 256>>();
+  store->begin(40);
+  store->put(0, V6<S>::Zero());
+  CHECK(store->finish() == Status(StatusCode::invalid_argument));
+  // A finite sample beyond what the codes hold (a deviation above code_limit 2^126, which
+  // only double can hold): reset() refuses it with its index and keeps S as it was.
+  if constexpr (is_double<S>) {
+    std::vector<V6<S>> q = smooth_path<S>(40, 0.5);
+    auto ilc = std::make_unique<CompactTask<S>>();
+    REQUIRE(ilc->reset(cspan(q)).ok());
+    const std::vector<V6<S>> before = decoded(ilc->joint_samples());
+    std::vector<V6<S>> huge = q;
+    huge[21][0] = 1e45;
+    CHECK(ilc->reset(cspan(huge)) == Status(StatusCode::out_of_range, 21));
+    CHECK(ilc->size() == 40);
+    CHECK(same_bits(before, decoded(ilc->joint_samples())));
+  }
+  // A zero of either sign at an anchor and at the last sample, as it is.
+  std::vector<V6<S>> z = smooth_path<S>(33, 0.5);
+  z[16][2] = S(-0.0);
+  z[32][1] = S(-0.0);
+  auto ilc = std::make_unique<CompactTask<S>>();
+  REQUIRE(ilc->reset(cspan(z)).ok());
+  const std::vector<V6<S>> d = decoded(ilc->joint_samples());
+  CHECK(std::signbit(d[16][2]));
+  CHECK(std::signbit(d[32][1]));
 }
 
 TEST_CASE_TEMPLATE("compact S: an update is the dense controller's update of the decoded S, coded, bit for bit", S,
@@ -279,6 +350,7 @@ TEST_CASE_TEMPLATE("compact S: reset_by_ik, the servo's view and the score read 
   CHECK(a.value().eps_p_rms == b.value().eps_p_rms);
   CHECK(a.value().eps_p_max == b.value().eps_p_max);
   CHECK(a.value().dpsi_rms == b.value().dpsi_rms);
-  // A view of codes with a sample that is not finite is refused by the servo's view.
+  // An empty view is refused by the servo's view, which is then empty.
   CHECK(coded.attach(JointSamples<S, 6>(), 10, S(2e-4)) == Status(StatusCode::empty_input, 0));
+  CHECK_FALSE(coded.ready());
 }

@@ -13,10 +13,12 @@
 // the least that codes its largest deviation from the chord. A joint reference is
 // smooth, so the deviation from a 16-sample chord is small: at most a (16 dt)^2 / 8
 // for a joint accelerating at a, 1.3 mrad for 10 rad/s^2 at a 500 Hz grid, whose lsb
-// 2^-25 rad (30 nrad) is below a float's own resolution at 1 rad (60 nrad). So a
-// decoded sample is within half an lsb (and the rounding of the sum) of the sample
-// stored, the lsb a power of two so that c 2^e is exact, and the host and the target
-// decode the same codes to the same bits of each term.
+// 2^-24 rad (60 nrad) is a float's own resolution at 1 rad. So a decoded sample is
+// within half an lsb (and the rounding of the sum) of the sample stored, the lsb a
+// power of two so that c 2^e is exact, and the host and the target decode the same
+// codes to the same bits of each term. The lsb grows with the joints' acceleration and
+// the grid's spacing (x 4 for twice the spacing); an anchor and the last sample are
+// stored as they are.
 //
 // Writing goes sample by sample in order, k = 0, 1, ..., n - 1 (begin, put, finish),
 // and may rewrite the store in place while it is read: sample k may be read by get()
@@ -24,8 +26,10 @@
 // put (the chord's end), and only its own codes, exponents and anchor are written
 // then, which no sample after it needs: this is how a learning update replaces S^j by
 // S^{j+1} without a second copy (learning.hpp, IlcBase::learn). The samples put must
-// be finite; the learning controllers put only samples they checked (within the joint
-// limits).
+// be finite; check_coding() gives the samples as they would be decoded, without writing,
+// which is how the learning controllers check the S they will commit (the joint limits
+// and the step bound on the decoded values) and how reset() refuses a sample that
+// cannot be coded before anything is written.
 #pragma once
 
 #include "contour/compact_log.hpp"
@@ -64,7 +68,8 @@ inline constexpr int joint_exponent_min = -126;
 inline constexpr int joint_exponent_max = 126;
 
 // 2^e, exact, for joint_exponent_min <= e <= joint_exponent_max: the bits of the
-// power of two, without a library call (ldexpf is one on the target).
+// power of two, where ldexpf would be a library call on the target (decoding reads it
+// at every sample; only coding calls frexp).
 template <typename S>
 [[nodiscard]] inline S pow2(int e) {
   static_assert(std::is_same<S, float>::value || std::is_same<S, double>::value, "pow2: float or double");
@@ -86,8 +91,6 @@ template <typename S>
 template <typename S, int Dof>
 [[nodiscard]] inline JointVector<S, Dof> chord_point(const JointVector<S, Dof>& a0, const JointVector<S, Dof>& a1,
                                                      std::int32_t m, std::int32_t len) {
-  if (m == 0) return a0;
-  if (m == len) return a1;  // the last sample, as it is
   return a0 + (a1 - a0) * (S(m) / S(len));
 }
 
@@ -96,18 +99,71 @@ template <typename S, int Dof>
   return std::min(joint_block_size, size - 1 - b * joint_block_size);
 }
 
+// Sample m of a block coded against the chord from `anchor` to `next` over len samples:
+// the anchor (m = 0) and the chord's end (m = len, the last sample) as they are.
+template <typename S, int Dof>
+[[nodiscard]] inline JointVector<S, Dof> decode_in_block(const JointVector<S, Dof>& anchor,
+                                                         const JointVector<S, Dof>& next, std::int32_t m,
+                                                         std::int32_t len, const Code16<Dof>& c,
+                                                         const std::array<std::int8_t, Dof>& e) {
+  if (m == 0) return anchor;
+  if (m == len) return next;
+  JointVector<S, Dof> q = chord_point<S, Dof>(anchor, next, m, len);
+  for (int i = 0; i < Dof; ++i) {
+    q[i] += S(c[static_cast<std::size_t>(i)]) * pow2<S>(e[static_cast<std::size_t>(i)]);
+  }
+  return q;
+}
+
 // Sample k of compact data, 0 <= k < d.size.
 template <typename S, int Dof>
 [[nodiscard]] inline JointVector<S, Dof> decode_joint_sample(const CompactJointData<S, Dof>& d, std::int32_t k) {
   const std::int32_t b = k / joint_block_size;
   const std::int32_t m = k - b * joint_block_size;
-  JointVector<S, Dof> q = chord_point<S, Dof>(d.anchors[b], d.anchors[b + 1], m, chord_length(b, d.size));
-  const Code16<Dof>& c = d.codes[k];
-  const std::array<std::int8_t, Dof>& e = d.exponents[b];
+  return decode_in_block<S, Dof>(d.anchors[b], d.anchors[b + 1], m, chord_length(b, d.size), d.codes[k],
+                                 d.exponents[b]);
+}
+
+// One block's codes: the exponents (the least that code each joint's largest deviation
+// from the chord) and the codes of its `count` samples; `uncoded` is the first sample
+// whose deviation does not fit (beyond code_limit 2^126: only a sample far beyond any
+// joint's range), else -1.
+template <int Dof>
+struct CodedBlock {
+  std::array<std::int8_t, Dof> exponents{};
+  std::array<Code16<Dof>, static_cast<std::size_t>(joint_block_size)> codes{};
+  std::int32_t uncoded = -1;
+};
+
+// Codes samples[0, count) (finite) against the chord from samples[0] to `next` over len.
+template <typename S, int Dof>
+inline void code_joint_block(const JointVector<S, Dof>* samples, std::int32_t count, const JointVector<S, Dof>& next,
+                             std::int32_t len, CodedBlock<Dof>& out) {
+  const JointVector<S, Dof>& anchor = samples[0];
+  const auto deviation = [&](std::int32_t m) -> JointVector<S, Dof> {
+    if (m == 0 || m == len) return JointVector<S, Dof>::Zero();  // stored as they are
+    return samples[m] - chord_point<S, Dof>(anchor, next, m, len);
+  };
+  JointVector<S, Dof> largest = JointVector<S, Dof>::Zero();
+  for (std::int32_t m = 0; m < count; ++m) largest = largest.cwiseMax(deviation(m).cwiseAbs());
+  JointVector<S, Dof> inv;
   for (int i = 0; i < Dof; ++i) {
-    q[i] += S(c[static_cast<std::size_t>(i)]) * pow2<S>(e[static_cast<std::size_t>(i)]);
+    int x = joint_exponent_min;
+    if (largest[i] > S(0)) {
+      (void)std::frexp(largest[i] / S(code_limit), &x);  // = f 2^x, 0.5 <= f < 1: 2^x codes it
+      x = std::min(std::max(x, joint_exponent_min), joint_exponent_max);
+    }
+    out.exponents[static_cast<std::size_t>(i)] = static_cast<std::int8_t>(x);
+    inv[i] = pow2<S>(-x);
   }
-  return q;
+  out.uncoded = -1;
+  for (std::int32_t m = 0; m < count; ++m) {
+    Code16<Dof>& c = out.codes[static_cast<std::size_t>(m)];
+    if (!encode16<S, Dof>(deviation(m), inv, c)) {
+      c.fill(0);
+      if (out.uncoded < 0) out.uncoded = m;
+    }
+  }
 }
 
 }  // namespace detail
@@ -179,29 +235,56 @@ class CompactJointStore {
   [[nodiscard]] Vector get(std::int32_t k) const { return decode_joint_sample<S, Dof>(data(size_), k); }
   [[nodiscard]] JointSamples<S, Dof> view(std::int32_t n) const { return JointSamples<S, Dof>(data(n)); }
 
+  // The samples source(k), k = 0 .. n-1, as they would be decoded once stored, handed to
+  // accept(k, decoded) in order, without writing anything: the first status accept
+  // returns that is not ok, or non_finite_input (index = the sample) for a sample that
+  // is not finite, out_of_range (index = the sample) for one that cannot be coded.
+  template <typename Source, typename Accept>
+  [[nodiscard]] static Status check_coding(std::int32_t n, Source&& source, Accept&& accept) {
+    std::array<Vector, static_cast<std::size_t>(joint_block_size)> staged;
+    staged.fill(Vector::Zero());  // (an Eigen vector's own constructor leaves it unset)
+    std::int32_t count = 0;
+    Vector q = source(0);
+    for (std::int32_t k = 0; k < n; ++k) {
+      if (!all_finite(q)) return Status(StatusCode::non_finite_input, k);
+      staged[static_cast<std::size_t>(count++)] = q;
+      if (k + 1 == n) break;
+      q = source(k + 1);
+      if (count == joint_block_size) {
+        if (!all_finite(q)) return Status(StatusCode::non_finite_input, k + 1);
+        CONTOUR_TRY(check_block(staged, count, q, joint_block_size, k + 1 - count, accept));
+        count = 0;
+      }
+    }
+    return check_block(staged, count, staged[static_cast<std::size_t>(count - 1)], count - 1, n - count, accept);
+  }
+
   // A new S of n samples (2 <= n <= Capacity), put in order, then finish().
   void begin(std::int32_t n) {
     size_ = n;
     block_ = 0;
     staged_ = 0;
-    uncoded_ = -1;
+    refused_ = Status::success();
   }
-  void put(std::int32_t, const Vector& q) {
+  void put(std::int32_t k, const Vector& q) {
+    if (refused_.ok() && !all_finite(q)) refused_ = Status(StatusCode::non_finite_input, k);
     if (staged_ == joint_block_size) {
-      code_block(q, joint_block_size);
+      write_block(q, joint_block_size);
       ++block_;
       staged_ = 0;
     }
     staging_[static_cast<std::size_t>(staged_++)] = q;
   }
   // Codes the last block against the last sample, which becomes the last anchor.
-  // non_finite_input (index = the first such sample) when a sample put was not finite
-  // (or beyond 2^126 rad of its chord) and so is not stored: S is then not usable.
+  // invalid_argument when not every sample of begin(n) was put; non_finite_input or
+  // out_of_range (index = the first such sample, as check_coding) when a sample could
+  // not be stored: S is then not usable (check_coding first to refuse before writing).
   [[nodiscard]] Status finish() {
+    if (staged_ == 0 || block_ * joint_block_size + staged_ != size_) return Status(StatusCode::invalid_argument);
     const Vector last = staging_[static_cast<std::size_t>(staged_ - 1)];
-    code_block(last, staged_ - 1);
+    write_block(last, staged_ - 1);
     anchors_[static_cast<std::size_t>(block_ + 1)] = last;
-    return uncoded_ < 0 ? Status::success() : Status(StatusCode::non_finite_input, uncoded_);
+    return refused_;
   }
 
  private:
@@ -209,37 +292,30 @@ class CompactJointStore {
     return CompactJointData<S, Dof>{codes_.data(), anchors_.data(), exponents_.data(), n};
   }
 
-  // The staged block_ against the chord to `next` over len samples: its anchor, its
-  // exponents (the least that code each joint's largest deviation) and its codes.
-  void code_block(const Vector& next, std::int32_t len) {
-    std::array<Vector, static_cast<std::size_t>(joint_block_size)> deviation;
-    const Vector& anchor = staging_[0];
-    Vector largest = Vector::Zero();
-    for (std::int32_t m = 0; m < staged_; ++m) {
-      const Vector d = staging_[static_cast<std::size_t>(m)] - chord_point<S, Dof>(anchor, next, m, len);
-      deviation[static_cast<std::size_t>(m)] = d;
-      largest = largest.cwiseMax(d.cwiseAbs());
+  // check_coding's block of `count` samples from sample `first`, coded against `next`.
+  template <typename Accept>
+  [[nodiscard]] static Status check_block(const std::array<Vector, static_cast<std::size_t>(joint_block_size)>& staged,
+                                          std::int32_t count, const Vector& next, std::int32_t len,
+                                          std::int32_t first, Accept& accept) {
+    CodedBlock<Dof> c;
+    code_joint_block<S, Dof>(staged.data(), count, next, len, c);
+    if (c.uncoded >= 0) return Status(StatusCode::out_of_range, first + c.uncoded);
+    for (std::int32_t m = 0; m < count; ++m) {
+      const Vector q = decode_in_block<S, Dof>(staged[0], next, m, len, c.codes[static_cast<std::size_t>(m)], c.exponents);
+      CONTOUR_TRY(accept(first + m, q));
     }
-    std::array<std::int8_t, Dof>& e = exponents_[static_cast<std::size_t>(block_)];
-    Vector inv;
-    for (int i = 0; i < Dof; ++i) {
-      int x = joint_exponent_min;
-      if (largest[i] > S(0)) {
-        (void)std::frexp(largest[i] / S(code_limit), &x);  // = f 2^x, 0.5 <= f < 1: 2^x codes it
-        x = std::min(std::max(x, joint_exponent_min), joint_exponent_max);
-      }
-      e[static_cast<std::size_t>(i)] = static_cast<std::int8_t>(x);
-      inv[i] = pow2<S>(-x);
-    }
-    for (std::int32_t m = 0; m < staged_; ++m) {
-      const std::int32_t k = block_ * joint_block_size + m;
-      Code16<Dof>& c = codes_[static_cast<std::size_t>(k)];
-      if (!encode16<S, Dof>(deviation[static_cast<std::size_t>(m)], inv, c)) {
-        c.fill(0);
-        if (uncoded_ < 0) uncoded_ = k;
-      }
-    }
-    anchors_[static_cast<std::size_t>(block_)] = anchor;
+    return Status::success();
+  }
+
+  // The staged block_ coded against the chord to `next` over len samples: its anchor,
+  // exponents and codes written.
+  void write_block(const Vector& next, std::int32_t len) {
+    CodedBlock<Dof> c;
+    code_joint_block<S, Dof>(staging_.data(), staged_, next, len, c);
+    if (c.uncoded >= 0 && refused_.ok()) refused_ = Status(StatusCode::out_of_range, block_ * joint_block_size + c.uncoded);
+    exponents_[static_cast<std::size_t>(block_)] = c.exponents;
+    std::copy(c.codes.begin(), c.codes.begin() + staged_, codes_.begin() + block_ * joint_block_size);
+    anchors_[static_cast<std::size_t>(block_)] = staging_[0];
   }
 
   std::array<Code16<Dof>, static_cast<std::size_t>(Capacity)> codes_{};
@@ -249,7 +325,7 @@ class CompactJointStore {
   std::int32_t size_ = 0;
   std::int32_t block_ = 0;
   std::int32_t staged_ = 0;
-  std::int32_t uncoded_ = -1;  // the first sample that could not be coded
+  Status refused_{};  // the first sample put that could not be stored
 };
 
 }  // namespace detail

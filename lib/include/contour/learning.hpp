@@ -630,11 +630,18 @@ class IlcBase {
 
   // S^0 = `initial` (usually q_d, the IK of the original reference); forgets the passes.
   // capacity_exceeded (index = Capacity), empty_input (fewer than 2 samples),
-  // non_finite_input (index = sample); nothing written on error.
+  // non_finite_input (index = sample), and with JointStorage::compact out_of_range
+  // (index = a sample beyond what the codes hold); nothing written on error.
   [[nodiscard]] Status reset(Span<const Sample> initial) {
     const std::int32_t n = initial.size();
     CONTOUR_TRY(check_size(n));
     CONTOUR_TRY(check_log(initial.data(), n));
+    if constexpr (Storage == JointStorage::compact) {
+      // out_of_range (index = the sample) for one the codes cannot hold, before anything is written.
+      CONTOUR_TRY(Store::check_coding(
+          n, [&](std::int32_t k) { return Sample(initial[k]); },
+          [](std::int32_t, const Sample&) { return Status::success(); }));
+    }
     start(0);
     reference_.begin(n);
     for (std::int32_t k = 0; k < n; ++k) reference_.put(k, initial[k]);
@@ -815,10 +822,19 @@ class IlcBase {
       r.status = check_candidate(model, o, work.candidate(k, current), current, k, r.joint);
       if (!r.status.ok()) return;
     }
+    if constexpr (Storage == JointStorage::compact) {
+      // The same checks on the candidates as the codes will hold them.
+      r.status = Store::check_coding(
+          size_, [&](std::int32_t k) { return work.candidate(k, reference_.get(k)); },
+          [&](std::int32_t k, const Sample& coded) {
+            return check_candidate(model, o, coded, reference_.get(k), k, r.joint);
+          });
+      if (!r.status.ok()) return;
+    }
     r.status = work.commit(reference_);
     if (!r.status.ok()) {
-      // Not reached for candidates that passed the checks above (finite, within the
-      // joint limits); S is then partly rewritten and the controller is emptied.
+      // Not reached for candidates that passed the checks above (check_coding codes them
+      // as the commit does); S would then be partly rewritten, so the controller is emptied.
       size_ = 0;
       return;
     }
