@@ -20,10 +20,11 @@ ExperimentResult run_experiment_compact(const ExperimentOptions& opt) {
 }  // namespace detail
 
 ExperimentResult run_experiment(const ExperimentOptions& opt) {
-  if (opt.compact_reference && !opt.compact_log) {
+  if (opt.compact_reference && (!opt.compact_log || !opt.use_float)) {
     ExperimentResult r;
     r.exit_code = 1;
-    r.error = "the compact reference is the pil_load image's storage: --reference compact needs --log compact";
+    r.error = "the compact reference is the pil_load image's storage: --reference compact needs --log compact and "
+              "--precision float";
     return r;
   }
   if (opt.compact_log) {

@@ -38,6 +38,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace contour::sim::detail {
@@ -67,6 +68,8 @@ class Experiment {
   using Loop = ClosedLoop<S, P, Format>;
   using ServoType = typename Loop::ServoType;
   static constexpr bool compact = Format == LogFormat::compact;
+  // S in 16-bit codes (--reference compact): pil_load's storage, in its float.
+  static constexpr bool coded_joints = compact && std::is_same<S, float>::value;
 
  public:
   explicit Experiment(const ExperimentOptions& opt) : opt_(opt), loop_(opt) {}
@@ -144,7 +147,7 @@ class Experiment {
     if (std::string e = loop_.setup(opt_, q_d, ticks_per_sample_); !e.empty()) return e;
     const TaskErrorEstimate estimate =
         opt_.controller == Controller::ccilc ? TaskErrorEstimate::line : TaskErrorEstimate::newton;
-    if constexpr (compact) {
+    if constexpr (coded_joints) {
       if (opt_.compact_reference) {
         // S in 16-bit codes, as pil_load keeps it: every pass, the first included, tracks
         // S decoded (pid too: pil_load holds its S^0 in a controller never updated).
@@ -263,11 +266,16 @@ class Experiment {
       LearningReport<S> r;
       JointSamples<S, dof> next;
       if constexpr (compact) {
-        if (opt_.compact_reference) {
-          r = joint ? joint_coded_->update(model_, *ref_, q_d, codes_, learning_, visit)
-                    : task_coded_->update(model_, *ref_, codes_, learning_, visit);
-          next = joint ? joint_coded_->joint_samples() : task_coded_->joint_samples();
-        } else {
+        bool done = false;
+        if constexpr (coded_joints) {
+          if (opt_.compact_reference) {
+            r = joint ? joint_coded_->update(model_, *ref_, q_d, codes_, learning_, visit)
+                      : task_coded_->update(model_, *ref_, codes_, learning_, visit);
+            next = joint ? joint_coded_->joint_samples() : task_coded_->joint_samples();
+            done = true;
+          }
+        }
+        if (!done) {
           r = joint ? joint_ilc_->update(model_, *ref_, q_d, codes_, learning_, visit)
                     : task_ilc_->update(model_, *ref_, codes_, learning_, visit);
           next = joint ? joint_ilc_->joint_samples() : task_ilc_->joint_samples();

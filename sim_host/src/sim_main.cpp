@@ -9,10 +9,10 @@
 //   --log compact: the firmware's storage, the servo's 16-bit log and the learning update
 //   from it (lib/include/contour/compact_log.hpp); --precision float (the Cortex-M4F's
 //   pil), or double with --plant-precision double (the Cortex-M7's)
-//   --reference compact (with --log compact): the task reference and the learning's joint
-//   reference S in 16-bit codes (CompactReference, JointStorage::compact), as the
-//   pil_load image keeps a contour it reads at run time; default full (SampledReference,
-//   S as it is)
+//   --reference compact (with --log compact --precision float): the task reference and
+//   the learning's joint reference S in 16-bit codes (CompactReference,
+//   JointStorage::compact), as the pil_load image keeps a contour it reads at run time;
+//   default full (SampledReference, S as it is)
 //   the learning law of C2-C4 (default: the project's design; --learning paper, Section IV-B):
 //   [--learning paper|default] [--gain L] [--q-cutoff HZ] [--q-zeta Z] [--form increment|accumulated]
 //   [--lead SECONDS] [--time-shift-removal F] [--normal-projection on|off] [--learning-window SECONDS] [--learning-passes N]

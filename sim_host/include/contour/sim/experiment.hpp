@@ -204,7 +204,7 @@ struct ExperimentOptions {
   // The task reference in 16-bit codes (CompactReference, reference.hpp) and the learning
   // controllers' joint reference S too (JointStorage::compact, joint_samples.hpp), as the
   // pil_load image keeps a contour it reads at run time; else SampledReference and S as
-  // it is. Needs compact_log (the image's log).
+  // it is. Needs compact_log and use_float (the image's log and scalar).
   bool compact_reference = false;
 };
 
