@@ -20,8 +20,11 @@ For one image (the ELF, its .map and the .su/.ci files beside its objects) it re
   * the RAM slope per learning sample between two links that differ only in the sample
     capacity (port/audit/probe/: the pil image when the project has it, and a probe);
   * the RAM a contour learned at run time costs (runtime_contour: the pil_load image's
-    slope: its task reference in 16-bit codes, S in 16-bit codes and the log; it keeps no q_d) and the
-    longest such contour that fits beside its fixed RAM and stack (max_runtime_samples).
+    slope: its task reference in codes, S in 16-bit codes and the log; it keeps no q_d),
+    for a contour of a constant orientation and, with the slope of a third link that
+    holds the codes of more turning samples, for one whose orientation varies; and the
+    longest such contours that fit beside its fixed RAM and stack (max_runtime_samples,
+    max_runtime_samples_turning).
   * the longest contour the pil image can learn (learned_contour: its RAM a sample, S
     and the log, beside its fixed RAM and stack; its contour is in flash),
 and checks it against the part: the FLASH and RAM regions of the images' linker script,
@@ -859,21 +862,27 @@ def shipped_image(build, name, cache_key, ns):
     return ns.index(int(m.group(1))), path
 
 
-def runtime_contour(load, slope_pil, slope_load, capacity):
+def runtime_contour(load, slope_pil, slope_load, slope_turning, capacity, turning):
     """The pil_load image, which learns a contour read at run time and so holds it in RAM:
     its RAM a sample (the slope of its two builds: the task reference, S and the log; the
     contour's own share is the growth of its case source, the rest the learning state's),
-    its fixed RAM (the intercept: RAM(n) = fixed + n x per sample), its reserved stack,
-    and the longest contour that fits beside them. None without the image and both slopes."""
+    which is a sample's of a constant orientation (the image's codes hold `turning`
+    turning samples beyond its capacity, and the slope keeps that number); the RAM a
+    sample whose orientation varies takes more (slope_turning: the growth with the
+    turning samples the codes hold, at the same capacity); its fixed RAM (the intercept:
+    RAM(n) = fixed + n x per sample, with `turning` held), its reserved stack, and the
+    longest contours that fit beside them. None without the image and both slopes."""
     if not (load and slope_pil and slope_load):
         return None
     per_sample = slope_load["ram_bytes_per_sample"]
     contour = sum(g["bytes_per_sample"] for g in slope_load["per_sample_by_symbol"]
                   if "case_source" in (g["demangled"] or g["symbol"]))
     learning = per_sample - contour if contour > 0 else slope_pil["ram_bytes_per_sample"]
-    fixed = slope_load["ram_bytes"][0] - per_sample * slope_load["capacities"][0]
+    turn = slope_turning["ram_bytes_per_sample"] if slope_turning else None
+    fixed = slope_load["ram_bytes"][0] - per_sample * slope_load["capacities"][0] - (turn or 0) * (turning or 0)
     free = RAM_SIZE - load["stack_reserved_bytes"] - fixed
     samples = int(free // per_sample) if per_sample > 0 and free > 0 else 0
+    turning_samples = int(free // (per_sample + turn)) if turn is not None and free > 0 else None
     return {
         "image": "pil_load",
         "image_capacity_samples": capacity,
@@ -884,6 +893,11 @@ def runtime_contour(load, slope_pil, slope_load, capacity):
         "stack_reserved_bytes": load["stack_reserved_bytes"],
         "max_runtime_samples": samples,
         "max_runtime_seconds_at_500_hz": (samples - 1) / 500.0 if samples > 1 else 0.0,
+        "image_turning_samples": turning,
+        "turning_bytes_per_sample": turn,
+        "ram_bytes_per_turning_runtime_sample": per_sample + turn if turn is not None else None,
+        "max_runtime_samples_turning": turning_samples,
+        "max_runtime_seconds_turning_at_500_hz": (turning_samples - 1) / 500.0 if turning_samples and turning_samples > 1 else 0.0,
     }
 
 
@@ -981,7 +995,12 @@ def table(report):
                      f"{rt['contour_bytes_per_sample']:.2f}, S + log {rt['learning_bytes_per_sample']:.2f}); "
                      f"the longest that fits: {rt['max_runtime_samples']} samples "
                      f"({rt['max_runtime_seconds_at_500_hz']:.2f} s at 500 Hz) beside {rt['fixed_ram_bytes']:.0f} B "
-                     f"of fixed RAM and {rt['stack_reserved_bytes']} B of stack")
+                     f"of fixed RAM and {rt['stack_reserved_bytes']} B of stack (a contour of a constant orientation)")
+        if rt.get("turning_bytes_per_sample") is not None:
+            lines.append(f"  the same, the orientation varying: {rt['ram_bytes_per_turning_runtime_sample']:.2f} B a sample "
+                         f"(its rotation codes {rt['turning_bytes_per_sample']:.2f} more); the longest that fits: "
+                         f"{rt['max_runtime_samples_turning']} samples "
+                         f"({rt['max_runtime_seconds_turning_at_500_hz']:.2f} s at 500 Hz)")
     lc = p.get("learned_contour")
     if lc:
         lines.append(f"  the longest contour the pil image learns (its contour in flash, capacity "
@@ -1081,7 +1100,7 @@ def audit(args, tools):
     if not images:
         raise AuditError(f"no image in {fw}: build the cortex-m4f (or cortex-m7) preset first")
 
-    slope_pil = slope_probe = slope_load = None
+    slope_pil = slope_probe = slope_load = slope_turning = None
     probe_images = {}
     if not args.no_slope:
         args.probe_build = args.probe_build or build + "-audit"
@@ -1107,6 +1126,9 @@ def audit(args, tools):
                 lo, hi = (int(x) for x in m[1].split(":"))
                 slope_load = slope_of(tools, pbuild, "pil_load", [lo, hi], [m[2], m[3]], args.jobs, log,
                                       shipped_image(build, "pil_load", "CONTOUR_PIL_LOAD_CAPACITY", [lo, hi]))
+            if m[0] == "turning" and slope_turning is None:
+                lo, hi = (int(x) for x in m[1].split(":"))
+                slope_turning = slope_of(tools, pbuild, "pil_load_turning", [lo, hi], [m[2], m[3]], args.jobs, log)
 
     if args.image:
         primary = images.get(args.image) or probe_images.get(args.image)
@@ -1129,12 +1151,15 @@ def audit(args, tools):
     report["ram_slope_probe"] = slope_probe
     report["ram_slope_pil"] = slope_pil
     report["ram_slope_pil_load"] = slope_load
-    report["runtime_contour"] = runtime_contour(images.get("pil_load"), slope_pil, slope_load,
-                                                cache_value(build, "CONTOUR_PIL_LOAD_CAPACITY"))
+    report["ram_slope_pil_load_turning"] = slope_turning
+    report["runtime_contour"] = runtime_contour(images.get("pil_load"), slope_pil, slope_load, slope_turning,
+                                                cache_value(build, "CONTOUR_PIL_LOAD_CAPACITY"),
+                                                cache_value(build, "CONTOUR_PIL_LOAD_TURNING") or 0)
     report["learned_contour"] = learned_contour(images.get("pil"), slope_pil, cache_value(build, "CONTOUR_PIL_CAPACITY"),
                                                 cache_value(build, "CONTOUR_PIL_GRID_RATE_HZ"))
     report["max_learned_samples"] = report["learned_contour"]["max_learned_samples"] if report["learned_contour"] else None
-    for key in ("ram_bytes_per_runtime_sample", "max_runtime_samples"):
+    for key in ("ram_bytes_per_runtime_sample", "max_runtime_samples", "ram_bytes_per_turning_runtime_sample",
+                "max_runtime_samples_turning"):
         report[key] = report["runtime_contour"][key] if report["runtime_contour"] else None
     report["images"] = {n: {k: img[k] for k in (
         "elf", "flash_bytes", "ram_bytes", "stack_reserved_bytes", "flash_bytes_by_module", "ram_bytes_by_module",

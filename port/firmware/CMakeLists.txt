@@ -96,7 +96,7 @@ target_compile_definitions(contour_load PRIVATE CONTOUR_LOAD_CAPACITY=${CONTOUR_
 
 # The same passes on a contour received at run time: pil/main.cpp with the case source
 # pil/file/pil_case_source.hpp, which reads a CSV file over semihosting, checks it, and
-# builds the task reference in RAM on the target (16-bit codes), its q_d by IK into the
+# builds the task reference in RAM on the target (in codes), its q_d by IK into the
 # learning state. RAM a sample: the reference beside the pil's S and log (./run audit
 # measures it, and the longest contour that fits); the stack reserved is
 # the pil's worst-case bound with the reader's and the inverse kinematics' frames and a
@@ -104,6 +104,8 @@ target_compile_definitions(contour_load PRIVATE CONTOUR_LOAD_CAPACITY=${CONTOUR_
 include(${CMAKE_CURRENT_SOURCE_DIR}/pil_load_capacity.cmake)
 set(CONTOUR_PIL_LOAD_CAPACITY ${contour_pil_load_capacity_default} CACHE STRING
     "Samples of a run-time contour the pil_load image learns")
+set(CONTOUR_PIL_LOAD_TURNING ${contour_pil_load_turning_default} CACHE STRING
+    "Samples of a run-time contour whose orientation varies that the pil_load image's codes hold beyond its capacity of constant orientation")
 contour_add_firmware(pil_load
   SOURCES pil/main.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp
@@ -111,6 +113,7 @@ contour_add_firmware(pil_load
           ${contour_SOURCE_DIR}/port/cortex_m/systick.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/semihosting_file.cpp
   LIBRARIES contour::sim_plant
-  STACK_SIZE 12288)
+  STACK_SIZE 10240)
 target_include_directories(pil_load PRIVATE pil/file pil ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(pil_load PRIVATE CONTOUR_PIL_CAPACITY=${CONTOUR_PIL_LOAD_CAPACITY})
+target_compile_definitions(pil_load PRIVATE CONTOUR_PIL_CAPACITY=${CONTOUR_PIL_LOAD_CAPACITY}
+                                            CONTOUR_PIL_LOAD_TURNING=${CONTOUR_PIL_LOAD_TURNING})

@@ -41,7 +41,8 @@ inline void write_status(const Status& s) {
 
 // The reader's verdict: "ok, N samples", or "line L, column C: <problem> ('<field>')
 // (<count>)" with the parts that apply ("(<M> samples, capacity <N>)" for a file longer
-// than the reference).
+// than the reference, "(<B> bytes of codes, <R> of <M> samples turning; capacity <C>
+// bytes)" for one whose codes do not fit).
 inline void write_csv_message(const CsvContourResult& r) {
   if (r.ok()) {
     port::write("ok, ");
@@ -66,7 +67,17 @@ inline void write_csv_message(const CsvContourResult& r) {
     port::write(r.field);
     port::write("')");
   }
-  if (r.problem == CsvProblem::too_many_rows && r.samples > 0) {
+  if (r.problem == CsvProblem::too_many_codes) {
+    port::write(" (");
+    port::write_int(static_cast<std::int32_t>(r.value[0]));
+    port::write(" bytes of codes, ");
+    port::write_int(static_cast<std::int32_t>(r.value[1]));
+    port::write(" of ");
+    port::write_int(r.samples);
+    port::write(" samples turning; capacity ");
+    port::write_int(r.count);
+    port::write(" bytes)");
+  } else if (r.problem == CsvProblem::too_many_rows && r.samples > 0) {
     port::write(" (");
     port::write_int(r.samples);
     port::write(" samples, capacity ");

@@ -96,7 +96,7 @@ void bench_kinematics(const char* suffix, int batches, std::vector<sim::BenchFig
 // precisions, as the simulation and the firmware tables sample theirs: a curve
 // evaluated in float puts its own rounding (~4e-9 m) into the samples, a wiggle whose
 // acceleration is far above the ellipse's and defeats the search's convexity bounds.
-// The *_compact_float figures search the same reference stored in 16-bit codes
+// The *_compact_float figures search the same reference stored in codes
 // (CompactReference), as the pil_load image keeps a contour read at run time: what
 // decoding the samples costs the search.
 template <typename S, typename Reference = SampledReference<S, 40000>>

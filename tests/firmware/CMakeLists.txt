@@ -83,12 +83,14 @@ if(CONTOUR_FIRMWARE_DIR AND CONTOUR_QEMU_ARM)
   set_tests_properties(firmware_pil_matches_host PROPERTIES TIMEOUT 600 LABELS firmware COST 36)
   # The same for contours the pil_load image reads at run time (Case 2 as a file, one of
   # the test's own), and the contours it must refuse before anything moves, with the
-  # image's default CONTOUR_PIL_LOAD_CAPACITY (port/firmware/pil_load_capacity.cmake),
-  # which its refusal of a longer file must name.
+  # image's default CONTOUR_PIL_LOAD_CAPACITY and CONTOUR_PIL_LOAD_TURNING
+  # (port/firmware/pil_load_capacity.cmake), which its refusals of a longer file and of
+  # one whose codes do not fit must name.
   include(${contour_SOURCE_DIR}/port/firmware/pil_load_capacity.cmake)
   add_test(NAME firmware_pil_load_matches_host
     COMMAND pil_matches_host --file ${contour_SOURCE_DIR}/port/pil/run_pil.sh ${images}/pil_load.elf
-            $<TARGET_FILE:contour_sim> ${CMAKE_CURRENT_BINARY_DIR}/pil_load_compare ${contour_pil_load_capacity_default})
+            $<TARGET_FILE:contour_sim> ${CMAKE_CURRENT_BINARY_DIR}/pil_load_compare ${contour_pil_load_capacity_default}
+            ${contour_pil_load_turning_default})
   set_tests_properties(firmware_pil_load_matches_host PROPERTIES TIMEOUT 600 LABELS firmware COST 30)
 
   # The port: start-up, FPU, Eigen, and the console's exact formatting.

@@ -7,7 +7,7 @@
 // (relative).
 //
 //   pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>
-//   pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity>
+//   pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity> <turning>
 //   pil_matches_host --target cortex-m7 --case astroid|ellipse <run_pil.sh> <pil.elf> <contour_sim> <work dir>
 //
 // --target cortex-m7: the Cortex-M7's pil, in double with the plant in double, against
@@ -24,13 +24,18 @@
 // --file: the same comparison for contours the `pil_load` image reads at run time from a
 // CSV file (three passes each): Case 2 at 500 Hz as a cell controller would send it
 // (`contour_sim --write-csv`), under Newton-ILC and under joint-space ILC (whose q_d the
-// image solves again where it reads it), and a contour of this test's own (a circle from
+// image solves again where it reads it), Case 1 at 500 Hz with its lead-in and lead-out
+// (2,641 samples of one orientation) under Newton-ILC, and a contour of this test's own (a circle from
 // rest to rest, the tool tilting). Then contours the image must refuse before anything moves,
 // each derived from how it was written and refused by the host too (except the one
 // longer than the image's capacity, which the host's larger capacity takes): a 20 mm
 // jump (joint speed, sample 299, joint 2), a pose out of reach (sample 200), a spacing
 // of 1.5 ms (not a whole number of servo ticks), one of 300 s (more ticks than a grid
-// interval may hold), and capacity + 92 rows (its length and the capacity named).
+// interval may hold), capacity + 92 rows (its length and the capacity named), and
+// capacity rows whose orientation turns throughout, whose codes the image's reference
+// does not hold (it keeps those of capacity samples of a constant orientation and of
+// <turning> samples more that turn: the bytes needed and held, and the first row of the
+// first block beyond, named; the host's reference holds them).
 //
 // Why the float plant on the host: the image runs LumpedPlant<float, 6>, whose noise
 // and disturbance come from other words of the same random stream than the double
@@ -363,11 +368,25 @@ int check_refusal(const std::string& script, const std::string& elf, const std::
   return target_ok && host_ok ? 0 : 1;
 }
 
+// The slow line of `n` rows at 2 ms, the tool tilting about the base x axis by 0.2 rad
+// over the whole line: every block of 16 samples turns.
+std::string tilting_line(int n) {
+  std::string text = csv_header;
+  const double dt = 2e-3;
+  for (int k = 0; k < n; ++k) {
+    const double half = 0.5 * 0.2 * k / n;
+    text += csv_row(k * dt, 0.45 + 0.002 * k * dt, 0, 0.2, 0, 0, std::cos(half), std::sin(half));
+  }
+  return text;
+}
+
 int run_files(const std::string& script, const std::string& elf, const std::string& sim, const std::string& work,
-              int capacity) {
+              int capacity, int turning) {
   if (run("mkdir -p " + quoted(work)) != 0) return 1;
   const std::string astroid = work + "/astroid_500hz.csv", circle = work + "/rest_circle.csv";
+  const std::string ellipse = work + "/ellipse_500hz.csv";
   if (run(quoted(sim) + " --case astroid --grid-rate 500 --write-csv " + quoted(astroid)) != 0 ||
+      run(quoted(sim) + " --case ellipse --grid-rate 500 --write-csv " + quoted(ellipse)) != 0 ||
       !write_text(circle, rest_circle())) {
     std::cerr << "FAIL: cannot write the contours\n";
     return 1;
@@ -375,11 +394,14 @@ int run_files(const std::string& script, const std::string& elf, const std::stri
   int failures = 0;
   // C2 on the file too: its q_d is solved again by IK where the update reads it
   // (DesiredJoints), against the host's stored q_d.
-  for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_rest_circle", circle, 2},
-                        Case{"file_astroid_joint_ilc", astroid, 2, "joint-ilc"}}) {
+  for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_ellipse", ellipse, 2},
+                        Case{"file_rest_circle", circle, 2}, Case{"file_astroid_joint_ilc", astroid, 2, "joint-ilc"}}) {
     if (!compare(script, elf, sim, work, c, true, failures)) return 1;
   }
   const auto same = [](int, double x) { return x; };
+  // The image's code pool (compact_reference_code_bytes): 9 bytes a sample, 6 more a
+  // turning one; 15 x 16 bytes a block that turns.
+  const int code_bytes = 9 * capacity + 6 * turning;
   const std::vector<Refusal> refusals = {
       {"jump", slow_line(400, 1e-3, [](int k, double x) { return k >= 300 ? x + 0.02 : x; }),
        "infeasible contour: sample 299, joint 2: joint speed", "infeasible contour: sample 299 "},
@@ -393,6 +415,11 @@ int run_files(const std::string& script, const std::string& elf, const std::stri
        "line " + std::to_string(capacity + 2) + ": more samples than the capacity (" + std::to_string(capacity + 92) +
            " samples, capacity " + std::to_string(capacity) + ")",
        ""},
+      {"too_many_codes", tilting_line(capacity),
+       "line " + std::to_string(16 * (code_bytes / (15 * 16)) + 2) + ": more codes than the reference holds (" +
+           std::to_string(15 * capacity) + " bytes of codes, " + std::to_string(capacity) + " of " +
+           std::to_string(capacity) + " samples turning; capacity " + std::to_string(code_bytes) + " bytes)",
+       ""},
   };
   for (const Refusal& r : refusals) failures += check_refusal(script, elf, sim, work, r);
   return failures == 0 ? 0 : 1;
@@ -405,9 +432,10 @@ int main(int argc, char** argv) {
   const bool m7 = argc == 9 && std::string(argv[1]) == "--target" && std::string(argv[2]) == "cortex-m7" &&
                   std::string(argv[3]) == "--case" &&
                   (std::string(argv[4]) == "astroid" || std::string(argv[4]) == "ellipse");
-  if ((!files && !m7 && argc != 5) || (files && argc != 7)) {
+  if ((!files && !m7 && argc != 5) || (files && argc != 8)) {
     std::cerr << "usage: pil_matches_host <run_pil.sh> <pil.elf> <contour_sim> <work dir>\n"
-                 "       pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity>\n"
+                 "       pil_matches_host --file <run_pil.sh> <pil_load.elf> <contour_sim> <work dir> <capacity> "
+                 "<turning>\n"
                  "       pil_matches_host --target cortex-m7 --case astroid|ellipse <run_pil.sh> <pil.elf> "
                  "<contour_sim> <work dir>\n";
     return 2;
@@ -430,7 +458,12 @@ int main(int argc, char** argv) {
       std::cerr << "pil_matches_host: the capacity must be a whole number 2 .. 1000000\n";
       return 2;
     }
-    return run_files(script, elf, sim, work, static_cast<int>(capacity));
+    const long turning = std::strtol(argv[7], &end, 10);
+    if (end == argv[7] || *end != '\0' || turning < 0 || turning >= capacity) {
+      std::cerr << "pil_matches_host: the turning samples must be a whole number 0 .. capacity - 1\n";
+      return 2;
+    }
+    return run_files(script, elf, sim, work, static_cast<int>(capacity), static_cast<int>(turning));
   }
   int failures = 0;
   if (m7) {

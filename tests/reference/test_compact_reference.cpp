@@ -44,7 +44,8 @@ std::string type_name(double) { return "double"; }
 // The largest differences of a compact reference from the full one of the same samples,
 // each as a multiple of what it may be: per sample, the position's and velocity's
 // largest coordinate difference over half their lsb (plus, for the position, 4 ulps of
-// its magnitude: the anchor's addition in both), the orientation's angle over
+// its magnitude: the anchor's addition in both; for the velocity 4 ulps of its
+// magnitude: the prediction's product and the correction's sum), the orientation's angle over
 // 2 sqrt(3) times the rotation lsb (the Rodrigues parameters' error is at most
 // sqrt(3) lsb / 2, the angle at most 4 times that; plus 8 ulps); and the interpolated
 // path at tau = j/8 (m).
@@ -68,7 +69,7 @@ Differences compare(const CompactReference<S, N>& c, const SampledReference<S, N
     const Vec3<S> pc = c.relative_sample_position(k), pf = f.relative_sample_position(k);
     const double pos_tol = 0.5 * double(b.position_lsb) + 4 * eps * double(pf.cwiseAbs().maxCoeff());
     d.position_ratio = std::max(d.position_ratio, double((pc - pf).cwiseAbs().maxCoeff()) / pos_tol);
-    const double vel_tol = 0.5 * double(b.velocity_lsb);
+    const double vel_tol = 0.5 * double(b.velocity_lsb) + 4 * eps * double(f.sample_velocity(k).cwiseAbs().maxCoeff());
     d.velocity_ratio =
         std::max(d.velocity_ratio, double((c.sample_velocity(k) - f.sample_velocity(k)).cwiseAbs().maxCoeff()) / vel_tol);
     const Quat<S> rel = c.sample_orientation(k).conjugate() * f.sample_orientation(k);
@@ -92,6 +93,37 @@ Differences compare(const CompactReference<S, N>& c, const SampledReference<S, N
   }
   return d;
 }
+
+// The samples in blocks of 16 in which some orientation of `f` is more than 1e-5 rad
+// from the block's middle sample's.
+template <typename S, std::int32_t N>
+std::int32_t turning_samples(const SampledReference<S, N>& f) {
+  std::int32_t turning = 0;
+  for (std::int32_t b0 = 0; b0 < f.size(); b0 += block) {
+    const std::int32_t m = std::min(block, f.size() - b0);
+    const Quat<S> mid = f.sample_orientation(b0 + m / 2);
+    bool turns = false;
+    for (std::int32_t i = 0; i < m; ++i) turns = turns || f.sample_orientation(b0 + i).angularDistance(mid) > S(1e-5);
+    if (turns) turning += m;
+  }
+  return turning;
+}
+
+// A byte source (byte_source.hpp) over a string, for the CSV reader.
+struct Text {
+  const std::string& s;
+  std::size_t at = 0;
+  std::int32_t read(char* b, std::int32_t n) {
+    const std::size_t got = std::min<std::size_t>(static_cast<std::size_t>(n), s.size() - at);
+    std::memcpy(b, s.data() + at, got);
+    at += got;
+    return static_cast<std::int32_t>(got);
+  }
+  bool rewind() {
+    at = 0;
+    return true;
+  }
+};
 
 // The samples nearest the times `t` (the ellipse's ends, the astroid's cusps).
 template <typename S, std::int32_t N>
@@ -150,6 +182,13 @@ TEST_CASE_TEMPLATE("CompactReference holds the paper cases to half an lsb a samp
       CHECK(d.position_ratio <= 1.0);
       CHECK(d.velocity_ratio <= 1.0);
       CHECK(d.orientation_ratio <= 1.0);
+      // The codes: 9 bytes a sample, 6 more in each block whose orientation varies,
+      // which is read off the full reference (a turn of more than 1e-5 rad from the
+      // block's middle sample; the paper cases turn by far more or not at all).
+      const std::int32_t turning = turning_samples(*full);
+      CHECK(compact->code_bytes() == contour::compact_reference_code_bytes(full->size(), turning));
+      MESSAGE("  codes ", compact->code_bytes(), " B for ", full->size(), " samples, ", turning, " turning");
+      if (which == 0) CHECK(turning == 0);  // Case 1 keeps one orientation
       // What the compact log's rounding is held to at the TCP: 1 um, at the ellipse's ends
       // (path_ends, the part of the path where the Hermite interpolant errs most) too.
       CHECK(d.path <= 1e-6);
@@ -321,9 +360,10 @@ TEST_CASE_TEMPLATE("CompactReference refuses what SampledReference refuses, and 
   }
 
   // A refit that overflows leaves the reference not finalized (its bounds were built
-  // from the velocities before): samples 100 m apart on a grid of ten times the least
-  // normal S seconds, whose spline right-hand side 3 (r_{k+1} - r_{k-1}) / dt overflows.
-  REQUIRE(ref->reset(S(0), S(10) * std::numeric_limits<S>::min()).ok());
+  // from the velocities before): samples 100 m apart on a grid of 300 / max(S) seconds,
+  // where the velocity the positions predict, (r_{k+1} - r_{k-1}) / (2 dt), is max / 3,
+  // and the spline's right-hand side 3 (r_{k+1} - r_{k-1}) / dt overflows.
+  REQUIRE(ref->reset(S(0), S(300) / std::numeric_limits<S>::max()).ok());
   for (std::int32_t k = 0; k < 20; ++k) REQUIRE(ref->push_back(x(100.0 * k), Vec3<S>::Zero(), Quat<S>::Identity()).ok());
   REQUIRE(ref->finalize().ok());
   const Status refit = ref->fit_velocities();
@@ -344,8 +384,9 @@ TEST_CASE("CompactReference<float>: a block whose anchor overflows is refused at
   CHECK(ref->push_back(Vec3d(6e38, 0, 0), Vec3<float>::Zero(), Quat<float>::Identity()) ==
         Status(StatusCode::non_finite_input, 31));
   CHECK(ref->size() == 31);
-  // The block is still open: a sample that fits completes it.
-  CHECK(ref->push_back(Vec3d(3.1e38, 0, 0), Vec3<float>::Zero(), Quat<float>::Identity()).ok());
+  // The block is still open: a sample that fits completes it (one whose position the
+  // velocity codes can follow: a step of 1e30 m in 10 ms, 1e32 m/s).
+  CHECK(ref->push_back(Vec3d(3e38 + 1.5e31, 0, 0), Vec3<float>::Zero(), Quat<float>::Identity()).ok());
   CHECK(ref->size() == 32);
 }
 
@@ -361,20 +402,6 @@ TEST_CASE("A CSV contour read into a CompactReference is the one read into a Sam
                   0.05 * std::sin(u), 0.4, std::cos(half), std::sin(half));
     text += line;
   }
-  struct Text {
-    const std::string& s;
-    std::size_t at = 0;
-    std::int32_t read(char* b, std::int32_t n) {
-      const std::size_t got = std::min<std::size_t>(static_cast<std::size_t>(n), s.size() - at);
-      std::memcpy(b, s.data() + at, got);
-      at += got;
-      return static_cast<std::int32_t>(got);
-    }
-    bool rewind() {
-      at = 0;
-      return true;
-    }
-  };
   auto full = std::make_unique<SampledReference<float, 400>>();
   auto compact = std::make_unique<CompactReference<float, 400>>();
   Text a{text}, b{text};
@@ -409,4 +436,137 @@ TEST_CASE("A CSV contour read into a CompactReference is the one read into a Sam
   const contour::CsvContourResult too_long = contour::read_csv_contour(c, *small);
   CHECK(too_long.status == Status(StatusCode::capacity_exceeded, 100));
   CHECK(too_long.samples == 301);
+}
+
+TEST_CASE("compact_velocity_prediction: exact for a quadratic, the orders of its stencils") {
+  // Position codes c_j = a + b j + q j^2 per axis: every stencil is exact for them, so
+  // the prediction is 2 (b + 2 q i), twice the derivative in codes a sample; for a cubic
+  // (c_j = j^3) the central difference errs by +2 (the h^2 r^(3) / 6 term, in these
+  // units) and the one-sided ones by -4 (h^2 r^(3) / 3).
+  for (const std::int32_t m : {3, 7, 16}) {
+    CAPTURE(m);
+    unsigned char codes[16 * 6] = {};
+    for (std::int32_t j = 0; j < m; ++j) {
+      const std::int16_t c[3] = {static_cast<std::int16_t>(5 + 3 * j + j * j), static_cast<std::int16_t>(-7 - 2 * j * j),
+                                 static_cast<std::int16_t>(j * j * j)};
+      std::memcpy(codes + 6 * j, c, sizeof c);
+    }
+    for (std::int32_t i = 0; i < m; ++i) {
+      CAPTURE(i);
+      CHECK(contour::compact_velocity_prediction(codes, m, i, 0) == 2 * (3 + 2 * i));
+      CHECK(contour::compact_velocity_prediction(codes, m, i, 1) == 2 * (-4 * i));
+      const bool end = i == 0 || i == m - 1;
+      CHECK(contour::compact_velocity_prediction(codes, m, i, 2) == 2 * 3 * i * i + (end ? -4 : 2));
+    }
+  }
+  // Two samples: the chord; one: nothing to predict from.
+  unsigned char two[12] = {};
+  const std::int16_t c2[6] = {10, 0, 0, 13, 0, 0};
+  std::memcpy(two, c2, sizeof c2);
+  CHECK(contour::compact_velocity_prediction(two, 2, 0, 0) == 6);
+  CHECK(contour::compact_velocity_prediction(two, 2, 1, 0) == 6);
+  CHECK(contour::compact_velocity_prediction(two, 1, 0, 0) == 0);
+}
+
+TEST_CASE_TEMPLATE("CompactReference: rotation codes only in blocks that turn, and a code pool that is too small",
+                   S, float, double) {
+  // 80 samples at 100 Hz along x; the orientation turns about z in samples [20, 44) and
+  // is constant elsewhere: blocks 1 and 2 (samples 16..47) turn, blocks 0, 3 and 4 do not.
+  const auto angle = [](std::int32_t k) { return 0.01 * std::min(std::max(k - 20, 0), 24); };
+  const auto orientation = [&](std::int32_t k) {
+    return Quat<S>(S(std::cos(0.5 * angle(k))), S(0), S(0), S(std::sin(0.5 * angle(k))));
+  };
+  const auto position = [](std::int32_t k) { return Vec3d(0.4 + 0.001 * k, 0.1, 0.3); };
+  const std::int32_t n = 80, expected = contour::compact_reference_code_bytes(n, 32);
+  CHECK(expected == 9 * 80 + 6 * 32);
+  auto ref = std::make_unique<CompactReference<S, 80>>();
+  REQUIRE(ref->reset(S(0), S(0.01)).ok());
+  contour::CompactCodeCount<S> count;
+  for (std::int32_t k = 0; k < n; ++k) {
+    REQUIRE(ref->push_back(position(k), Vec3<S>(S(0.1), S(0), S(0)), orientation(k)).ok());
+    count.add(orientation(k));
+  }
+  REQUIRE(ref->finalize().ok());
+  CHECK(ref->code_bytes() == expected);
+  CHECK(count.bytes() == expected);
+  CHECK(count.rotating_samples() == 32);
+  const double eps = double(std::numeric_limits<S>::epsilon());
+  for (std::int32_t k = 0; k < n; ++k) {
+    CAPTURE(k);
+    const bool turns = k >= 16 && k < 48;
+    CHECK((ref->code_block(k / block).rotation_lsb > S(0)) == turns);
+    // Within the codes' bound where they turn (2 sqrt(3) lsb, as compare()), else the
+    // constant orientation as it was given (to its normalization's rounding).
+    const double err = double(ref->sample_orientation(k).angularDistance(orientation(k)));
+    CHECK(err <= (turns ? 2 * std::sqrt(3.0) * double(ref->code_block(k / block).rotation_lsb) : 0.0) + 8 * eps);
+    CHECK(std::abs(double(ref->sample_velocity(k).x()) - 0.1) <=
+          0.5 * double(ref->code_block(k / block).velocity_lsb) + 4 * eps);
+  }
+
+  // A pool for the 80 samples with 16 turning (816 bytes): the contour's 32 turning
+  // samples make 912; blocks 0 to 3 take 768, and block 4 (144) is refused at its 16th
+  // sample (index = the pool's bytes), nothing appended.
+  constexpr std::int32_t small_pool = contour::compact_reference_code_bytes(80, 16);
+  auto small = std::make_unique<CompactReference<S, 80, small_pool>>();
+  REQUIRE(small->reset(S(0), S(0.01)).ok());
+  for (std::int32_t k = 0; k < 79; ++k) REQUIRE(small->push_back(position(k), Vec3<S>::Zero(), orientation(k)).ok());
+  CHECK(small->code_bytes() == contour::compact_reference_code_bytes(64, 32));
+  CHECK(small->push_back(position(79), Vec3<S>::Zero(), orientation(79)) ==
+        Status(StatusCode::capacity_exceeded, small_pool));
+  CHECK(small->size() == 79);
+  CHECK(small->code_bytes() == contour::compact_reference_code_bytes(64, 32));
+  // The short last block at finalize(): 56 samples turning throughout; blocks 0 to 2
+  // take 720 of the 816 bytes, the short block 3 (8 samples) needs 120.
+  const auto turning_all = [](std::int32_t k) {
+    return Quat<S>(S(std::cos(0.002 * k)), S(0), S(0), S(std::sin(0.002 * k)));
+  };
+  REQUIRE(small->reset(S(0), S(0.01)).ok());
+  for (std::int32_t k = 0; k < 56; ++k) REQUIRE(small->push_back(position(k), Vec3<S>::Zero(), turning_all(k)).ok());
+  CHECK(small->code_bytes() == contour::compact_reference_code_bytes(48, 48));
+  CHECK(small->code_bytes() + contour::compact_reference_code_bytes(8, 8) > small_pool);
+  CHECK(small->finalize() == Status(StatusCode::capacity_exceeded, small_pool));
+  CHECK_FALSE(small->finalized());
+  // Constant orientation: all 80 fit.
+  REQUIRE(small->reset(S(0), S(0.01)).ok());
+  for (std::int32_t k = 0; k < 80; ++k) REQUIRE(small->push_back(position(k), Vec3<S>::Zero(), orientation(0)).ok());
+  REQUIRE(small->finalize().ok());
+  CHECK(small->code_bytes() == contour::compact_reference_code_bytes(80, 0));
+}
+
+TEST_CASE("read_csv_contour: a contour whose codes a CompactReference's pool cannot hold is refused before storing") {
+  // 100 samples at 1 kHz, turning throughout: 1,500 bytes of codes against a pool of
+  // 9 x 100 + 6 x 40 = 1,140; 240 bytes a block of 16 turning samples: the blocks up
+  // to b = 3 fit (960), b = 4 does not (1,200), and its first row is data row 64, line 66.
+  std::string text = "t,x,y,z,qw,qx,qy,qz\n";
+  char line[160];
+  for (int k = 0; k < 100; ++k) {
+    const double half = 0.5 * 0.002 * k;
+    std::snprintf(line, sizeof line, "%.6f,%.9f,0.1,0.3,%.12f,0,0,%.12f\n", 0.001 * k, 0.4 + 0.0001 * k,
+                  std::cos(half), std::sin(half));
+    text += line;
+  }
+  constexpr std::int32_t pool = contour::compact_reference_code_bytes(100, 40);
+  auto ref = std::make_unique<CompactReference<float, 100, pool>>();
+  // What it held before stays: a reference of 20 samples.
+  REQUIRE(ref->reset(0.0f, 0.01f).ok());
+  for (std::int32_t k = 0; k < 20; ++k) {
+    REQUIRE(ref->push_back(Vec3d(0.4, 0.001 * k, 0.3), Vec3<float>::Zero(), Quat<float>::Identity()).ok());
+  }
+  REQUIRE(ref->finalize().ok());
+  Text a{text};
+  const contour::CsvContourResult r = contour::read_csv_contour(a, *ref);
+  CHECK(r.status == Status(StatusCode::capacity_exceeded, pool));
+  CHECK(r.problem == contour::CsvProblem::too_many_codes);
+  CHECK(r.line == 66);
+  CHECK(r.count == pool);
+  CHECK(r.value[0] == 1500.0);
+  CHECK(r.value[1] == 100.0);
+  CHECK(r.samples == 100);
+  CHECK(ref->size() == 20);
+  CHECK(ref->finalized());
+  // With the pool of every sample turning it is read, to the bytes counted.
+  auto big = std::make_unique<CompactReference<float, 100>>();
+  Text b{text};
+  REQUIRE(contour::read_csv_contour(b, *big).ok());
+  CHECK(big->code_bytes() == 1500);
 }

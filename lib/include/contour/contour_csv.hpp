@@ -23,9 +23,11 @@
 // (its rewind()). Errors never truncate and never leave a partial reference: every
 // check runs before the reference is touched, and a file with more samples than the
 // reference holds is capacity_exceeded, with the file's length when the rest of it (counted,
-// not checked) ends within about 16 times the capacity. A result names the 1-based line of the file,
-// the column and the problem; its status index is that line, except for
-// capacity_exceeded, whose index is the capacity as everywhere in the library.
+// not checked) ends within about 16 times the capacity; so is a file whose codes a
+// CompactReference's pool cannot hold (too_many_codes: the bytes it needs, counted in the
+// grid pass). A result names the 1-based line of the file, the column and the problem;
+// its status index is that line, except for capacity_exceeded, whose index is the
+// capacity (of samples, or the code pool's bytes) as everywhere in the library.
 #pragma once
 
 #include <contour/byte_source.hpp>
@@ -76,6 +78,11 @@ enum class CsvProblem : std::uint8_t {
   too_many_rows,        // count: the capacity; samples: the data rows of the whole file
                         // (those beyond the capacity counted, not checked; 0, unknown,
                         // when the source failed or went on past about 16 x the capacity)
+  too_many_codes,       // a CompactReference whose code pool cannot hold the contour:
+                        // line: the first row of the first block that does not fit;
+                        // count: the pool's bytes (CodeBytes); value[0]: the bytes the
+                        // contour's codes need; value[1]: its samples in blocks whose
+                        // orientation varies; samples: the data rows
   not_stored,           // the reference refused a checked sample (status says why)
 };
 
@@ -102,6 +109,7 @@ enum class CsvProblem : std::uint8_t {
     case CsvProblem::off_grid: return "time off the uniform grid";
     case CsvProblem::too_few_rows: return "fewer than 2 data rows";
     case CsvProblem::too_many_rows: return "more samples than the capacity";
+    case CsvProblem::too_many_codes: return "more codes than the reference holds";
     case CsvProblem::not_stored: return "sample not stored";
   }
   return "unknown";
@@ -428,15 +436,57 @@ CsvContourResult check_lines(Lines& lines, std::int32_t capacity, double toleran
   return r;
 }
 
-// Pass 2: every time on the grid t0 + k dt through the first and the last.
-template <typename S, typename Lines>
-CsvContourResult check_grid(Lines& lines, double t0, double dt, double tolerance) {
+// The orientation of a row as store_rows() gives it to the reference.
+template <typename S>
+[[nodiscard]] Quat<S> row_orientation(const double (&values)[8]) {
+  return Quat<S>(static_cast<S>(values[4]), static_cast<S>(values[5]), static_cast<S>(values[6]),
+                 static_cast<S>(values[7]));
+}
+
+// What pass 2 counts of a reference's codes: nothing for a SampledReference; for a
+// CompactReference (which has a code_capacity) the bytes its codes will take, and the
+// line of the first row of the first block beyond code_capacity.
+template <typename Reference, typename = void>
+struct CodeCheck {
+  void add(const double (&)[8], std::int32_t) {}
+  [[nodiscard]] CsvContourResult result(std::int32_t) const { return CsvContourResult{}; }
+};
+template <typename Reference>
+struct CodeCheck<Reference, decltype(void(Reference::code_capacity))> {
+  using S = typename Reference::scalar;
+  CompactCodeCount<S> count;
+  std::int32_t block_line = 0;  // the line of the current block's first row
+  std::int32_t first_beyond = 0;
+  void add(const double (&values)[8], std::int32_t line) {
+    if (count.samples() % reference_block_size == 0) block_line = line;
+    count.add(row_orientation<S>(values));
+    const bool block_done = count.samples() % reference_block_size == 0;
+    if (first_beyond == 0 && block_done && count.bytes() > Reference::code_capacity) first_beyond = block_line;
+  }
+  [[nodiscard]] CsvContourResult result(std::int32_t rows) const {
+    if (count.bytes() <= Reference::code_capacity) return CsvContourResult{};
+    CsvContourResult r = problem(StatusCode::capacity_exceeded, CsvProblem::too_many_codes,
+                                 first_beyond != 0 ? first_beyond : block_line);
+    r.status = Status(StatusCode::capacity_exceeded, Reference::code_capacity);
+    r.count = Reference::code_capacity;
+    r.value[0] = static_cast<double>(count.bytes());
+    r.value[1] = static_cast<double>(count.rotating_samples());
+    r.samples = rows;
+    return r;
+  }
+};
+
+// Pass 2: every time on the grid t0 + k dt through the first and the last, and what
+// `codes` counts of the rows (CodeCheck).
+template <typename S, typename Lines, typename Codes>
+CsvContourResult check_grid(Lines& lines, double t0, double dt, double tolerance, Codes& codes) {
   double values[8] = {};
   std::int32_t k = 0;
   std::int32_t last_line = 0;
   return each_row(lines, last_line, [&](const char* text, std::int32_t length, std::int32_t line) {
     CsvContourResult row = parse_row<S>(text, length, line, values);
     if (!row.ok()) return row;
+    codes.add(values, line);
     const double off = values[0] - (t0 + static_cast<double>(k++) * dt);
     if (std::abs(off) > tolerance * dt) {
       row = problem(StatusCode::out_of_range, CsvProblem::off_grid, line, 0);
@@ -469,10 +519,8 @@ CsvContourResult store_rows(Lines& lines, Reference& out, double t0, double dt, 
     const CsvContourResult row = parse_row<S>(text, length, line, values);
     if (!row.ok()) return refused(row.status, line);
     // The position goes in as double: the reference keeps its digits relative to its origin.
-    const Status pushed = out.push_back(
-        Vec3<double>(values[1], values[2], values[3]), Vec3<S>::Zero(),
-        Quat<S>(static_cast<S>(values[4]), static_cast<S>(values[5]), static_cast<S>(values[6]),
-                static_cast<S>(values[7])));
+    const Status pushed =
+        out.push_back(Vec3<double>(values[1], values[2], values[3]), Vec3<S>::Zero(), row_orientation<S>(values));
     return pushed.ok() ? CsvContourResult{} : refused(pushed, line);
   });
   if (!r.ok()) return refused(r.status, r.line);
@@ -504,7 +552,10 @@ template <typename Source, typename Reference>
   const double t0 = times.first;
   const double dt = (times.previous - t0) / static_cast<double>(times.rows - 1);
   if (!lines.rewind()) return problem(StatusCode::invalid_argument, CsvProblem::cannot_read, 0);
-  r = check_grid<S>(lines, t0, dt, tolerance);
+  CodeCheck<Reference> codes;
+  r = check_grid<S>(lines, t0, dt, tolerance, codes);
+  if (!r.ok()) return r;
+  r = codes.result(times.rows);
   if (!r.ok()) return r;
   r = store_rows(lines, out, t0, dt, times.rows);
   if (!r.ok()) return r;

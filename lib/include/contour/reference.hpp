@@ -30,8 +30,10 @@
 // closest point global within its window (see contour_error.hpp).
 //
 // SampledReference owns its storage; CompactReference (below) owns the same reference
-// in 16-bit codes against per-block anchors, 22 bytes a sample in float instead of 42,
-// for a contour a controller receives at run time and keeps in RAM. A ReferenceView
+// in codes against per-block anchors, for a contour a controller receives at run time
+// and keeps in RAM: 16-bit positions, 8-bit corrections of the velocities the positions
+// predict, and 16-bit rotations only in blocks whose orientation varies; in float 13.3
+// bytes a sample with the block tables (19.3 where the orientation varies) instead of 42. A ReferenceView
 // reads either: every sample goes through its accessors (local_position,
 // sample_velocity, sample_orientation), which decode a compact sample where they read
 // it. A ReferenceView can also read storage that the caller owns (tables in flash, a buffer of the firmware's own): attach() takes its
@@ -50,7 +52,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace contour {
@@ -63,26 +67,72 @@ struct ReferenceSample {
 };
 static_assert(sizeof(ReferenceSample<float>) == 10 * sizeof(float), "ReferenceSample<float>: 10 floats, no padding");
 
-// A sample of a CompactReference: 16-bit codes against its block (CompactReferenceBlock),
-// 18 bytes instead of ReferenceSample<float>'s 40.
-struct CompactReferenceSample {
-  Code16<3> position{};  // r_p(t_k) - origin - its block's anchor, in position_lsb
-  Code16<3> velocity{};  // r_p'(t_k), in velocity_lsb
-  Code16<3> rotation{};  // q_a^-1 q_k as modified Rodrigues parameters v / (1 + w), w >= 0, in rotation_lsb
-};
-static_assert(sizeof(CompactReferenceSample) == 18, "CompactReferenceSample: nine 16-bit codes");
+// The codes of a CompactReference, block by block in one byte pool (each code a signed
+// integer in the target's byte order, read and written by memcpy). A block of m samples
+// (16, or fewer in the last block) takes, in this order:
+//  - m x 3 16-bit position codes: r_p(t_k) - origin - the block's anchor, in position_lsb;
+//  - m x 3 8-bit velocity codes: r_p'(t_k) minus the velocity the block's position codes
+//    predict (compact_velocity_prediction: the central difference, the one-sided
+//    second-order differences at the block's ends), in velocity_lsb;
+//  - m x 3 16-bit rotation codes, only where the block's orientation varies
+//    (rotation_lsb > 0): q_a^-1 q_k as modified Rodrigues parameters v / (1 + w), w >= 0,
+//    in rotation_lsb. A block whose every orientation is within epsilon / 8 of q_a in
+//    those parameters (an angle of epsilon / 2, below a unit quaternion's rounding) keeps
+//    none, and each of its samples reads q_a.
+inline constexpr std::int32_t compact_position_code_bytes = 6;  // a sample
+inline constexpr std::int32_t compact_velocity_code_bytes = 3;
+inline constexpr std::int32_t compact_rotation_code_bytes = 6;
+// The largest |code| of the 8-bit velocity codes.
+inline constexpr std::int32_t code8_limit = 127;
+// The bytes of codes of `samples` samples of which `rotating_samples` lie in blocks
+// whose orientation varies: what the pool of a CompactReference needs for them.
+constexpr std::int32_t compact_reference_code_bytes(std::int32_t samples, std::int32_t rotating_samples) {
+  return (compact_position_code_bytes + compact_velocity_code_bytes) * samples +
+         compact_rotation_code_bytes * rotating_samples;
+}
 
 // What the codes of one block of a CompactReference are against: the anchor quaternion
-// q_a (the orientation of the block's middle sample) and the three lsbs, each a power of
+// q_a (the orientation of the block's middle sample), the three lsbs, each a power of
 // two (so code * lsb is exact, the same on every target) chosen from the block's own
-// range (CompactReference::seal_block).
+// range (CompactReference::seal_block), and where its codes start in the pool.
 template <typename S>
 struct CompactReferenceBlock {
   Eigen::Quaternion<S, Eigen::DontAlign> orientation = Eigen::Quaternion<S, Eigen::DontAlign>::Identity();
   S position_lsb = S(1);  // m
-  S velocity_lsb = S(1);  // m/s
-  S rotation_lsb = S(1);  // of the modified Rodrigues parameters (tan of a quarter of the angle)
+  S velocity_lsb = S(1);  // m/s, of the corrections of the predicted velocity
+  S rotation_lsb = S(1);  // of the modified Rodrigues parameters (tan of a quarter of the angle); 0: no rotation codes
+  std::int32_t codes = 0;  // byte offset of the block's codes in the pool
 };
+
+// A signed code of the pool at p (2 bytes, or 1), in the target's byte order.
+[[nodiscard]] inline std::int32_t read_code16(const unsigned char* p) {
+  std::int16_t c = 0;
+  std::memcpy(&c, p, sizeof c);
+  return c;
+}
+[[nodiscard]] inline std::int32_t read_code8(const unsigned char* p) {
+  std::int8_t c = 0;
+  std::memcpy(&c, p, sizeof c);
+  return c;
+}
+
+// The velocity the position codes `positions` (m x 3 16-bit codes of one block) predict
+// at the block's sample i, coordinate `axis`, as an integer multiple of
+// position_lsb / (2 dt): the central difference c_{i+1} - c_{i-1} inside the block, the
+// one-sided second-order differences -3 c_0 + 4 c_1 - c_2 and 3 c_i - 4 c_{i-1} + c_{i-2}
+// at its ends (the block is read alone: a block decodes without its neighbours), the
+// chord 2 (c_1 - c_0) for m = 2 and 0 for m = 1. Exact in 32-bit integers.
+[[nodiscard]] inline std::int32_t compact_velocity_prediction(const unsigned char* positions, std::int32_t m,
+                                                              std::int32_t i, int axis) {
+  const auto c = [&](std::int32_t j) {
+    return read_code16(positions + compact_position_code_bytes * std::ptrdiff_t{j} + std::ptrdiff_t{2} * axis);
+  };
+  if (m < 2) return 0;
+  if (m == 2) return 2 * (c(1) - c(0));
+  if (i == 0) return -3 * c(0) + 4 * c(1) - c(2);
+  if (i == m - 1) return 3 * c(i) - 4 * c(i - 1) + c(i - 2);
+  return c(i + 1) - c(i - 1);
+}
 
 // r_p and its first two time derivatives at one point of the reference.
 template <typename S>
@@ -265,13 +315,29 @@ class ReferenceView {
     return anchors_[k / reference_block_size] + local_position(k);
   }
   [[nodiscard]] Vec3<S> sample_velocity(std::int32_t k) const {
-    if (compact_ == nullptr) return samples_[k].velocity;
-    return decode_codes(compact_[k].velocity, compact_blocks_[k / reference_block_size].velocity_lsb);
+    if (codes_ == nullptr) return samples_[k].velocity;
+    const std::int32_t blk = k / reference_block_size, i = k - blk * reference_block_size;
+    const CompactReferenceBlock<S>& b = compact_blocks_[blk];
+    const std::int32_t m = block_samples(blk);
+    const unsigned char* positions = codes_ + b.codes;
+    const unsigned char* v =
+        positions + compact_position_code_bytes * std::ptrdiff_t{m} + compact_velocity_code_bytes * std::ptrdiff_t{i};
+    const S scale = b.position_lsb * half_rate_;
+    Vec3<S> out;
+    for (int a = 0; a < 3; ++a) {
+      out[a] = S(compact_velocity_prediction(positions, m, i, a)) * scale + S(read_code8(v + a)) * b.velocity_lsb;
+    }
+    return out;
   }
   [[nodiscard]] Quat<S> sample_orientation(std::int32_t k) const {
-    if (compact_ == nullptr) return Quat<S>(samples_[k].orientation);
-    const CompactReferenceBlock<S>& b = compact_blocks_[k / reference_block_size];
-    return Quat<S>(b.orientation) * relative_rotation(decode_codes(compact_[k].rotation, b.rotation_lsb));
+    if (codes_ == nullptr) return Quat<S>(samples_[k].orientation);
+    const std::int32_t blk = k / reference_block_size, i = k - blk * reference_block_size;
+    const CompactReferenceBlock<S>& b = compact_blocks_[blk];
+    if (!(b.rotation_lsb > S(0))) return Quat<S>(b.orientation);
+    const unsigned char* r = codes_ + b.codes +
+                             (compact_position_code_bytes + compact_velocity_code_bytes) * std::ptrdiff_t{block_samples(blk)} +
+                             compact_rotation_code_bytes * std::ptrdiff_t{i};
+    return Quat<S>(b.orientation) * relative_rotation(decode_codes(r, b.rotation_lsb));
   }
   // r_p(t_j) - r_p(t_i), with the precision of the offsets where both share a block.
   [[nodiscard]] Vec3<S> displacement(std::int32_t i, std::int32_t j) const {
@@ -279,8 +345,8 @@ class ReferenceView {
     const Vec3<S> local = local_position(j) - local_position(i);
     return bi == bj ? local : Vec3<S>(local + (anchors_[bj] - anchors_[bi]));
   }
-  // True when the samples are stored as 16-bit codes (CompactReference).
-  [[nodiscard]] bool compact() const { return compact_ != nullptr; }
+  // True when the samples are stored as codes (CompactReference).
+  [[nodiscard]] bool compact() const { return codes_ != nullptr; }
 
   [[nodiscard]] HermiteSegment<S> segment(std::int32_t k) const {
     HermiteSegment<S> h;
@@ -396,12 +462,20 @@ class ReferenceView {
 
   // r_p(t_k) - origin - its block's anchor.
   [[nodiscard]] Vec3<S> local_position(std::int32_t k) const {
-    if (compact_ == nullptr) return samples_[k].local_position;
-    return decode_codes(compact_[k].position, compact_blocks_[k / reference_block_size].position_lsb);
+    if (codes_ == nullptr) return samples_[k].local_position;
+    const std::int32_t blk = k / reference_block_size;
+    const CompactReferenceBlock<S>& b = compact_blocks_[blk];
+    return decode_codes(codes_ + b.codes + compact_position_code_bytes * std::ptrdiff_t{k - blk * reference_block_size},
+                        b.position_lsb);
   }
-  // code * lsb per element: exact, the lsb being a power of two (CompactReference).
-  [[nodiscard]] static Vec3<S> decode_codes(const Code16<3>& c, S lsb) {
-    return Vec3<S>(S(c[0]) * lsb, S(c[1]) * lsb, S(c[2]) * lsb);
+  // The samples of block b: 16, or what the last block holds.
+  [[nodiscard]] std::int32_t block_samples(std::int32_t b) const {
+    return std::min(reference_block_size, size_ - b * reference_block_size);
+  }
+  // Three 16-bit codes at p, times lsb: exact, the lsb being a power of two
+  // (CompactReference).
+  [[nodiscard]] static Vec3<S> decode_codes(const unsigned char* p, S lsb) {
+    return Vec3<S>(S(read_code16(p)) * lsb, S(read_code16(p + 2)) * lsb, S(read_code16(p + 4)) * lsb);
   }
   // The unit quaternion of modified Rodrigues parameters u (|u| <= 1):
   // ((1 - |u|^2), 2 u) / (1 + |u|^2), unit for every u, exact (1, 0) at u = 0, and its
@@ -414,9 +488,9 @@ class ReferenceView {
   }
 
   // Set by the owner (SampledReference, CompactReference) or by attach(): the view only
-  // reads through them. A view reads either samples_ or compact_ (with compact_blocks_).
+  // reads through them. A view reads either samples_ or codes_ (with compact_blocks_).
   const ReferenceSample<S>* samples_ = nullptr;
-  const CompactReferenceSample* compact_ = nullptr;
+  const unsigned char* codes_ = nullptr;
   const CompactReferenceBlock<S>* compact_blocks_ = nullptr;
   const Vec3<S>* anchors_ = nullptr;  // one a block, relative to origin_
   const BlockBound<S>* bounds_ = nullptr;
@@ -426,6 +500,7 @@ class ReferenceView {
   Vec3<S> origin_ = Vec3<S>::Zero();
   S t0_ = S(0);
   S dt_ = S(1);
+  S half_rate_ = S(0.5);  // 1 / (2 dt), of the velocity prediction (CompactReference)
   std::int32_t metric_begin_ = 0;
   std::int32_t metric_end_ = 0;
   bool finalized_ = false;
@@ -434,7 +509,7 @@ class ReferenceView {
  private:
   void clear() {
     samples_ = nullptr;
-    compact_ = nullptr;
+    codes_ = nullptr;
     compact_blocks_ = nullptr;
     anchors_ = nullptr;
     bounds_ = nullptr;
@@ -444,6 +519,7 @@ class ReferenceView {
     origin_ = Vec3<S>::Zero();
     t0_ = S(0);
     dt_ = S(1);
+    half_rate_ = S(0.5);
     metric_begin_ = 0;
     metric_end_ = 0;
     finalized_ = false;
@@ -662,6 +738,7 @@ Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
   origin_ = storage.origin;
   t0_ = storage.t0;
   dt_ = storage.dt;
+  half_rate_ = S(0.5) / storage.dt;
   metric_begin_ = storage.metric_begin;
   metric_end_ = storage.metric_end;
   S extent = S(0);
@@ -712,6 +789,7 @@ class OwnedReference : public ReferenceView<S> {
     metric_range_set_ = false;
     this->t0_ = t0;
     this->dt_ = dt;
+    this->half_rate_ = S(0.5) / dt;
     return Status::success();
   }
 
@@ -918,23 +996,111 @@ class SampledReference : public detail::OwnedReference<S> {
 };
 
 
-// A reference of at most Capacity samples in 16-bit codes: the storage of a contour that
-// a controller receives at run time and must keep in RAM. Per sample 18 bytes
-// (CompactReferenceSample: position, velocity and orientation as three codes each);
-// per block of 16 samples its anchor (12 bytes in float), its CompactReferenceBlock (28)
-// and its search bound (24): 22.1 bytes a sample in float with the super-block bounds,
-// against 42.3 for SampledReference<float>. The view reads it like any reference; its
-// storage() has no sample table (samples = nullptr), so no other view attaches to it.
+namespace detail {
+
+// The orientation a CompactReference stores for sample k given as q: normalized, and in
+// the hemisphere of the sample before it (`previous`, as stored).
+template <typename S>
+[[nodiscard]] Quat<S> stored_orientation(const Quat<S>& q, std::int32_t k, const Quat<S>& previous) {
+  Quat<S> out = q.normalized();
+  if (k > 0 && previous.dot(out) < S(0)) out.coeffs() *= S(-1);
+  return out;
+}
+
+// q_a^-1 q as modified Rodrigues parameters v / (1 + w) (w >= 0: |u| <= 1, well
+// conditioned up to half a turn from q_a, where the vector part alone loses its scalar
+// part's sign); exactly 0 when q is q_a.
+template <typename S>
+[[nodiscard]] Vec3<S> rotation_parameters(const Quat<S>& anchor, const Quat<S>& q) {
+  if (q.coeffs() == anchor.coeffs()) return Vec3<S>::Zero();
+  Quat<S> rel = anchor.conjugate() * q;
+  if (rel.w() < S(0)) rel.coeffs() *= S(-1);
+  return rel.vec() / (S(1) + rel.w());
+}
+
+// A block whose every |component| of rotation_parameters is at most this keeps no
+// rotation codes: its orientation is q_a to an angle of 4 sqrt(3) epsilon / 8 < epsilon.
+template <typename S>
+[[nodiscard]] constexpr S turning_limit() {
+  return std::numeric_limits<S>::epsilon() / S(8);
+}
+
+}  // namespace detail
+
+// The bytes of codes a CompactReference takes for a contour, from the orientations its
+// push_back() would be given, one after the other: what a reader checks before it stores
+// a contour (contour_csv.hpp), so that a contour whose codes do not fit is refused before
+// the reference is touched.
+template <typename S>
+class CompactCodeCount {
+ public:
+  void add(const Quat<S>& orientation) {
+    const Quat<S> q = detail::stored_orientation(orientation, samples_, last_);
+    staged_[static_cast<std::size_t>(staged_count_)] = q;
+    last_ = q;
+    ++samples_;
+    if (++staged_count_ == reference_block_size) {
+      const bool turns = block_turns();
+      bytes_ += compact_reference_code_bytes(reference_block_size, turns ? reference_block_size : 0);
+      if (turns) rotating_ += reference_block_size;
+      staged_count_ = 0;
+    }
+  }
+  // The samples added so far, and the bytes of their codes (the last block's, short of
+  // 16, as finalize() encodes it).
+  [[nodiscard]] std::int32_t samples() const { return samples_; }
+  [[nodiscard]] std::int64_t bytes() const {
+    return bytes_ + compact_reference_code_bytes(staged_count_, block_turns() ? staged_count_ : 0);
+  }
+  // Of them, the samples in blocks whose orientation varies.
+  [[nodiscard]] std::int32_t rotating_samples() const { return rotating_ + (block_turns() ? staged_count_ : 0); }
+
+ private:
+  // As CompactReference::seal_block decides it.
+  [[nodiscard]] bool block_turns() const {
+    if (staged_count_ == 0) return false;
+    const Quat<S> anchor = staged_[static_cast<std::size_t>(staged_count_ / 2)];
+    for (std::int32_t i = 0; i < staged_count_; ++i) {
+      const Vec3<S> u = detail::rotation_parameters(anchor, staged_[static_cast<std::size_t>(i)]);
+      if (!(u.cwiseAbs().maxCoeff() <= detail::turning_limit<S>())) return true;
+    }
+    return false;
+  }
+
+  std::array<Quat<S>, reference_block_size> staged_{};
+  std::int32_t staged_count_ = 0;
+  std::int32_t samples_ = 0;
+  std::int32_t rotating_ = 0;
+  std::int64_t bytes_ = 0;
+  Quat<S> last_ = Quat<S>::Identity();
+};
+
+// A reference of at most Capacity samples in codes: the storage of a contour that a
+// controller receives at run time and must keep in RAM. The codes of every block lie in
+// one pool of CodeBytes bytes (the layout: CompactReferenceBlock): 9 bytes a sample, and
+// 6 more in the blocks whose orientation varies (compact_reference_code_bytes). The
+// default pool holds Capacity samples whatever their orientation; a smaller one trades
+// the length of contours that turn for RAM (a contour whose codes do not fit is refused
+// by push_back with capacity_exceeded, index = CodeBytes). Per block of 16 samples also
+// its anchor (12 bytes in float), its CompactReferenceBlock (32) and its search bound
+// (24): 13.3 bytes a sample in float with the super-block bounds where the orientation
+// is constant, 19.3 where it varies, against 42.3 for SampledReference<float>. The view
+// reads it like any reference; its storage() has no sample table (samples = nullptr),
+// so no other view attaches to it.
 //
 // The codes of a block are against what the block itself spans, so the resolution
-// follows the contour (each lsb a power of two, above 1/32000 of the block's range and
-// at most twice that):
+// follows the contour (each lsb a power of two, above 1/32000 (16-bit codes) or 1/127
+// (8-bit) of the block's range and at most twice that):
 //  - position: the offset from the block's anchor, the centre of its samples' box (so
 //    half the block's extent is the range): on Case 1 at 500 Hz (0.15 m/s, 4.8 mm a
 //    block) the lsb is 2^-23 m, 0.12 um, so a sample is within 0.06 um of the float
 //    reference; at 5 kHz within 7 nm;
-//  - velocity: the block's largest |r_p'| component is the range (0.15 m/s: lsb 2^-17 m/s,
-//    7.6 um/s, so a Hermite tangent dt v is within 7.6 nm at 500 Hz);
+//  - velocity: the correction of the velocity that the block's decoded positions predict
+//    (compact_velocity_prediction, second order in dt), whose largest component is the
+//    range. Where the path is smooth the prediction is close and the lsb fine; at the
+//    Case 1 ellipse ends at 500 Hz (0.25 mm radius of curvature) the corrections reach
+//    a few cm/s, and half an lsb moves a Hermite tangent dt v by about 0.2 um, the path
+//    between the samples by at most 4/27 of that;
 //  - orientation: q_a^-1 q_k, q_a the block's middle sample, as modified Rodrigues
 //    parameters u = v / (1 + w) (w >= 0: |u| = tan(angle / 4) <= 1), decoded to a unit
 //    quaternion for any u and within 4 |du| in angle: a block that turns by 30 mrad
@@ -952,14 +1118,18 @@ class SampledReference : public detail::OwnedReference<S> {
 // There is no set_position(): a code's range is its block's. fit_velocities() fits the
 // same C2 spline, block by block from the stored positions, each block's rows solved
 // over a window of `fit_window` rows beyond it on both sides (see there).
-template <typename S, std::int32_t Capacity>
+template <typename S, std::int32_t Capacity, std::int32_t CodeBytes = compact_reference_code_bytes(Capacity, Capacity)>
 class CompactReference : public detail::OwnedReference<S> {
   static_assert(Capacity >= 2, "a reference needs at least two samples");
+  static_assert(CodeBytes >= compact_reference_code_bytes(2, 0) &&
+                    CodeBytes <= compact_reference_code_bytes(Capacity, Capacity),
+                "CodeBytes: at least the codes of two samples, at most those of Capacity samples that turn");
   using Base = detail::OwnedReference<S>;
 
  public:
   using scalar = S;
   static constexpr std::int32_t max_samples = Capacity;
+  static constexpr std::int32_t code_capacity = CodeBytes;
   static constexpr std::int32_t max_blocks = reference_block_count(Capacity);
   static constexpr std::int32_t max_super_blocks = reference_super_block_count(Capacity);
   static constexpr std::int32_t max_anchors = reference_anchor_count(Capacity);
@@ -969,7 +1139,7 @@ class CompactReference : public detail::OwnedReference<S> {
   static constexpr std::int32_t fit_window = std::numeric_limits<S>::digits <= 24 ? 16 : 30;
 
   CompactReference() : Base(Capacity) {
-    this->compact_ = codes_.data();
+    this->codes_ = pool_.data();
     this->compact_blocks_ = blocks_.data();
     this->anchors_ = anchors_storage_.data();
     this->bounds_ = bounds_storage_.data();
@@ -984,19 +1154,25 @@ class CompactReference : public detail::OwnedReference<S> {
     return blocks_[static_cast<std::size_t>(b)];
   }
 
+  // The bytes of the pool the blocks encoded so far take.
+  [[nodiscard]] std::int32_t code_bytes() const { return pool_used_; }
+
   // As SampledReference::reset.
   [[nodiscard]] Status reset(S t0, S dt) {
     CONTOUR_TRY(this->reset_grid(t0, dt));
     staged_ = 0;
+    pool_used_ = 0;
     return Status::success();
   }
 
   // As SampledReference::push_back, with the same errors (nothing appended):
   // capacity_exceeded (index = capacity), non_finite_input (index = this sample, also
   // when its block's anchor or codes would overflow as the block is encoded with it),
-  // not_unit_quaternion (index = this sample); and invalid_argument (index = this
-  // sample) for a sample that would join a block already encoded short of 16 samples
-  // (by fit_velocities() or finalize(): a reference is built whole, then finalized).
+  // not_unit_quaternion (index = this sample); capacity_exceeded with index = CodeBytes
+  // when the sample completes a block whose codes the pool has no room for; and
+  // invalid_argument (index = this sample) for a sample that would join a block already
+  // encoded short of 16 samples (by fit_velocities() or finalize(): a reference is built
+  // whole, then finalized).
   template <typename P>
   [[nodiscard]] Status push_back(const Vec3<P>& position, const Vec3<S>& velocity, const Quat<S>& orientation) {
     const std::int32_t k = this->size_;
@@ -1007,8 +1183,7 @@ class CompactReference : public detail::OwnedReference<S> {
     Vec3<S> anchor = first_anchor_;
     Vec3<S> local;
     if (!this->split_sample(position, k, staged_ == 0, origin, anchor, local)) return Status(StatusCode::non_finite_input, k);
-    Quat<S> q = orientation.normalized();
-    if (k > 0 && last_orientation_.dot(q) < S(0)) q.coeffs() *= S(-1);
+    const Quat<S> q = detail::stored_orientation(orientation, k, last_orientation_);
     Staged& slot = staging_[static_cast<std::size_t>(staged_)];
     const Staged kept = slot;
     slot.local = local;
@@ -1019,11 +1194,12 @@ class CompactReference : public detail::OwnedReference<S> {
       staged_ = staged;
       const Vec3<S> kept_anchor = first_anchor_;
       first_anchor_ = anchor;
-      if (!seal_block(k / reference_block_size)) {
+      if (const Sealed sealed = seal_block(k / reference_block_size); sealed != Sealed::done) {
         staged_ = staged - 1;
         first_anchor_ = kept_anchor;
         slot = kept;
-        return Status(StatusCode::non_finite_input, k);
+        return sealed == Sealed::no_room ? Status(StatusCode::capacity_exceeded, CodeBytes)
+                                         : Status(StatusCode::non_finite_input, k);
       }
     } else {
       staged_ = staged;
@@ -1070,7 +1246,7 @@ class CompactReference : public detail::OwnedReference<S> {
       } else {
         solve_block(k0, k1, v_first, v_last, v);
       }
-      if (!encode_velocities(b, k1 - k0, v)) return Status(StatusCode::non_finite_input, k0);
+      if (!encode_velocities(b, v)) return Status(StatusCode::non_finite_input, k0);
     }
     this->finalized_ = false;
     return Status::success();
@@ -1085,14 +1261,14 @@ class CompactReference : public detail::OwnedReference<S> {
     CONTOUR_TRY(detail::build_bounds(*this, bounds_storage_.data(), super_bounds_storage_.data(), extent));
     // Each sample is within half its block's lsb (per coordinate) of what was pushed: a
     // seam that closed before the codes is within the two lsbs after.
-    const S resolution = blocks_[0].position_lsb + blocks_[static_cast<std::size_t>((this->size_ - 1) / reference_block_size)].position_lsb;
+    const S resolution =
+        blocks_[0].position_lsb + blocks_[static_cast<std::size_t>((this->size_ - 1) / reference_block_size)].position_lsb;
     this->finish(extent, resolution);
     return Status::success();
   }
 
  private:
   using BlockValues = std::array<Vec3<S>, reference_block_size>;
-  using BlockCodes = std::array<Code16<3>, reference_block_size>;
 
   // A sample of the block being built, before its codes.
   struct Staged {
@@ -1101,34 +1277,71 @@ class CompactReference : public detail::OwnedReference<S> {
     Quat<S> orientation = Quat<S>::Identity();
   };
 
-  // The power of two at least x / code_limit (at least the least normal S; that for
-  // x = 0, a block at rest or of one orientation): the lsb of codes whose largest
-  // magnitude is x, so that |value / lsb| <= code_limit exactly.
-  [[nodiscard]] static S lsb_for(S x) {
+  // The power of two at least x / limit (at least the least normal S; that for x = 0, a
+  // block at rest): the lsb of codes whose largest magnitude is x, so that
+  // |value / lsb| <= limit exactly.
+  [[nodiscard]] static S lsb_for(S x, std::int32_t limit) {
     if (!(x > S(0))) return std::numeric_limits<S>::min();
     int e = 0;
-    (void)std::frexp(x / S(code_limit), &e);  // x / code_limit = m 2^e, 0.5 <= m < 1
+    (void)std::frexp(x / S(limit), &e);  // x / limit = m 2^e, 0.5 <= m < 1
     return std::max(std::ldexp(S(1), e), std::numeric_limits<S>::min());
   }
-  // The first m of `v` as codes of one lsb, lsb_for their largest component: false, with
-  // `lsb` and `codes` unspecified, when one is not finite.
-  [[nodiscard]] static bool encode_block(const BlockValues& v, std::int32_t m, S& lsb, BlockCodes& codes) {
+  // The first m of `v` as 16-bit codes of one lsb, lsb_for their largest component,
+  // written to out (m x 3 codes): false, with `lsb` and `out` unspecified, when one is
+  // not finite.
+  [[nodiscard]] static bool encode_block(const BlockValues& v, std::int32_t m, S& lsb, unsigned char* out) {
     S largest = S(0);
     for (std::int32_t i = 0; i < m; ++i) largest = std::max(largest, v[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
     if (!std::isfinite(largest)) return false;
-    lsb = lsb_for(largest);
+    lsb = lsb_for(largest, code_limit);
     const Vec3<S> inv = Vec3<S>::Constant(S(1) / lsb);
     for (std::int32_t i = 0; i < m; ++i) {
-      if (!encode16(v[static_cast<std::size_t>(i)], inv, codes[static_cast<std::size_t>(i)])) return false;
+      Code16<3> c{};
+      if (!encode16(v[static_cast<std::size_t>(i)], inv, c)) return false;
+      std::memcpy(out + compact_position_code_bytes * std::ptrdiff_t{i}, c.data(), sizeof c);
+    }
+    return true;
+  }
+  // The 8-bit velocity codes of a block of m samples whose position codes are
+  // `positions` (with position_lsb) and whose velocities are v: each v less its
+  // prediction (compact_velocity_prediction, scaled as the view decodes it), in the lsb
+  // of the largest, written to out (m x 3 codes). False, `lsb` and `out` unspecified,
+  // when one is not finite.
+  [[nodiscard]] bool encode_velocity_codes(const unsigned char* positions, std::int32_t m, S position_lsb,
+                                           const BlockValues& v, S& lsb, unsigned char* out) const {
+    const S scale = position_lsb * this->half_rate_;
+    BlockValues corrections{};
+    S largest = S(0);
+    for (std::int32_t i = 0; i < m; ++i) {
+      Vec3<S>& c = corrections[static_cast<std::size_t>(i)];
+      for (int a = 0; a < 3; ++a) {
+        c[a] = v[static_cast<std::size_t>(i)][a] - S(compact_velocity_prediction(positions, m, i, a)) * scale;
+      }
+      largest = std::max(largest, c.cwiseAbs().maxCoeff());
+    }
+    if (!std::isfinite(largest)) return false;
+    lsb = lsb_for(largest, code8_limit);
+    const S inv = S(1) / lsb;
+    for (std::int32_t i = 0; i < m; ++i) {
+      for (int a = 0; a < 3; ++a) {
+        const S x = corrections[static_cast<std::size_t>(i)][a] * inv;
+        if (!(std::abs(x) <= S(code8_limit))) return false;
+        // |x| <= 127: the shifted value truncates to the nearest integer.
+        const auto code = static_cast<std::int8_t>(static_cast<std::int32_t>(x >= S(0) ? x + S(0.5) : x - S(0.5)));
+        std::memcpy(out + compact_velocity_code_bytes * std::ptrdiff_t{i} + a, &code, 1);
+      }
     }
     return true;
   }
 
-  // Encode the staged_ samples of block b (the block's first sample is b * 16): its
-  // anchor moved to the centre of their box, the anchor quaternion of its middle
-  // sample, the three lsbs and every code. False, nothing written, when a value
-  // overflows.
-  [[nodiscard]] bool seal_block(std::int32_t b) {
+  enum class Sealed : std::uint8_t { done, overflow, no_room };
+
+  // Encode the staged_ samples of block b (the block's first sample is b * 16) at the
+  // end of the pool: its anchor moved to the centre of their box, the anchor quaternion
+  // of its middle sample, the lsbs and every code, the rotation codes only where the
+  // orientation varies. overflow when a value does not fit its codes, no_room when the
+  // pool cannot take them; nothing is written then.
+  [[nodiscard]] Sealed seal_block(std::int32_t b) {
     const std::int32_t m = staged_;
     Vec3<S> lo = staging_[0].local, hi = lo;
     for (std::int32_t i = 1; i < m; ++i) {
@@ -1139,56 +1352,64 @@ class CompactReference : public detail::OwnedReference<S> {
     // factor 2, else to an ulp of the shift), by which every offset moves.
     const Vec3<S> anchor = first_anchor_ + (S(0.5) * lo + S(0.5) * hi);  // halves first: no overflow of lo + hi
     const Vec3<S> shift = anchor - first_anchor_;
-    if (!all_finite(anchor) || !all_finite(shift)) return false;
+    if (!all_finite(anchor) || !all_finite(shift)) return Sealed::overflow;
     CompactReferenceBlock<S> block;
     block.orientation = staging_[static_cast<std::size_t>(m / 2)].orientation;
-    const Quat<S> inverse = Quat<S>(block.orientation).conjugate();
     BlockValues offsets{}, velocities{}, rotations{};
+    S turn = S(0);
     for (std::int32_t i = 0; i < m; ++i) {
       const Staged& st = staging_[static_cast<std::size_t>(i)];
       offsets[static_cast<std::size_t>(i)] = st.local - shift;
       velocities[static_cast<std::size_t>(i)] = st.velocity;
-      Quat<S> rel = inverse * st.orientation;
-      if (rel.w() < S(0)) rel.coeffs() *= S(-1);
-      // Modified Rodrigues parameters: |u| <= 1 for w >= 0, well conditioned up to half a
-      // turn from the anchor (the vector part alone loses its scalar part's sign there).
-      rotations[static_cast<std::size_t>(i)] = rel.vec() / (S(1) + rel.w());
+      rotations[static_cast<std::size_t>(i)] = detail::rotation_parameters(Quat<S>(block.orientation), st.orientation);
+      turn = std::max(turn, rotations[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff());
     }
-    BlockCodes position_codes{}, velocity_codes{}, rotation_codes{};
-    if (!encode_block(offsets, m, block.position_lsb, position_codes) ||
-        !encode_block(velocities, m, block.velocity_lsb, velocity_codes) ||
-        !encode_block(rotations, m, block.rotation_lsb, rotation_codes)) {
-      return false;
+    const bool turns = !(turn <= detail::turning_limit<S>());
+    const std::int32_t bytes = compact_reference_code_bytes(m, turns ? m : 0);
+    if (bytes > CodeBytes - pool_used_) return Sealed::no_room;
+    std::array<unsigned char, static_cast<std::size_t>(compact_reference_code_bytes(reference_block_size, reference_block_size))> codes{};
+    unsigned char* positions = codes.data();
+    unsigned char* velocity = positions + compact_position_code_bytes * std::ptrdiff_t{m};
+    unsigned char* rotation = velocity + compact_velocity_code_bytes * std::ptrdiff_t{m};
+    if (!encode_block(offsets, m, block.position_lsb, positions) ||
+        !encode_velocity_codes(positions, m, block.position_lsb, velocities, block.velocity_lsb, velocity) ||
+        (turns && !encode_block(rotations, m, block.rotation_lsb, rotation))) {
+      return Sealed::overflow;
     }
-    const std::int32_t k0 = b * reference_block_size;
-    for (std::int32_t i = 0; i < m; ++i) {
-      const std::size_t j = static_cast<std::size_t>(i);
-      codes_[static_cast<std::size_t>(k0 + i)] = CompactReferenceSample{position_codes[j], velocity_codes[j], rotation_codes[j]};
-    }
+    if (!turns) block.rotation_lsb = S(0);
+    block.codes = pool_used_;
+    std::memcpy(pool_.data() + pool_used_, codes.data(), static_cast<std::size_t>(bytes));
+    pool_used_ += bytes;
     anchors_storage_[static_cast<std::size_t>(b)] = anchor;
     blocks_[static_cast<std::size_t>(b)] = block;
     staged_ = 0;
-    return true;
+    return Sealed::done;
   }
 
   // The last block, when it is short of 16 samples. non_finite_input (index = its first
-  // sample) when it overflows.
+  // sample) when it overflows, capacity_exceeded (index = CodeBytes) when the pool has no
+  // room for it.
   [[nodiscard]] Status seal_pending() {
     if (staged_ == 0) return Status::success();
     const std::int32_t b = (this->size_ - 1) / reference_block_size;
-    if (!seal_block(b)) return Status(StatusCode::non_finite_input, b * reference_block_size);
+    const Sealed sealed = seal_block(b);
+    if (sealed == Sealed::no_room) return Status(StatusCode::capacity_exceeded, CodeBytes);
+    if (sealed == Sealed::overflow) return Status(StatusCode::non_finite_input, b * reference_block_size);
     return Status::success();
   }
 
-  // Block b's m velocities, re-encoded with their own lsb (positions and rotations
-  // unchanged). False, nothing written, when one is not finite.
-  [[nodiscard]] bool encode_velocities(std::int32_t b, std::int32_t m, const BlockValues& v) {
+  // Block b's velocities v, re-encoded against the block's positions with their own lsb
+  // (positions and rotations unchanged). False, nothing written, when one is not finite.
+  [[nodiscard]] bool encode_velocities(std::int32_t b, const BlockValues& v) {
+    CompactReferenceBlock<S>& block = blocks_[static_cast<std::size_t>(b)];
+    const std::int32_t m = this->block_samples(b);
+    const unsigned char* positions = pool_.data() + block.codes;
+    std::array<unsigned char, static_cast<std::size_t>(compact_velocity_code_bytes * reference_block_size)> codes{};
     S lsb = S(1);
-    BlockCodes codes{};
-    if (!encode_block(v, m, lsb, codes)) return false;
-    const std::int32_t k0 = b * reference_block_size;
-    for (std::int32_t i = 0; i < m; ++i) codes_[static_cast<std::size_t>(k0 + i)].velocity = codes[static_cast<std::size_t>(i)];
-    blocks_[static_cast<std::size_t>(b)].velocity_lsb = lsb;
+    if (!encode_velocity_codes(positions, m, block.position_lsb, v, lsb, codes.data())) return false;
+    std::memcpy(pool_.data() + block.codes + compact_position_code_bytes * std::ptrdiff_t{m}, codes.data(),
+                static_cast<std::size_t>(compact_velocity_code_bytes * m));
+    block.velocity_lsb = lsb;
     return true;
   }
 
@@ -1232,7 +1453,8 @@ class CompactReference : public detail::OwnedReference<S> {
     if (k1 == n) v[static_cast<std::size_t>(n - 1 - k0)] = v_last;
   }
 
-  std::array<CompactReferenceSample, Capacity> codes_{};
+  std::array<unsigned char, static_cast<std::size_t>(CodeBytes)> pool_{};
+  std::int32_t pool_used_ = 0;
   std::array<CompactReferenceBlock<S>, max_anchors> blocks_{};
   std::array<Vec3<S>, max_anchors> anchors_storage_{};
   std::array<BlockBound<S>, max_blocks> bounds_storage_{};

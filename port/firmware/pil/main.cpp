@@ -30,7 +30,7 @@
 // Memory (what lives where), per learning sample of the contour:
 //   the contour  pil: the task reference (ReferenceSample<Real>) and q_d (6 Real) in flash,
 //          generated at build time by sim_host/tools/pil_make_tables.cpp; pil_load: in
-//          RAM, the task reference in 16-bit codes (CompactReference), and q_d nowhere
+//          RAM, the task reference in codes (CompactReference), and q_d nowhere
 //          but in S^0 (solved there by IK) and, for C2, solved again where it is read
 //          (DesiredJoints; file/pil_case_source.hpp);
 //   RAM    the learning controller's joint reference S^j (6 Real: 24 B, 48 in double;

@@ -1,16 +1,19 @@
 // Where the pil_load image's contour comes from: a CSV file read at run time over
 // semihosting (the port's SemihostingFile; a UART or fieldbus driver implements the same
 // byte source), checked by the library's reader with the rules of the host's
-// `./run sim --case FILE.csv`, its task reference built in RAM in 16-bit codes
+// `./run sim --case FILE.csv`, its task reference built in RAM in codes
 // (CompactReference). Its joint reference q_d is solved by inverse kinematics on the
 // target straight into the learning state's S^0 (main.cpp, reset_learner), warm-started
 // from the Racer3's contour seed as the host does, and C2 solves q_d again where it reads
 // it (DesiredJoints): no copy of q_d is kept. The image's main (../main.cpp) is the
 // pil's: the same passes.
 //
-// RAM per sample of Capacity: the task reference (18 B of codes, 22.1 with its share of
-// the block anchors and search bounds, in float), beside the learning state of main.cpp
-// (S in 16-bit codes, 13.9 B, and the log, 12 B).
+// RAM per sample of Capacity: the task reference (9 B of codes, 13.3 with its share of
+// the block tables and search bounds, in float), beside the learning state of main.cpp
+// (S in 16-bit codes, 13.9 B, and the log, 12 B); and 6 B of codes for each of Turning
+// samples whose orientation varies (CompactReference's code pool). A contour whose
+// orientation varies over more samples than the codes hold is refused by the reader
+// with what it needs and the pool's size (too_many_codes).
 #pragma once
 
 #include "report_fields.hpp"
@@ -32,7 +35,15 @@
 
 namespace contour::pil {
 
-template <std::int32_t Capacity>
+// The turning samples the reference's codes hold beyond Capacity samples of a constant
+// orientation: the build's CONTOUR_PIL_LOAD_TURNING (port/firmware/pil_load_capacity.cmake).
+#ifdef CONTOUR_PIL_LOAD_TURNING
+inline constexpr std::int32_t load_turning = CONTOUR_PIL_LOAD_TURNING;
+#else
+inline constexpr std::int32_t load_turning = 0;
+#endif
+
+template <std::int32_t Capacity, std::int32_t Turning = load_turning>
 class CaseSource {
  public:
   using Sample = LearningSample<port::Real>;
@@ -100,7 +111,7 @@ class CaseSource {
  private:
   const char* path_ = nullptr;
   port::SemihostingFile file_;
-  CompactReference<port::Real, Capacity> reference_;
+  CompactReference<port::Real, Capacity, compact_reference_code_bytes(Capacity, Turning)> reference_;
 };
 
 }  // namespace contour::pil

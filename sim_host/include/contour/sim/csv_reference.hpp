@@ -96,6 +96,10 @@ inline std::string csv_what(const CsvContourResult& r) {
                ", the capacity of the reference";
       }
       return "more than " + std::to_string(r.count) + " samples, the capacity of the reference";
+    case CsvProblem::too_many_codes:
+      return "the contour's codes need " + format_number(v[0]) + " bytes (" + format_number(v[1]) +
+             " of its " + std::to_string(r.samples) + " samples in blocks whose orientation varies), more than " +
+             std::to_string(r.count) + ", the code capacity of the reference";
     case CsvProblem::not_stored: return std::string("internal error: ") + r.status.message();
     default: return csv_problem_name(r.problem);
   }

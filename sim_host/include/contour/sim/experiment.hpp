@@ -201,7 +201,7 @@ struct ExperimentOptions {
   // learning update from it (compact_log.hpp). In float (either plant), or all in double
   // (the Cortex-M7's pil).
   bool compact_log = false;
-  // The task reference in 16-bit codes (CompactReference, reference.hpp) and the learning
+  // The task reference in codes (CompactReference, reference.hpp) and the learning
   // controllers' joint reference S too (JointStorage::compact, joint_samples.hpp), as the
   // pil_load image keeps a contour it reads at run time; else SampledReference and S as
   // it is. Needs compact_log and use_float (the image's log and scalar).
