@@ -729,7 +729,10 @@ def vector_handlers(tools, elf):
 
 # --- the RAM slope ------------------------------------------------------------------------
 
-def build_probes(args, source_root, toolchain):
+def build_probes(args, source_root, toolchain, main_build):
+    """Configure the probe build. The pil_load copies take the main build's capacity and
+    turning samples, so that its shipped image is one of them and the slopes hold at its
+    configuration."""
     probe_src = os.path.join(source_root, "port", "audit", "probe")
     build = os.path.abspath(args.probe_build)
     cfg = ["cmake", "-S", probe_src, "-B", build, "-G", "Unix Makefiles",
@@ -738,6 +741,10 @@ def build_probes(args, source_root, toolchain):
            "-DCONTOUR_WARNINGS_AS_ERRORS=ON", "-DCONTOUR_ASSERTIONS=OFF",
            f"-DCONTOUR_AUDIT_CAPACITIES={args.capacities}",
            f"-DCONTOUR_AUDIT_HEAP_PROBE={os.path.abspath(args.heap_probe) if args.heap_probe else ''}"]
+    for key in ("CONTOUR_PIL_LOAD_CAPACITY", "CONTOUR_PIL_LOAD_TURNING"):
+        value = cache_value(main_build, key)
+        if value is not None:
+            cfg.append(f"-D{key}={value}")
     run(cfg)
     manifest = []
     with open(os.path.join(build, "audit_probes.txt")) as f:
@@ -1104,7 +1111,7 @@ def audit(args, tools):
     probe_images = {}
     if not args.no_slope:
         args.probe_build = args.probe_build or build + "-audit"
-        pbuild, manifest = build_probes(args, source_root, toolchain_of(build, source_root))
+        pbuild, manifest = build_probes(args, source_root, toolchain_of(build, source_root), build)
         probes = [m for m in manifest if m[0] == "probe"]
         if len(probes) >= 2:
             ns = [int(probes[0][1]), int(probes[1][1])]

@@ -105,7 +105,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/pil_load_capacity.cmake)
 set(CONTOUR_PIL_LOAD_CAPACITY ${contour_pil_load_capacity_default} CACHE STRING
     "Samples of a run-time contour the pil_load image learns")
 set(CONTOUR_PIL_LOAD_TURNING ${contour_pil_load_turning_default} CACHE STRING
-    "Samples of a run-time contour whose orientation varies that the pil_load image's codes hold beyond its capacity of constant orientation")
+    "Of the pil_load image's capacity, the samples whose orientation may vary (their rotation codes, 6 B each)")
 contour_add_firmware(pil_load
   SOURCES pil/main.cpp
           ${contour_SOURCE_DIR}/port/cortex_m/cmdline.cpp

@@ -25,7 +25,8 @@
 // CSV file (three passes each): Case 2 at 500 Hz as a cell controller would send it
 // (`contour_sim --write-csv`), under Newton-ILC and under joint-space ILC (whose q_d the
 // image solves again where it reads it), Case 1 at 500 Hz with its lead-in and lead-out
-// (2,641 samples of one orientation) under Newton-ILC, and a contour of this test's own (a circle from
+// (2,641 samples of one orientation; two passes) under Newton-ILC, and a contour of this
+// test's own (a circle from
 // rest to rest, the tool tilting). Then contours the image must refuse before anything moves,
 // each derived from how it was written and refused by the host too (except the one
 // longer than the image's capacity, which the host's larger capacity takes): a 20 mm
@@ -33,9 +34,9 @@
 // of 1.5 ms (not a whole number of servo ticks), one of 300 s (more ticks than a grid
 // interval may hold), capacity + 92 rows (its length and the capacity named), and
 // capacity rows whose orientation turns throughout, whose codes the image's reference
-// does not hold (it keeps those of capacity samples of a constant orientation and of
-// <turning> samples more that turn: the bytes needed and held, and the first row of the
-// first block beyond, named; the host's reference holds them).
+// does not hold (it keeps those of capacity samples of a constant orientation, <turning>
+// of them turning: the bytes needed and held, and the first row of the first block
+// beyond, named; the host's reference holds them).
 //
 // Why the float plant on the host: the image runs LumpedPlant<float, 6>, whose noise
 // and disturbance come from other words of the same random stream than the double
@@ -394,7 +395,7 @@ int run_files(const std::string& script, const std::string& elf, const std::stri
   int failures = 0;
   // C2 on the file too: its q_d is solved again by IK where the update reads it
   // (DesiredJoints), against the host's stored q_d.
-  for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_ellipse", ellipse, 2},
+  for (const Case& c : {Case{"file_astroid", astroid, 2}, Case{"file_ellipse", ellipse, 1},
                         Case{"file_rest_circle", circle, 2}, Case{"file_astroid_joint_ilc", astroid, 2, "joint-ilc"}}) {
     if (!compare(script, elf, sim, work, c, true, failures)) return 1;
   }
@@ -459,8 +460,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     const long turning = std::strtol(argv[7], &end, 10);
-    if (end == argv[7] || *end != '\0' || turning < 0 || turning >= capacity) {
-      std::cerr << "pil_matches_host: the turning samples must be a whole number 0 .. capacity - 1\n";
+    if (end == argv[7] || *end != '\0' || turning < 0 || turning > capacity) {
+      std::cerr << "pil_matches_host: the turning samples must be a whole number 0 .. capacity\n";
       return 2;
     }
     return run_files(script, elf, sim, work, static_cast<int>(capacity), static_cast<int>(turning));

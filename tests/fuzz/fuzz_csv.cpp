@@ -46,8 +46,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const contour::sim::CsvReferenceReport rf = read(data, size, full);
   const contour::sim::CsvReferenceReport rc = read(data, size, compact);
   // The reader's checks are the same for both; only where a float overflows (positions
-  // near 3e38 m, whose offsets or block anchors leave float) may the two storages refuse
-  // at different places.
+  // near 3e38 m, whose offsets or block anchors leave float, or a velocity the compact
+  // reference's positions predict beyond float on a tiny time step) may the two storages
+  // refuse at different places.
   const bool overflow = rf.status.code() == contour::StatusCode::non_finite_input ||
                         rc.status.code() == contour::StatusCode::non_finite_input;
   if (!overflow && (rf.status != rc.status || rf.line != rc.line)) {

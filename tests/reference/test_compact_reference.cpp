@@ -51,6 +51,7 @@ std::string type_name(double) { return "double"; }
 // path at tau = j/8 (m).
 struct Differences {
   double position_ratio = 0, velocity_ratio = 0, orientation_ratio = 0;
+  double velocity = 0;      // the largest velocity difference, m/s
   double path = 0;          // max |compact(t) - full(t)| over the whole path, m
   double path_ends = 0;     // the same within 3 ms of the ellipse's ends (or the cusps)
   double position_lsb = 0;  // the largest position lsb of a block, m
@@ -70,8 +71,9 @@ Differences compare(const CompactReference<S, N>& c, const SampledReference<S, N
     const double pos_tol = 0.5 * double(b.position_lsb) + 4 * eps * double(pf.cwiseAbs().maxCoeff());
     d.position_ratio = std::max(d.position_ratio, double((pc - pf).cwiseAbs().maxCoeff()) / pos_tol);
     const double vel_tol = 0.5 * double(b.velocity_lsb) + 4 * eps * double(f.sample_velocity(k).cwiseAbs().maxCoeff());
-    d.velocity_ratio =
-        std::max(d.velocity_ratio, double((c.sample_velocity(k) - f.sample_velocity(k)).cwiseAbs().maxCoeff()) / vel_tol);
+    const double dv = double((c.sample_velocity(k) - f.sample_velocity(k)).cwiseAbs().maxCoeff());
+    d.velocity_ratio = std::max(d.velocity_ratio, dv / vel_tol);
+    d.velocity = std::max(d.velocity, dv);
     const Quat<S> rel = c.sample_orientation(k).conjugate() * f.sample_orientation(k);
     const double angle = 2 * std::asin(std::min(1.0, double(rel.vec().norm())));
     const double rot_tol = 2 * std::sqrt(3.0) * double(b.rotation_lsb) + 8 * eps;
@@ -192,6 +194,11 @@ TEST_CASE_TEMPLATE("CompactReference holds the paper cases to half an lsb a samp
       // What the compact log's rounding is held to at the TCP: 1 um, at the ellipse's ends
       // (path_ends, the part of the path where the Hermite interpolant errs most) too.
       CHECK(d.path <= 1e-6);
+      // The velocities against a bound of their own, not their lsb: a tangent error dv
+      // moves the Hermite path by at most (4 / 27) dt dv, held here to a tenth of the
+      // 1 um (dv <= 0.675e-6 / dt: 3.4e-4 m/s at 500 Hz).
+      MESSAGE("  largest velocity difference ", d.velocity, " m/s, bound ", 0.675e-6 / (1.0 / rate));
+      CHECK(d.velocity <= 0.675e-6 * rate);
     }
   }
 }

@@ -32,8 +32,8 @@
 // SampledReference owns its storage; CompactReference (below) owns the same reference
 // in codes against per-block anchors, for a contour a controller receives at run time
 // and keeps in RAM: 16-bit positions, 8-bit corrections of the velocities the positions
-// predict, and 16-bit rotations only in blocks whose orientation varies; in float 13.3
-// bytes a sample with the block tables (19.3 where the orientation varies) instead of 42. A ReferenceView
+// predict, and 16-bit rotations only in blocks whose orientation varies; in float 13.4
+// bytes a sample with the block tables (19.4 where the orientation varies) instead of 42. A ReferenceView
 // reads either: every sample goes through its accessors (local_position,
 // sample_velocity, sample_orientation), which decode a compact sample where they read
 // it. A ReferenceView can also read storage that the caller owns (tables in flash, a buffer of the firmware's own): attach() takes its
@@ -77,8 +77,12 @@ static_assert(sizeof(ReferenceSample<float>) == 10 * sizeof(float), "ReferenceSa
 //  - m x 3 16-bit rotation codes, only where the block's orientation varies
 //    (rotation_lsb > 0): q_a^-1 q_k as modified Rodrigues parameters v / (1 + w), w >= 0,
 //    in rotation_lsb. A block whose every orientation is within epsilon / 8 of q_a in
-//    those parameters (an angle of epsilon / 2, below a unit quaternion's rounding) keeps
-//    none, and each of its samples reads q_a.
+//    each of those parameters (an angle of at most sqrt(3) epsilon / 2, below a unit
+//    quaternion's rounding) keeps none, and each of its samples reads q_a. In float that
+//    is an orientation given bit for bit the same (after normalization): a block whose
+//    quaternions differ by an ulp keeps its rotation codes (96 bytes).
+// A block of one sample (the last, where the contour has 16 b + 1 samples) has no
+// neighbour to predict from: its velocity is its own 8-bit code, within |v| / 254.
 inline constexpr std::int32_t compact_position_code_bytes = 6;  // a sample
 inline constexpr std::int32_t compact_velocity_code_bytes = 3;
 inline constexpr std::int32_t compact_rotation_code_bytes = 6;
@@ -1083,8 +1087,8 @@ class CompactCodeCount {
 // the length of contours that turn for RAM (a contour whose codes do not fit is refused
 // by push_back with capacity_exceeded, index = CodeBytes). Per block of 16 samples also
 // its anchor (12 bytes in float), its CompactReferenceBlock (32) and its search bound
-// (24): 13.3 bytes a sample in float with the super-block bounds where the orientation
-// is constant, 19.3 where it varies, against 42.3 for SampledReference<float>. The view
+// (24): 13.4 bytes a sample in float with the super-block bounds where the orientation
+// is constant, 19.4 where it varies, against 42.3 for SampledReference<float>. The view
 // reads it like any reference; its storage() has no sample table (samples = nullptr),
 // so no other view attaches to it.
 //
@@ -1121,9 +1125,10 @@ class CompactCodeCount {
 template <typename S, std::int32_t Capacity, std::int32_t CodeBytes = compact_reference_code_bytes(Capacity, Capacity)>
 class CompactReference : public detail::OwnedReference<S> {
   static_assert(Capacity >= 2, "a reference needs at least two samples");
-  static_assert(CodeBytes >= compact_reference_code_bytes(2, 0) &&
+  static constexpr std::int32_t first_block = Capacity < reference_block_size ? Capacity : reference_block_size;
+  static_assert(CodeBytes >= compact_reference_code_bytes(first_block, first_block) &&
                     CodeBytes <= compact_reference_code_bytes(Capacity, Capacity),
-                "CodeBytes: at least the codes of two samples, at most those of Capacity samples that turn");
+                "CodeBytes: at least the codes of one block that turns, at most those of Capacity samples that do");
   using Base = detail::OwnedReference<S>;
 
  public:
@@ -1157,8 +1162,13 @@ class CompactReference : public detail::OwnedReference<S> {
   // The bytes of the pool the blocks encoded so far take.
   [[nodiscard]] std::int32_t code_bytes() const { return pool_used_; }
 
-  // As SampledReference::reset.
+  // As SampledReference::reset. The blocks the last contour encoded are cleared, so that
+  // a block not yet encoded (read before finalize(), against the rule above) reads the
+  // codes at the start of the pool: garbage, but inside it (the pool holds a block's).
   [[nodiscard]] Status reset(S t0, S dt) {
+    if (!valid_grid(t0, dt)) return Status(StatusCode::invalid_argument);
+    const std::int32_t used = reference_anchor_count(this->size_);
+    for (std::int32_t b = 0; b < used; ++b) blocks_[static_cast<std::size_t>(b)] = CompactReferenceBlock<S>{};
     CONTOUR_TRY(this->reset_grid(t0, dt));
     staged_ = 0;
     pool_used_ = 0;

@@ -8,7 +8,7 @@
 // it (DesiredJoints): no copy of q_d is kept. The image's main (../main.cpp) is the
 // pil's: the same passes.
 //
-// RAM per sample of Capacity: the task reference (9 B of codes, 13.3 with its share of
+// RAM per sample of Capacity: the task reference (9 B of codes, 13.4 with its share of
 // the block tables and search bounds, in float), beside the learning state of main.cpp
 // (S in 16-bit codes, 13.9 B, and the log, 12 B); and 6 B of codes for each of Turning
 // samples whose orientation varies (CompactReference's code pool). A contour whose
@@ -35,8 +35,9 @@
 
 namespace contour::pil {
 
-// The turning samples the reference's codes hold beyond Capacity samples of a constant
-// orientation: the build's CONTOUR_PIL_LOAD_TURNING (port/firmware/pil_load_capacity.cmake).
+// Of Capacity samples, those whose orientation may vary (the reference's pool holds
+// their rotation codes): the build's CONTOUR_PIL_LOAD_TURNING
+// (port/firmware/pil_load_capacity.cmake).
 #ifdef CONTOUR_PIL_LOAD_TURNING
 inline constexpr std::int32_t load_turning = CONTOUR_PIL_LOAD_TURNING;
 #else
