@@ -85,7 +85,7 @@
 // Memory budget (float): a contour of n grid samples needs 24 n bytes here (S) plus the
 // caller's log, 24 n bytes dense or 12 n compact, plus the reference (42 n bytes of
 // SampledReference with its search bounds, which a fixed contour can keep in flash, or
-// 13.4 n of CompactReference in RAM, 19.4 n where the orientation varies), plus q_d
+// 13.3 n of CompactReference in RAM, 19.3 n where the orientation varies), plus q_d
 // where it is stored (24 n; none with reset_by_ik and DesiredJoints). Case 1 at 500 Hz
 // (2,641 samples) is 95 KB for S + a compact log; Case 2 at 500 Hz (1,001 samples) 36 KB.
 #pragma once

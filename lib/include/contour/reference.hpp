@@ -32,8 +32,8 @@
 // SampledReference owns its storage; CompactReference (below) owns the same reference
 // in codes against per-block anchors, for a contour a controller receives at run time
 // and keeps in RAM: 16-bit positions, 8-bit corrections of the velocities the positions
-// predict, and 16-bit rotations only in blocks whose orientation varies; in float 13.4
-// bytes a sample with the block tables (19.4 where the orientation varies) instead of 42. A ReferenceView
+// predict, and 16-bit rotations only in blocks whose orientation varies; in float 13.3
+// bytes a sample with the block tables (19.3 where the orientation varies) instead of 42. A ReferenceView
 // reads either: every sample goes through its accessors (local_position,
 // sample_velocity, sample_orientation), which decode a compact sample where they read
 // it. A ReferenceView can also read storage that the caller owns (tables in flash, a buffer of the firmware's own): attach() takes its
@@ -1087,8 +1087,8 @@ class CompactCodeCount {
 // the length of contours that turn for RAM (a contour whose codes do not fit is refused
 // by push_back with capacity_exceeded, index = CodeBytes). Per block of 16 samples also
 // its anchor (12 bytes in float), its CompactReferenceBlock (32) and its search bound
-// (24): 13.4 bytes a sample in float with the super-block bounds where the orientation
-// is constant, 19.4 where it varies, against 42.3 for SampledReference<float>. The view
+// (24): 13.3 bytes a sample in float with the super-block bounds where the orientation
+// is constant, 19.3 where it varies, against 42.3 for SampledReference<float>. The view
 // reads it like any reference; its storage() has no sample table (samples = nullptr),
 // so no other view attaches to it.
 //

@@ -166,13 +166,14 @@ if(TARGET pil_load AND CONTOUR_PIL_LOAD_CAPACITY GREATER 256)
   endforeach()
   string(APPEND manifest
     "load ${load_lo}:${CONTOUR_PIL_LOAD_CAPACITY} audit_pil_load_${load_lo} audit_pil_load_${CONTOUR_PIL_LOAD_CAPACITY}\n")
-  # And at its capacity with the codes of 256 turning samples more: the RAM of a sample
-  # whose orientation varies, beyond one of constant orientation.
+  # And the first of them (256 samples fewer, so that its RAM fits) with the codes of 256
+  # turning samples more: the RAM of a sample whose orientation varies, beyond one of
+  # constant orientation.
   math(EXPR turning_hi "${CONTOUR_PIL_LOAD_TURNING} + 256")
-  if(turning_hi LESS_EQUAL CONTOUR_PIL_LOAD_CAPACITY)
-    capacity_copy(pil_load CONTOUR_PIL_LOAD_TURNING ${turning_hi} audit_pil_load_turning_${turning_hi})
+  if(turning_hi LESS_EQUAL load_lo)
+    capacity_copy(audit_pil_load_${load_lo} CONTOUR_PIL_LOAD_TURNING ${turning_hi} audit_pil_load_turning_${turning_hi})
     string(APPEND manifest
-      "turning ${CONTOUR_PIL_LOAD_TURNING}:${turning_hi} audit_pil_load_${CONTOUR_PIL_LOAD_CAPACITY} audit_pil_load_turning_${turning_hi}\n")
+      "turning ${CONTOUR_PIL_LOAD_TURNING}:${turning_hi} audit_pil_load_${load_lo} audit_pil_load_turning_${turning_hi}\n")
   endif()
 endif()
 

@@ -8,7 +8,7 @@
 // it (DesiredJoints): no copy of q_d is kept. The image's main (../main.cpp) is the
 // pil's: the same passes.
 //
-// RAM per sample of Capacity: the task reference (9 B of codes, 13.4 with its share of
+// RAM per sample of Capacity: the task reference (9 B of codes, 13.3 with its share of
 // the block tables and search bounds, in float), beside the learning state of main.cpp
 // (S in 16-bit codes, 13.9 B, and the log, 12 B); and 6 B of codes for each of Turning
 // samples whose orientation varies (CompactReference's code pool). A contour whose
