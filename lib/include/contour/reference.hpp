@@ -320,28 +320,11 @@ class ReferenceView {
   }
   [[nodiscard]] Vec3<S> sample_velocity(std::int32_t k) const {
     if (codes_ == nullptr) return samples_[k].velocity;
-    const std::int32_t blk = k / reference_block_size, i = k - blk * reference_block_size;
-    const CompactReferenceBlock<S>& b = compact_blocks_[blk];
-    const std::int32_t m = block_samples(blk);
-    const unsigned char* positions = codes_ + b.codes;
-    const unsigned char* v =
-        positions + compact_position_code_bytes * std::ptrdiff_t{m} + compact_velocity_code_bytes * std::ptrdiff_t{i};
-    const S scale = b.position_lsb * half_rate_;
-    Vec3<S> out;
-    for (int a = 0; a < 3; ++a) {
-      out[a] = S(compact_velocity_prediction(positions, m, i, a)) * scale + S(read_code8(v + a)) * b.velocity_lsb;
-    }
-    return out;
+    return compact_velocity(k);
   }
   [[nodiscard]] Quat<S> sample_orientation(std::int32_t k) const {
     if (codes_ == nullptr) return Quat<S>(samples_[k].orientation);
-    const std::int32_t blk = k / reference_block_size, i = k - blk * reference_block_size;
-    const CompactReferenceBlock<S>& b = compact_blocks_[blk];
-    if (!(b.rotation_lsb > S(0))) return Quat<S>(b.orientation);
-    const unsigned char* r = codes_ + b.codes +
-                             (compact_position_code_bytes + compact_velocity_code_bytes) * std::ptrdiff_t{block_samples(blk)} +
-                             compact_rotation_code_bytes * std::ptrdiff_t{i};
-    return Quat<S>(b.orientation) * relative_rotation(decode_codes(r, b.rotation_lsb));
+    return compact_orientation(k);
   }
   // r_p(t_j) - r_p(t_i), with the precision of the offsets where both share a block.
   [[nodiscard]] Vec3<S> displacement(std::int32_t i, std::int32_t j) const {
@@ -471,6 +454,33 @@ class ReferenceView {
     const CompactReferenceBlock<S>& b = compact_blocks_[blk];
     return decode_codes(codes_ + b.codes + compact_position_code_bytes * std::ptrdiff_t{k - blk * reference_block_size},
                         b.position_lsb);
+  }
+  // The velocity and orientation of compact sample k. The velocity is kept out of line:
+  // the searches read it in many places, and inlined there it doubled their code on the
+  // Cortex-M4F (the image's flash 293 KB against 236) and a third of their compile time,
+  // for 11 % of the contouring error's time on the target (README).
+  [[gnu::noinline]] [[nodiscard]] Vec3<S> compact_velocity(std::int32_t k) const {
+    const std::int32_t blk = k / reference_block_size, i = k - blk * reference_block_size;
+    const CompactReferenceBlock<S>& b = compact_blocks_[blk];
+    const std::int32_t m = block_samples(blk);
+    const unsigned char* positions = codes_ + b.codes;
+    const unsigned char* v =
+        positions + compact_position_code_bytes * std::ptrdiff_t{m} + compact_velocity_code_bytes * std::ptrdiff_t{i};
+    const S scale = b.position_lsb * half_rate_;
+    Vec3<S> out;
+    for (int a = 0; a < 3; ++a) {
+      out[a] = S(compact_velocity_prediction(positions, m, i, a)) * scale + S(read_code8(v + a)) * b.velocity_lsb;
+    }
+    return out;
+  }
+  [[nodiscard]] Quat<S> compact_orientation(std::int32_t k) const {
+    const std::int32_t blk = k / reference_block_size, i = k - blk * reference_block_size;
+    const CompactReferenceBlock<S>& b = compact_blocks_[blk];
+    if (!(b.rotation_lsb > S(0))) return Quat<S>(b.orientation);
+    const unsigned char* r = codes_ + b.codes +
+                             (compact_position_code_bytes + compact_velocity_code_bytes) * std::ptrdiff_t{block_samples(blk)} +
+                             compact_rotation_code_bytes * std::ptrdiff_t{i};
+    return Quat<S>(b.orientation) * relative_rotation(decode_codes(r, b.rotation_lsb));
   }
   // The samples of block b: 16, or what the last block holds.
   [[nodiscard]] std::int32_t block_samples(std::int32_t b) const {
