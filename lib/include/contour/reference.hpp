@@ -457,8 +457,8 @@ class ReferenceView {
   }
   // The velocity and orientation of compact sample k. The velocity is kept out of line:
   // the searches read it in many places, and inlined there it doubled their code on the
-  // Cortex-M4F (the image's flash 293 KB against 236) and a third of their compile time,
-  // for 11 % of the contouring error's time on the target (README).
+  // Cortex-M4F and lengthened their compile, for a small part of the contouring error's
+  // time on the target (README, the compact reference).
   [[gnu::noinline]] [[nodiscard]] Vec3<S> compact_velocity(std::int32_t k) const {
     const std::int32_t blk = k / reference_block_size, i = k - blk * reference_block_size;
     const CompactReferenceBlock<S>& b = compact_blocks_[blk];
