@@ -91,8 +91,9 @@ void bench_kinematics(const char* suffix, int batches, std::vector<sim::BenchFig
 // the reference by a smooth 0.3 mm error and the time lag of a real servo (2 ms). Each
 // batch is one whole pass; the figure is the batch time over its sample count.
 // cee_newton runs the pass as the learning update does, each Newton search started
-// from the previous sample's t* (next_guess); cee_newton_cold starts each from the
-// sample's own time. The reference is sampled from the curve in double for both
+// from the previous sample's t* (next_guess) and the window's search skipped where the
+// pass's WindowCertificate holds; cee_newton_uncertified is the same pass without the
+// certificate, and cee_newton_cold starts each search from the sample's own time. The reference is sampled from the curve in double for both
 // precisions, as the simulation and the firmware tables sample theirs: a curve
 // evaluated in float puts its own rounding (~4e-9 m) into the samples, a wiggle whose
 // acceleration is far above the ellipse's and defeats the search's convexity bounds.
@@ -120,15 +121,27 @@ void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchF
   volatile S sink = S(0);
   const int samples = end - begin;
   ContourError<S> e;
+  WindowCertificate<S> certificate;
   sim::BenchFigure newton = sim::time_per_call(std::string("cee_newton_") + suffix, passes, 1, [&](long) {
     GridPoint<S> guess = ref.at_sample(begin);
+    certificate.reset();
     for (std::int32_t k = begin; k < end; ++k) {
-      if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e, &guess).ok()) {
+      if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e, &guess, &certificate).ok()) {
         sink = sink + e.position.x();
         guess = next_guess<S>(ref, e.t_star);
       }
     }
   });
+  sim::BenchFigure uncertified =
+      sim::time_per_call(std::string("cee_newton_uncertified_") + suffix, passes, 1, [&](long) {
+        GridPoint<S> guess = ref.at_sample(begin);
+        for (std::int32_t k = begin; k < end; ++k) {
+          if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e, &guess).ok()) {
+            sink = sink + e.position.x();
+            guess = next_guess<S>(ref, e.t_star);
+          }
+        }
+      });
   sim::BenchFigure cold = sim::time_per_call(std::string("cee_newton_cold_") + suffix, passes, 1, [&](long) {
     for (std::int32_t k = begin; k < end; ++k) {
       if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e).ok()) sink = sink + e.position.x();
@@ -139,7 +152,7 @@ void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchF
       if (line_contour_error(ref, k, actual[std::size_t(k)], rotation, e).ok()) sink = sink + e.position.x();
     }
   });
-  for (sim::BenchFigure* f : {&newton, &cold, &line}) {
+  for (sim::BenchFigure* f : {&newton, &uncertified, &cold, &line}) {
     f->median_ns /= samples;
     f->max_ns /= samples;
     f->unit = "sample (Case 1 at 5 kHz)";
@@ -279,10 +292,14 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
     if (forward_kinematics(model, data, log[k]).ok()) tcp[k] = data.tcp;
   });
   GridPoint<S> guess = ref.at_sample(0);
+  WindowCertificate<S> certificate;
   stage("cee", [&](std::size_t k) {
-    if (k == 0) guess = ref.at_sample(0);
+    if (k == 0) {
+      guess = ref.at_sample(0);
+      certificate.reset();
+    }
     const std::int32_t i = static_cast<std::int32_t>(k);
-    if (newton_contour_error(ref, i, tcp[k].position, tcp[k].rotation, cee, error[k], &guess).ok()) {
+    if (newton_contour_error(ref, i, tcp[k].position, tcp[k].rotation, cee, error[k], &guess, &certificate).ok()) {
       guess = next_guess<S>(ref, error[k].t_star);
     }
   });

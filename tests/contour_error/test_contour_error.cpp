@@ -555,6 +555,19 @@ V3 figure_eight_u(double u) {
   return V3(0.05 * c, 0.05 * (c * c - s * s), 0.02 * s * c);
 }
 
+// The figure eight with u = pi t, period 2 s, sampled at 5 kHz over a quarter loop
+// before and after one loop (15,001 samples).
+template <typename S>
+void sample_figure_eight(SampledReference<S, 15001>& ref) {
+  constexpr double rate = 5000;
+  REQUIRE(ref.reset(S(-0.5), S(1 / rate)).ok());
+  for (int k = 0; k <= 15000; ++k) {
+    const double u = pi * (-0.5 + k / rate);
+    REQUIRE(ref.push_back(figure_eight(u), (pi * figure_eight_u(u)).template cast<S>(), Quat<S>::Identity()).ok());
+  }
+  REQUIRE(ref.finalize().ok());
+}
+
 struct LagStats {
   double worst = 0;
   int samples = 0, ambiguous = 0, beyond = 0, window_only_wrong = 0;
@@ -672,15 +685,8 @@ TEST_CASE_TEMPLATE("the closest point beyond the time window: lags of 10-60 ms, 
   }
 
   SUBCASE("a self-crossing figure eight: the other branch at the crossing stays excluded") {
-    // u = pi t, period 2 s, sampled at 5 kHz over a quarter loop before and after.
     static SampledReference<S, 15001> ref;
-    constexpr double rate = 5000;
-    REQUIRE(ref.reset(S(-0.5), S(1 / rate)).ok());
-    for (int k = 0; k <= 15000; ++k) {
-      const double u = pi * (-0.5 + k / rate);
-      REQUIRE(ref.push_back(figure_eight(u), (pi * figure_eight_u(u)).template cast<S>(), Quat<S>::Identity()).ok());
-    }
-    REQUIRE(ref.finalize().ok());
+    sample_figure_eight(ref);
     // The crossings at u = 0, pi, 2 pi (t = 0, 1, 2) and the turning points between.
     const double extremes[] = {0.0, 0.5, 1.0, 1.5, 2.0};
     const auto at = [&](double t) { return figure_eight(pi * t); };
@@ -697,4 +703,157 @@ TEST_CASE_TEMPLATE("the closest point beyond the time window: lags of 10-60 ms, 
     run("figure eight", ref, at, extremes, 5, local_truth);
     CHECK(other_branch_nearer > 0);
   }
+}
+
+namespace {
+
+struct CertificateStats {
+  int samples = 0, identical = 0;
+  double worst = 0;
+};
+
+// One pass over `ref` at the positions `p` (the TCP's, as forward kinematics gives
+// them), estimated sample by sample twice: with the pass's WindowCertificate and
+// without it. Every sample must give the search's own result (the contract of
+// WindowCertificate): the same outcome and closest point, to `tol`.
+template <typename S>
+CertificateStats compare_certified_pass(const char* label, const ReferenceView<S>& ref, const std::vector<V3>& p,
+                                        WindowCertificate<S>& certificate, double tol) {
+  CertificateStats st;
+  GridPoint<S> guess = ref.at_sample(0), guess_plain = guess;
+  for (int j = 0; j < ref.size(); ++j) {
+    ContourError<S> with, without;
+    const Vec3<S> pj = p[std::size_t(j)].template cast<S>();
+    REQUIRE(newton_contour_error<S>(ref, j, pj, Mat3<S>::Identity(), NewtonCeeOptions<S>{}, with, &guess, &certificate)
+                .ok());
+    REQUIRE(newton_contour_error<S>(ref, j, pj, Mat3<S>::Identity(), NewtonCeeOptions<S>{}, without, &guess_plain).ok());
+    const double d = (with.position - without.position).template cast<double>().norm();
+    const double dt = std::abs(double(with.t_star.segment - without.t_star.segment) +
+                               double(with.t_star.tau) - double(without.t_star.tau));
+    ++st.samples;
+    st.worst = std::max(st.worst, d);
+    if (d == 0 && dt == 0 && with.outcome == without.outcome) ++st.identical;
+    if (d > tol || with.outcome != without.outcome) {
+      INFO(std::string(label) << " sample " << j << " certified " << std::string(name(with.outcome)) << " t* "
+                              << with.t_star.segment << " + " << with.t_star.tau << " |eps| " << with.position.norm()
+                              << ", searched " << std::string(name(without.outcome)) << " t* "
+                              << without.t_star.segment << " + " << without.t_star.tau << " |eps| "
+                              << without.position.norm());
+      CHECK(d <= tol);
+      CHECK(with.outcome == without.outcome);
+    }
+    guess = next_guess(ref, with.t_star);
+    guess_plain = next_guess(ref, without.t_star);
+  }
+  return st;
+}
+
+}  // namespace
+
+// The window certificate a pass carries from sample to sample (WindowCertificate)
+// replaces the window's search only where it proves the Newton point the window's
+// closest point, so a pass gives, sample for sample, what the search gives without it.
+// Passes of a pass-0-like arm: lags of 10-60 ms, smooth offsets of 0.1-2 mm, a seeded
+// jitter of up to 50 um a sample (the certificate's proof must survive positions
+// that do not move smoothly), and every 397th sample thrown 5 mm off (a certificate
+// in force must then give way to the search). On the ellipse, the astroid (cusps, the
+// seam of a closed reference) and the figure eight (a self-crossing).
+TEST_CASE_TEMPLATE("a pass with a window certificate gives the search's own closest points", S, double, float) {
+  test::Rng rng(53);  // stream id of this test
+  CONTOUR_RANDOM_INFO(rng, 0);
+  const double tol = std::is_same_v<S, double> ? 1e-12 : 1e-6;
+  const auto run = [&](const char* label, const ReferenceView<S>& ref, auto position_at) {
+    for (const double lag : {0.01, 0.03, 0.06}) {
+      for (const double amplitude : {1e-4, 2e-3}) {
+        const double jitter = rng.uniform(1e-6, 5e-5);
+        std::vector<V3> p(std::size_t(ref.size()));
+        for (int j = 0; j < ref.size(); ++j) {
+          const double t = double(ref.time(ref.at_sample(j)));
+          const V3 offset = amplitude * V3(std::sin(2.3 * t), std::cos(1.7 * t), 0.5 * std::sin(3.1 * t));
+          p[std::size_t(j)] = position_at(t - lag) + offset + rng.unit_vector() * rng.uniform(0.0, jitter);
+          if (j % 397 == 396) p[std::size_t(j)] += V3(5e-3, 0, 0);
+        }
+        WindowCertificate<S> certificate;
+        const CertificateStats st = compare_certified_pass<S>(label, ref, p, certificate, tol);
+        MESSAGE(std::string(label) << " (" << std::string(sizeof(S) == 8 ? "double" : "float") << "), lag " << lag
+                                   << " s, offsets " << amplitude << " m: the certificate replaced the window's search on "
+                                   << certificate.used << " of " << st.samples << " samples (" << certificate.built
+                                   << " built); " << st.identical << " bit for bit the same, worst difference "
+                                   << st.worst << " m");
+        // The test is of the certificate: where the nearest point lies inside the window
+        // (lags below its 50 ms) it must have been in force on most samples, and rebuilt
+        // after giving way. At 60 ms the window's own closest point is its edge, where
+        // no certificate is built, and the search runs.
+        CHECK(certificate.used < st.samples);
+        if (lag < double(NewtonCeeOptions<S>{}.window)) {
+          CHECK(certificate.used > st.samples / 2);
+          CHECK(certificate.built > 1);
+        }
+      }
+    }
+  };
+  // The references sampled from the curves in double, as the simulation and the
+  // firmware's tables sample theirs (a curve evaluated in float puts a wiggle of its
+  // rounding into the samples that defeats every convexity bound: the search and the
+  // certificate alike).
+  SUBCASE("Case 1 ellipse, Case 2 astroid at 5 kHz") {
+    static SampledReference<S, 27000> ref1;
+    const paper::Case1Ellipse<double> case1;
+    REQUIRE(paper::sample_reference(case1, S(5000), ref1).ok());
+    run("Case 1", ref1, [&](double t) {
+      PathPoint<double> pp;
+      REQUIRE(case1.evaluate(t, pp).ok());
+      return V3(pp.position);
+    });
+    static SampledReference<S, 10001> ref2;
+    REQUIRE(paper::sample_reference(paper::Case2Astroid<double>{}, S(5000), ref2).ok());
+    REQUIRE(ref2.closed());
+    run("Case 2", ref2, [&](double t) { return astroid(pi * t); });
+  }
+  SUBCASE("a self-crossing figure eight") {
+    static SampledReference<S, 15001> ref;
+    sample_figure_eight(ref);
+    run("figure eight", ref, [&](double t) { return figure_eight(pi * t); });
+  }
+}
+
+// A certificate proves a fact about the reference it was built on: on another
+// reference, or once reset, it is not used, and the search runs.
+TEST_CASE_TEMPLATE("a window certificate is not used on another reference", S, double, float) {
+  static SampledReference<S, 27000> a;
+  static SampledReference<S, 27000> b;
+  REQUIRE(paper::sample_reference(paper::Case1Ellipse<double>{}, S(5000), a).ok());
+  REQUIRE(paper::sample_reference(paper::Case1Ellipse<double>{}, S(5000), b).ok());
+  // b: the same samples in another object. The certificate names a, so it is not used
+  // on b, even where its proof would hold there too.
+  const int j = a.size() / 3;
+  const Vec3<S> p = a.sample_position(j) - a.origin() + Vec3<S>(S(0), S(2e-4), S(0));
+  WindowCertificate<S> certificate;
+  ContourError<S> e;
+  GridPoint<S> guess = a.at_sample(j);
+  REQUIRE(newton_contour_error<S>(a, j, p + a.origin(), Mat3<S>::Identity(), NewtonCeeOptions<S>{}, e, &guess, &certificate)
+              .ok());
+  REQUIRE(certificate.valid);
+  REQUIRE(certificate.built == 1);
+  // The next sample on a: the certificate holds.
+  guess = next_guess(a, e.t_star);
+  REQUIRE(newton_contour_error<S>(a, j + 1, p + a.origin(), Mat3<S>::Identity(), NewtonCeeOptions<S>{}, e, &guess,
+                                  &certificate)
+              .ok());
+  CHECK(certificate.used == 1);
+  // On b it is not used: the search runs (and builds b's own).
+  ContourError<S> on_b, plain;
+  GridPoint<S> guess_b = b.at_sample(j + 1), guess_plain = guess_b;
+  REQUIRE(newton_contour_error<S>(b, j + 1, p + a.origin(), Mat3<S>::Identity(), NewtonCeeOptions<S>{}, on_b, &guess_b,
+                                  &certificate)
+              .ok());
+  CHECK(certificate.used == 1);
+  REQUIRE(newton_contour_error<S>(b, j + 1, p + a.origin(), Mat3<S>::Identity(), NewtonCeeOptions<S>{}, plain,
+                                  &guess_plain)
+              .ok());
+  CHECK(on_b.position == plain.position);
+  CHECK(certificate.reference == static_cast<const void*>(static_cast<const ReferenceView<S>*>(&b)));
+  certificate.reset();
+  CHECK_FALSE(certificate.valid);
+  CHECK(certificate.used == 0);
 }

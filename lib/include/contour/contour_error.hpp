@@ -172,6 +172,43 @@ inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_min
 
 }  // namespace detail
 
+// What a pass estimated sample by sample carries from one sample's search to the next:
+// a proof that the time window holds no point closer than the Newton point, so that
+// step 2 (the safeguard's search of the window) can be skipped while the proof holds.
+// It is built after a sample whose window search kept the Newton point, at that
+// sample's position p_c, over the segments [first, last] (the window and the
+// reference_super_block_size segments above it, the windows of the samples to come):
+// - on the blocks [convex_first, convex_last] about the Newton point J_c'' > 0 for every
+//   point within `slack` of p_c (BlockBound: speed_min^2 > (dmax + slack) accel_max), so
+//   J_c has one minimum at most on them (J_c' increases through them);
+// - every other block of [first, last] is at least `outside` from p_c (its sphere).
+// A later sample at p, |p - p_c| = delta, whose window lies in [first, last] and whose
+// Newton iteration converged in [convex_first, convex_last] at distance d, has that
+// Newton point as the closest point of its window when delta < slack and
+// d + delta < outside (less a roundoff margin): by the triangle inequality every point
+// of the other blocks is more than outside - delta > d from p. The arc extension
+// beyond the window (step 3) runs as always, so the result is the search's own.
+// A certificate belongs to one reference while that reference is not changed: a pass
+// makes its own (a default-constructed one proves nothing) or calls reset() first.
+template <typename S>
+struct WindowCertificate {
+  bool valid = false;
+  const void* reference = nullptr;  // the ReferenceView it was built on
+  Vec3<S> p = Vec3<S>::Zero();      // p_c, relative to the reference's origin
+  std::int32_t first = 0, last = -1;                // the segments it covers
+  std::int32_t convex_first = 0, convex_last = -1;  // the segments of the convex blocks
+  S slack = S(0);
+  S outside = S(0);
+  std::int32_t built_at = 0;     // the window's centre segment when it was built
+  std::int32_t hold_until = -1;  // no rebuild before the window's centre reaches it
+  // What it did, for benchmarks and tests: samples whose window search it replaced,
+  // and the certificates built.
+  std::int32_t used = 0;
+  std::int32_t built = 0;
+
+  void reset() { *this = WindowCertificate{}; }
+};
+
 // What closest_point found: where on the reference, the squared distance to it, the
 // branch that found it, and the plain Newton iterations used.
 template <typename S>
@@ -192,8 +229,9 @@ template <typename S>
 class ClosestPointSearch {
  public:
   ClosestPointSearch(const ReferenceView<S>& ref, const Vec3<S>& p, const GridPoint<S>& start,
-                     const NewtonCeeOptions<S>& options)
-      : ref_(ref), p_(p), start_(start), options_(options), last_segment_(ref.segments() - 1),
+                     const NewtonCeeOptions<S>& options, WindowCertificate<S>* certificate = nullptr)
+      : ref_(ref), p_(p), start_(start), options_(options), certificate_(certificate),
+        last_segment_(ref.segments() - 1),
         tol_(options.tolerance), dt_(ref.dt()), half_window_(half_window(ref, options.window)),
         k_lo_(std::max<std::int32_t>(0, start.segment - half_window_)),
         k_hi_(std::min<std::int32_t>(last_segment_, start.segment + half_window_)),
@@ -202,7 +240,14 @@ class ClosestPointSearch {
 
   [[nodiscard]] ClosestPoint<S> run(const GridPoint<S>* guess) {
     newton(guess);
-    search(k_lo_, k_hi_);
+    if (certificate_ == nullptr) {
+      search(k_lo_, k_hi_);
+    } else if (certified(*certificate_)) {
+      ++certificate_->used;
+    } else {
+      search(k_lo_, k_hi_);
+      certify(*certificate_);
+    }
     const bool beyond_improved = search_beyond();
     // Every minimum of the window is bracketed by the steps (interior sign changes of
     // J_c', the knots between scanned segments, the window's ends), so this only guards
@@ -418,6 +463,104 @@ class ClosestPointSearch {
     }
   }
 
+  // The roundoff margin of the certificate's comparisons of distances up to `extent`.
+  [[nodiscard]] S certificate_margin(S extent) const {
+    return ReferenceView<S>::box_margin(S(2) * p_magnitude_ + extent);
+  }
+
+  // True when `c` proves the Newton point the closest point of the window
+  // (WindowCertificate). A certificate that fails within four segments of being built
+  // holds back the next build by a block.
+  [[nodiscard]] bool certified(WindowCertificate<S>& c) const {
+    if (!c.valid) return false;
+    if (c.reference != static_cast<const void*>(&ref_)) {  // another reference's: build anew
+      c.valid = false;
+      c.hold_until = -1;
+      return false;
+    }
+    bool holds = newton_ok_ && k_lo_ >= c.first && k_hi_ <= c.last && newton_point_.segment >= c.convex_first &&
+                 newton_point_.segment <= c.convex_last;
+    if (holds) {
+      const S delta = (p_ - c.p).norm();
+      const S margin = certificate_margin(c.outside < huge ? c.outside : best_distance_);
+      holds = delta + margin < c.slack && best_distance_ + delta + margin < c.outside;
+    }
+    if (!holds) {
+      c.valid = false;
+      if (start_.segment - c.built_at < 4) c.hold_until = start_.segment + reference_block_size;
+    }
+    return holds;
+  }
+
+  // J_c'' > 0 on block bound `b` for every point within the returned slack of p_
+  // (<= 0: not proven even at p_); its sphere's distance to p_ in `lower`.
+  [[nodiscard]] S convexity_slack(const BlockBound<S>& b, S& lower) const {
+    const S centre_distance = (p_ - b.centre).norm();
+    lower = centre_distance - b.radius;
+    if (!(b.speed_min > S(0))) return S(-1);
+    if (!(b.accel_max > S(0))) return huge;
+    return b.speed_min * (b.speed_min / b.accel_max) - (centre_distance + b.radius);
+  }
+
+  // The blocks [lo, hi] within [b_first, b_last] about block b0, grown from b0 by
+  // blocks proven convex whose taking in keeps the proof's reach min(slack, outside - d)
+  // at least what leaving them out would; returns their least slack (<= 0: b0 itself is
+  // not proven convex).
+  [[nodiscard]] S grow_convex(std::int32_t b0, std::int32_t b_first, std::int32_t b_last, std::int32_t& lo,
+                              std::int32_t& hi) const {
+    S lower = S(0);
+    S slack = convexity_slack(ref_.block_bound(b0), lower);
+    lo = hi = b0;
+    if (!(slack > S(0))) return slack;
+    const S d = best_distance_;
+    const auto take = [&](std::int32_t b) {
+      const S s = convexity_slack(ref_.block_bound(b), lower);
+      if (!(s > S(0) && std::min(slack, s) >= lower - d)) return false;
+      slack = std::min(slack, s);
+      return true;
+    };
+    while (lo > b_first && take(lo - 1)) --lo;
+    while (hi < b_last && take(hi + 1)) ++hi;
+    return slack;
+  }
+
+  // After a window search that kept the Newton point: a certificate at p_ for the
+  // windows of the samples to come (WindowCertificate).
+  void certify(WindowCertificate<S>& c) const {
+    if (start_.segment < c.hold_until) return;
+    c.valid = false;
+    if (!newton_ok_ || improved_) return;
+    const std::int32_t first = k_lo_;
+    const std::int32_t last = std::min(last_segment_, k_hi_ + reference_super_block_size);
+    const std::int32_t b_first = first / reference_block_size, b_last = last / reference_block_size;
+    std::int32_t lo = 0, hi = 0;
+    const S slack = grow_convex(newton_point_.segment / reference_block_size, b_first, b_last, lo, hi);
+    S outside = huge;
+    if (slack > S(0)) {
+      for (std::int32_t b = b_first; b <= b_last; ++b) {
+        if (b >= lo && b <= hi) continue;
+        const BlockBound<S>& bound = ref_.block_bound(b);
+        outside = std::min(outside, (p_ - bound.centre).norm() - bound.radius);
+      }
+    }
+    const S d = best_distance_;
+    if (!(std::min(slack, outside - d) > certificate_margin(outside < huge ? outside : d))) {
+      c.hold_until = start_.segment + reference_block_size;
+      return;
+    }
+    c.valid = true;
+    c.reference = static_cast<const void*>(&ref_);
+    c.p = p_;
+    c.first = first;
+    c.last = last;
+    c.convex_first = lo * reference_block_size;
+    c.convex_last = std::min(last_segment_, hi * reference_block_size + reference_block_size - 1);
+    c.slack = slack;
+    c.outside = outside;
+    c.built_at = start_.segment;
+    ++c.built;
+  }
+
   // Knots in whole-super-block steps down from (up from) knot k until the chords
   // walked since `length` reach arc_ or the reference ends; adds the chords to length.
   // (Coarse steps: a slow stretch, as near a cusp, is a few steps, not hundreds; what
@@ -525,6 +668,7 @@ class ClosestPointSearch {
   const S p_magnitude_ = p_.cwiseAbs().maxCoeff();
   const GridPoint<S> start_;
   const NewtonCeeOptions<S>& options_;
+  WindowCertificate<S>* const certificate_;  // null: none
   const std::int32_t last_segment_;
   const S tol_;
   const S dt_;
@@ -560,11 +704,15 @@ class ClosestPointSearch {
 // recursion of Section III-B: the previous sample's t* one grid step on), else at
 // `start`; the window is about `start` either way, so the result is the same to the
 // Newton tolerance and only the number of iterations changes.
+// `certificate`, if given, is the pass's WindowCertificate: the window's search is
+// skipped where it proves the Newton point the window's closest point, and it is
+// rebuilt after a search that could not use it. The result is the same either way.
 template <typename S>
 [[nodiscard]] inline ClosestPoint<S> closest_point(const ReferenceView<S>& ref, const Vec3<S>& p,
                                                    const GridPoint<S>& start, const NewtonCeeOptions<S>& options,
-                                                   const GridPoint<S>* guess = nullptr) {
-  return detail::ClosestPointSearch<S>(ref, p, start, options).run(guess);
+                                                   const GridPoint<S>* guess = nullptr,
+                                                   WindowCertificate<S>* certificate = nullptr) {
+  return detail::ClosestPointSearch<S>(ref, p, start, options, certificate).run(guess);
 }
 
 // Validation shared by the per-sample estimators.
@@ -635,11 +783,12 @@ template <typename S>
 template <typename S>
 [[nodiscard, gnu::flatten]] inline Status newton_estimate(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
                                             const Mat3<S>& actual_rotation, const NewtonCeeOptions<S>& options,
-                                            ContourError<S>& out, const GridPoint<S>* guess) {
+                                            ContourError<S>& out, const GridPoint<S>* guess,
+                                            WindowCertificate<S>* certificate = nullptr) {
   // Relative to the origin, where a float keeps the digits of the contour's extent;
   // p - origin itself is exact for p within a factor 2 of the origin (Sterbenz).
   const Vec3<S> p_relative = p - ref.origin();
-  const ClosestPoint<S> closest = closest_point(ref, p_relative, ref.at_sample(sample), options, guess);
+  const ClosestPoint<S> closest = closest_point(ref, p_relative, ref.at_sample(sample), options, guess, certificate);
   const Vec3<S> position = ref.segment(closest.at.segment).offset_from(p_relative, closest.at.tau);
   return finish_estimate(ref, sample, closest.at, position, closest.outcome, closest.iterations, actual_rotation, out);
 }
@@ -652,18 +801,21 @@ template <typename S>
 // `guess`, if given, is where the Newton iteration starts (closest_point): a pass
 // estimated sample by sample passes the previous sample's t* one grid step on
 // (next_guess). invalid_argument for a guess off the reference (a segment outside
-// [0, segments), tau outside [0, 1] or NaN).
+// [0, segments), tau outside [0, 1] or NaN). `certificate`, if given, is carried from
+// sample to sample of the pass (WindowCertificate, closest_point): the same result,
+// the window's search skipped where the certificate holds.
 template <typename S>
 [[nodiscard]] inline Status newton_contour_error(const ReferenceView<S>& ref, std::int32_t sample, const Vec3<S>& p,
                                                  const Mat3<S>& actual_rotation, const NewtonCeeOptions<S>& options,
-                                                 ContourError<S>& out, const GridPoint<S>* guess = nullptr) {
+                                                 ContourError<S>& out, const GridPoint<S>* guess = nullptr,
+                                                 WindowCertificate<S>* certificate = nullptr) {
   CONTOUR_TRY(check_cee_input(ref, sample, p, actual_rotation));
   if (guess != nullptr &&
       (guess->segment < 0 || guess->segment >= ref.segments() || !(guess->tau >= S(0) && guess->tau <= S(1)))) {
     return Status(StatusCode::invalid_argument, sample);
   }
   CONTOUR_TRY(detail::check_cee_options(options));
-  return detail::newton_estimate(ref, sample, p, actual_rotation, options, out, guess);
+  return detail::newton_estimate(ref, sample, p, actual_rotation, options, out, guess, certificate);
 }
 
 // The Newton start for the sample after one whose closest point is `t_star`: one grid

@@ -516,6 +516,9 @@ template <typename S, typename Work, typename Visitor>
   // The Newton search of each sample starts from the previous sample's t* one step on
   // (the first from its own time): same closest points, fewer iterations.
   GridPoint<S> guess = ref.at_sample(0);
+  // And the window's search skipped where the last one's certificate still proves the
+  // Newton point (WindowCertificate): the same scores.
+  WindowCertificate<S> certificate;
   for (std::int32_t k = 0; k < n; ++k) {
     const JointVector<S, learning_dof> q = work.joints(k);
     const Status fk = forward_kinematics(model, data, q);
@@ -523,7 +526,7 @@ template <typename S, typename Work, typename Visitor>
     const Pose<S> tcp = data.tcp;
     ContourError<S> score;
     const GridPoint<S> newton_start = guess;
-    const Status s = newton_estimate(ref, k, tcp.position, tcp.rotation, cee, score, &newton_start);
+    const Status s = newton_estimate(ref, k, tcp.position, tcp.rotation, cee, score, &newton_start, &certificate);
     if (!s.ok()) return Status(s.code(), k);
     guess = next_guess(ref, score.t_star);
     if (k >= ref.metric_begin() && k < ref.metric_end()) acc.add(score);

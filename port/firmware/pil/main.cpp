@@ -555,8 +555,8 @@ struct StageClocks {
 };
 
 // One sample of the stages below; false when one of them fails (the figures then stop).
-bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<Real>& guess, StageClocks& clocks,
-                 Real& sink) {
+bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<Real>& guess,
+                 contour::WindowCertificate<Real>& certificate, StageClocks& clocks, Real& sink) {
   const contour::NewtonCeeOptions<Real> options;
   clocks.fk.start();
   const Status f = contour::forward_kinematics(model, chain_data, q);
@@ -565,7 +565,8 @@ bool time_sample(std::int32_t k, const Vector& q, contour::GridPoint<Real>& gues
   const contour::Pose<Real> tcp = chain_data.tcp;
   contour::ContourError<Real> e;
   clocks.cee.start();
-  const Status c = contour::newton_contour_error(*task_reference, k, tcp.position, tcp.rotation, options, e, &guess);
+  const Status c =
+      contour::newton_contour_error(*task_reference, k, tcp.position, tcp.rotation, options, e, &guess, &certificate);
   clocks.cee.stop();
   if (!c.ok()) return false;
   guess = contour::next_guess(*task_reference, e.t_star);
@@ -598,11 +599,12 @@ void report_stages(const Joints& tracked) {
   }
   const std::uint64_t overhead = empty.total / 64u;
   contour::GridPoint<Real> guess = task_reference->at_sample(0);
+  contour::WindowCertificate<Real> certificate;  // as the update's pass carries it
   Real sink = 0;
   for (std::int32_t k = 0; k < n; ++k) {
     Vector q = tracked[k];
     for (int i = 0; i < dof; ++i) q[i] += Real(1e-4) * std::sin(Real(0.003) * static_cast<Real>(k) + static_cast<Real>(i));
-    if (!time_sample(k, q, guess, clocks, sink)) {
+    if (!time_sample(k, q, guess, certificate, clocks, sink)) {
       console::write_line("pil bench: a stage failed; no stage figures");
       return;
     }
