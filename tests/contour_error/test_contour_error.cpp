@@ -782,8 +782,9 @@ TEST_CASE_TEMPLATE("a pass with a window certificate gives the search's own clos
                                    << st.worst << " m");
         // The test is of the certificate: where the nearest point lies inside the window
         // (lags below its 50 ms) it must have been in force on most samples, and rebuilt
-        // after giving way. At 60 ms the window's own closest point is its edge, where
-        // no certificate is built, and the search runs.
+        // after giving way. At 60 ms the window's own closest point is mostly its edge,
+        // where none is built, and the search runs.
+        CHECK(st.identical == st.samples);
         CHECK(certificate.used < st.samples);
         if (lag < double(NewtonCeeOptions<S>{}.window)) {
           CHECK(certificate.used > st.samples / 2);
@@ -814,6 +815,48 @@ TEST_CASE_TEMPLATE("a pass with a window certificate gives the search's own clos
     static SampledReference<S, 15001> ref;
     sample_figure_eight(ref);
     run("figure eight", ref, [&](double t) { return figure_eight(pi * t); });
+  }
+}
+
+// The hard case for "the search's own result": a minimum on a knot of a block, where
+// the search's ranges meet and J_c' is 0 to roundoff, so that the search may keep the
+// copy of the minimum it brackets from across the knot (a last bit closer) rather than
+// the Newton point. A circle of radius 0.1 m at 5 kHz; every sample's position on the
+// normal through a knot that is a multiple of 16 (the blocks) or 256 (the
+// super-blocks), 0.1 mm inside or outside or 1 mm outside, shifted along the tangent
+// by a few ulp.
+TEST_CASE_TEMPLATE("a window certificate on minima at the knots of its blocks", S, double, float) {
+  constexpr int n = 20001;
+  static SampledReference<S, n> ref;
+  constexpr double radius = 0.1, speed = 0.1, rate = 5000;
+  const V3 centre(0.5, 0.3, 0.2);
+  const double w = speed / radius;
+  REQUIRE(ref.reset(S(0), S(1 / rate)).ok());
+  for (int k = 0; k < n; ++k) {
+    const double t = k / rate;
+    const V3 position = centre + radius * V3(std::cos(w * t), std::sin(w * t), 0);
+    const V3 velocity = speed * V3(-std::sin(w * t), std::cos(w * t), 0);
+    REQUIRE(ref.push_back(position, velocity.template cast<S>(), Quat<S>::Identity()).ok());
+  }
+  REQUIRE(ref.finalize().ok());
+  const double shift = std::is_same_v<S, double> ? 1e-15 : 1e-9;
+  for (const int knot_step : {16, 256}) {
+    for (const double h : {1e-4, -1e-4, 1e-3}) {
+      std::vector<V3> p(static_cast<std::size_t>(n));
+      for (int j = 0; j < n; ++j) {
+        const int knot = (j / knot_step) * knot_step;
+        const V3 r = (ref.sample_position(knot)).template cast<double>();
+        const V3 tangent = ref.sample_velocity(knot).template cast<double>().normalized();
+        p[std::size_t(j)] = r + h * (r - centre).normalized() + shift * double((j * 7919) % 11 - 5) * tangent;
+      }
+      WindowCertificate<S> certificate;
+      const CertificateStats st = compare_certified_pass<S>("circle", ref, p, certificate, 0.0);
+      MESSAGE("circle (" << std::string(sizeof(S) == 8 ? "double" : "float") << "), minima on every " << knot_step
+                         << "th knot, " << h << " m off: the certificate in force on " << certificate.used << " of "
+                         << st.samples << " samples; " << st.identical << " bit for bit the same");
+      CHECK(st.identical == st.samples);
+      CHECK(certificate.used > st.samples / 2);
+    }
   }
 }
 

@@ -186,8 +186,12 @@ inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_min
 // Newton iteration converged in [convex_first, convex_last] at distance d, has that
 // Newton point as the closest point of its window when delta < slack and
 // d + delta < outside (less a roundoff margin): by the triangle inequality every point
-// of the other blocks is more than outside - delta > d from p. The arc extension
-// beyond the window (step 3) runs as always, so the result is the search's own.
+// of the other blocks is more than outside - delta > d from p. The window's search is
+// then skipped, unless the Newton point lies in the first or last segment of its block
+// and J_c' is not negative at the block's first knot and positive at its last (a
+// minimum on a knot, where the search may keep the copy of it found from across the
+// knot). The arc extension beyond the window
+// (step 3) runs as always, so the result is the search's own, bit for bit.
 // A certificate belongs to one reference while that reference is not changed: a pass
 // makes its own (a default-constructed one proves nothing) or calls reset() first.
 template <typename S>
@@ -243,7 +247,14 @@ class ClosestPointSearch {
     if (certificate_ == nullptr) {
       search(k_lo_, k_hi_);
     } else if (certified(*certificate_)) {
-      ++certificate_->used;
+      // The search's own decision where the proof holds, unless the minimum is within
+      // roundoff of a knot of the Newton point's block: then the search runs (the
+      // certificate stays for the samples after).
+      if (newton_inside_block()) {
+        ++certificate_->used;
+      } else {
+        search(k_lo_, k_hi_);
+      }
     } else {
       search(k_lo_, k_hi_);
       certify(*certificate_);
@@ -490,6 +501,21 @@ class ClosestPointSearch {
       if (start_.segment - c.built_at < 4) c.hold_until = start_.segment + reference_block_size;
     }
     return holds;
+  }
+
+  // True when J_c' < 0 at the first knot of the Newton point's block and > 0 at its
+  // last (the block clipped to the window). The search's ranges next to that block end
+  // at these knots; where J_c' there is 0 to roundoff one of them brackets the same
+  // minimum from across the knot and may keep that copy of it, a last bit closer. The
+  // slopes are read only for a Newton point in the block's first or last segment: from
+  // an interior one each knot is a whole segment away, over which J_c'' > 0 (proven)
+  // sums to far more than the slope's roundoff.
+  [[nodiscard]] bool newton_inside_block() const {
+    const std::int32_t b = (newton_point_.segment / reference_block_size) * reference_block_size;
+    const std::int32_t lo = std::max(k_lo_, b), hi = std::min(k_hi_, b + reference_block_size - 1);
+    const std::int32_t k = newton_point_.segment;
+    if (k > lo && k < hi) return true;
+    return knot_slope(lo) < S(0) && knot_slope(hi + 1) > S(0);
   }
 
   // J_c'' > 0 on block bound `b` for every point within the returned slack of p_
