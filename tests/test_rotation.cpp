@@ -783,6 +783,33 @@ TEST_CASE_TEMPLATE("slerp: nearly equal quaternions (the polynomial power) about
   MESSAGE("slerp of nearly equal quaternions (", std::string(sizeof(S) == 8 ? "double" : "float"), "): worst ", worst);
 }
 
+// Between equal quaternions slerp returns q1 normalized without the polynomial path's
+// products. That path gives the same bits: q q^* has a vector part of exact zeros (the
+// premise, checked here on quaternions of random direction and norms 1 +- 1e-6), so its
+// power is (1, 0, 0, 0) and the product with q is q exactly, then normalized.
+TEST_CASE_TEMPLATE("slerp: equal quaternions, bit for bit the interpolation's own result", S, float, double) {
+  contour::test::Rng rng(131);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  for (int k = 0; k < n; ++k) {
+    Quat<S> q = angle_axis_quat<S>(rng.uniform<S>(-pi, pi), rng.unit_vector<S>());
+    q.coeffs() *= S(1 + rng.uniform(-1e-6, 1e-6));
+    INFO("q = ", str(Vec3<S>(q.vec())), " w = ", q.w());
+    const Quat<S> delta = q * q.conjugate();
+    REQUIRE(delta.x() == S(0));
+    REQUIRE(delta.y() == S(0));
+    REQUIRE(delta.z() == S(0));
+    REQUIRE(delta.w() > S(0));
+    Quat<S> expected = Quat<S>(S(1), S(0), S(0), S(0)) * q;
+    expected.normalize();
+    for (double t : {0.0, 0.25, 0.5, 1.0, -0.5, 1.5}) {
+      CAPTURE(t);
+      const Quat<S> got = contour::slerp(q, q, S(t));
+      CHECK(got.coeffs() == expected.coeffs());
+    }
+  }
+}
+
 TEST_CASE_TEMPLATE("slerp: constant angular velocity", S, float, double) {
   // Samples at equal steps of dt are separated by the same rotation exp(w / N) in the
   // base frame, w = log(q2 q1*): equal angle and equal axis between equal steps, with
