@@ -784,9 +784,10 @@ TEST_CASE_TEMPLATE("slerp: nearly equal quaternions (the polynomial power) about
 }
 
 // Between equal quaternions slerp returns q1 normalized without the polynomial path's
-// products. That path gives the same bits: q q^* has a vector part of exact zeros (the
-// premise, checked here on quaternions of random direction and norms 1 +- 1e-6), so its
-// power is (1, 0, 0, 0) and the product with q is q exactly, then normalized.
+// products. On the host (no fused multiply-adds) that path gives the same bits: q q^*
+// has a vector part of exact zeros (the premise, checked here on quaternions of random
+// direction and norms 1 +- 1e-6), so its power is (1, 0, 0, 0) and the product with q
+// is q exactly, then normalized.
 TEST_CASE_TEMPLATE("slerp: equal quaternions, bit for bit the interpolation's own result", S, float, double) {
   contour::test::Rng rng(131);
   const int n = contour::test::cases(2000);

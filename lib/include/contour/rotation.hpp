@@ -204,10 +204,12 @@ template <typename S>
 //     sin(dt h) / sin(h) = dt (1 - a / 6 + a^2 / 120 - O(a^3)) / (1 - x / 6 + x^2 / 120 - O(x^3)),
 // whose first omitted terms are below x^3 / 720: under 1e-16 for x <= 4e-5 (h <= 6.3 mrad)
 // and max(1, dt^2) x within that. Elsewhere the log / exp form.
-//   Between equal quaternions (a reference of one orientation) q2 q1^* has a vector part
-// of exact zeros, so the power is exactly (1, 0, 0, 0) and the product with q1 is q1:
-// the result is q1 normalized, which is what that path gives, bit for bit, without its
-// two products.
+//   Between equal quaternions (a reference of one orientation) the result is q1
+// normalized, without the two products. Where the products are not fused (x86-64's
+// default) q2 q1^* then has a vector part of exact zeros, its power is exactly
+// (1, 0, 0, 0), and that path gives the same bits; where the compiler fuses them into
+// multiply-adds (the Cortex-M targets) that vector part is the roundoff of a product,
+// and q1 normalized is the exact answer it approximates.
 template <typename S>
 [[nodiscard]] inline Quat<S> slerp(const Quat<S>& q1, const Quat<S>& q2, S dt) {
   if (q1.coeffs() == q2.coeffs() && std::isfinite(dt)) return q1.normalized();
