@@ -93,7 +93,8 @@ void bench_kinematics(const char* suffix, int batches, std::vector<sim::BenchFig
 // cee_newton runs the pass as the learning update does, each Newton search started
 // from the previous sample's t* (next_guess) and the window's search skipped where the
 // pass's WindowCertificate holds; cee_newton_uncertified is the same pass without the
-// certificate, and cee_newton_cold starts each search from the sample's own time. The reference is sampled from the curve in double for both
+// certificate, and cee_newton_cold starts each search from the sample's own time. The
+// reference is sampled from the curve in double for both
 // precisions, as the simulation and the firmware tables sample theirs: a curve
 // evaluated in float puts its own rounding (~4e-9 m) into the samples, a wiggle whose
 // acceleration is far above the ellipse's and defeats the search's convexity bounds.
@@ -121,27 +122,22 @@ void bench_contour_error(const char* suffix, int passes, std::vector<sim::BenchF
   volatile S sink = S(0);
   const int samples = end - begin;
   ContourError<S> e;
-  WindowCertificate<S> certificate;
-  sim::BenchFigure newton = sim::time_per_call(std::string("cee_newton_") + suffix, passes, 1, [&](long) {
+  // One pass as the learning update runs it, with the pass's certificate or none.
+  const auto pass = [&](WindowCertificate<S>* certificate) {
     GridPoint<S> guess = ref.at_sample(begin);
-    certificate.reset();
+    if (certificate != nullptr) certificate->reset();
     for (std::int32_t k = begin; k < end; ++k) {
-      if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e, &guess, &certificate).ok()) {
+      if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e, &guess, certificate).ok()) {
         sink = sink + e.position.x();
         guess = next_guess<S>(ref, e.t_star);
       }
     }
-  });
+  };
+  WindowCertificate<S> certificate;
+  sim::BenchFigure newton =
+      sim::time_per_call(std::string("cee_newton_") + suffix, passes, 1, [&](long) { pass(&certificate); });
   sim::BenchFigure uncertified =
-      sim::time_per_call(std::string("cee_newton_uncertified_") + suffix, passes, 1, [&](long) {
-        GridPoint<S> guess = ref.at_sample(begin);
-        for (std::int32_t k = begin; k < end; ++k) {
-          if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e, &guess).ok()) {
-            sink = sink + e.position.x();
-            guess = next_guess<S>(ref, e.t_star);
-          }
-        }
-      });
+      sim::time_per_call(std::string("cee_newton_uncertified_") + suffix, passes, 1, [&](long) { pass(nullptr); });
   sim::BenchFigure cold = sim::time_per_call(std::string("cee_newton_cold_") + suffix, passes, 1, [&](long) {
     for (std::int32_t k = begin; k < end; ++k) {
       if (newton_contour_error(ref, k, actual[std::size_t(k)], rotation, options, e).ok()) sink = sink + e.position.x();

@@ -474,9 +474,10 @@ class ClosestPointSearch {
     }
   }
 
-  // The roundoff margin of the certificate's comparisons of distances up to `extent`.
-  [[nodiscard]] S certificate_margin(S extent) const {
-    return ReferenceView<S>::box_margin(S(2) * p_magnitude_ + extent);
+  // The roundoff margin of the certificate's comparisons of distances up to `outside`
+  // (the best distance when nothing lies outside the convex blocks).
+  [[nodiscard]] S certificate_margin(S outside) const {
+    return ReferenceView<S>::box_margin(S(2) * p_magnitude_ + (outside < huge ? outside : best_distance_));
   }
 
   // True when `c` proves the Newton point the closest point of the window
@@ -493,7 +494,7 @@ class ClosestPointSearch {
                  newton_point_.segment <= c.convex_last;
     if (holds) {
       const S delta = (p_ - c.p).norm();
-      const S margin = certificate_margin(c.outside < huge ? c.outside : best_distance_);
+      const S margin = certificate_margin(c.outside);
       holds = delta + margin < c.slack && best_distance_ + delta + margin < c.outside;
     }
     if (!holds) {
@@ -570,7 +571,7 @@ class ClosestPointSearch {
       }
     }
     const S d = best_distance_;
-    if (!(std::min(slack, outside - d) > certificate_margin(outside < huge ? outside : d))) {
+    if (!(std::min(slack, outside - d) > certificate_margin(outside))) {
       c.hold_until = start_.segment + reference_block_size;
       return;
     }
