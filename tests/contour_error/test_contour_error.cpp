@@ -900,3 +900,47 @@ TEST_CASE_TEMPLATE("a window certificate is not used on another reference", S, d
   CHECK_FALSE(certificate.valid);
   CHECK(certificate.used == 0);
 }
+
+TEST_CASE_TEMPLATE("a window certificate is not used on its reference rebuilt in place", S, double, float) {
+  // A reference finalized again at the same address (a contour reloaded into the same
+  // static buffer) is a new revision: a certificate of the old one is dropped there,
+  // even where the pointer and the proof's own conditions would let it through.
+  static SampledReference<S, 27000> ref;
+  REQUIRE(paper::sample_reference(paper::Case1Ellipse<double>{}, S(5000), ref).ok());
+  const std::uint32_t first_revision = ref.revision();
+  CHECK(first_revision > 0u);
+  const int j = ref.size() / 3;
+  const Vec3<S> p = ref.sample_position(j) - ref.origin() + Vec3<S>(S(0), S(2e-4), S(0));
+  const NewtonCeeOptions<S> options;
+  WindowCertificate<S> certificate;
+  ContourError<S> e;
+  GridPoint<S> guess = ref.at_sample(j);
+  REQUIRE(newton_contour_error<S>(ref, j, p + ref.origin(), Mat3<S>::Identity(), options, e, &guess, &certificate).ok());
+  REQUIRE(certificate.valid);
+  REQUIRE(certificate.built == 1);
+  CHECK(certificate.revision == first_revision);
+  const GridPoint<S> next = next_guess(ref, e.t_star);
+  // The same sample on the same reference: used.
+  WindowCertificate<S> kept = certificate;
+  guess = next;
+  REQUIRE(newton_contour_error<S>(ref, j + 1, p + ref.origin(), Mat3<S>::Identity(), options, e, &guess, &kept).ok());
+  CHECK(kept.used == 1);
+  // Rebuilt in place, here from the same contour, so that everything but the revision
+  // would let the old certificate through: it is not used (it is rebuilt), and the
+  // result is the search's own.
+  REQUIRE(paper::sample_reference(paper::Case1Ellipse<double>{}, S(5000), ref).ok());
+  CHECK(ref.revision() == first_revision + 1u);
+  const Vec3<S> q = p;
+  ContourError<S> certified, plain;
+  GridPoint<S> guess_certified = next, guess_plain = next;
+  REQUIRE(newton_contour_error<S>(ref, j + 1, q + ref.origin(), Mat3<S>::Identity(), options, certified,
+                                  &guess_certified, &certificate)
+              .ok());
+  CHECK(certificate.used == 0);
+  CHECK(certificate.built == 2);
+  CHECK(certificate.revision == ref.revision());
+  REQUIRE(newton_contour_error<S>(ref, j + 1, q + ref.origin(), Mat3<S>::Identity(), options, plain, &guess_plain).ok());
+  CHECK(certified.position == plain.position);
+  CHECK(certified.t_star.segment == plain.t_star.segment);
+  CHECK(certified.t_star.tau == plain.t_star.tau);
+}

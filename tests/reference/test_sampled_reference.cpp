@@ -527,8 +527,19 @@ TEST_CASE_TEMPLATE("ReferenceView over a SampledReference's storage: bit-identic
                 .ok());
     ReferenceView<S> view;
     CHECK(empty_view(view));
+    CHECK(view.revision() == 0u);
     REQUIRE(view.attach(ref->storage()).ok());
     CHECK(view.finalized());
+    // Each attach is a new revision, a refused one none (the view is emptied).
+    CHECK(view.revision() == 1u);
+    REQUIRE(view.attach(ref->storage()).ok());
+    CHECK(view.revision() == 2u);
+    contour::ReferenceStorage<S> broken = ref->storage();
+    broken.size = 1;
+    CHECK_FALSE(view.attach(broken).ok());
+    CHECK(view.revision() == 2u);
+    REQUIRE(view.attach(ref->storage()).ok());
+    CHECK(view.revision() == 3u);
     CHECK(view.size() == ref->size());
     CHECK(view.capacity() == ref->size());
     CHECK(view.blocks() == ref->blocks());

@@ -192,12 +192,15 @@ inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_min
 // minimum on a knot, where the search may keep the copy of it found from across the
 // knot). The arc extension beyond the window
 // (step 3) runs as always, so the result is the search's own, bit for bit.
-// A certificate belongs to one reference while that reference is not changed: a pass
-// makes its own (a default-constructed one proves nothing) or calls reset() first.
+// A certificate names the reference it was built on, the view and its revision
+// (ReferenceView::revision()); met on another reference, or on the same one finalized
+// again (rebuilt in place), it is dropped and the search builds a new one. A
+// default-constructed one proves nothing.
 template <typename S>
 struct WindowCertificate {
   bool valid = false;
   const void* reference = nullptr;  // the ReferenceView it was built on
+  std::uint32_t revision = 0;       // and that view's revision() then
   Vec3<S> p = Vec3<S>::Zero();      // p_c, relative to the reference's origin
   std::int32_t first = 0, last = -1;                // the segments it covers
   std::int32_t convex_first = 0, convex_last = -1;  // the segments of the convex blocks
@@ -485,7 +488,8 @@ class ClosestPointSearch {
   // holds back the next build by a block.
   [[nodiscard]] bool certified(WindowCertificate<S>& c) const {
     if (!c.valid) return false;
-    if (c.reference != static_cast<const void*>(&ref_)) {  // another reference's: build anew
+    if (c.reference != static_cast<const void*>(&ref_) || c.revision != ref_.revision()) {
+      // Another reference's, or this one's before it was rebuilt: build anew.
       c.valid = false;
       c.hold_until = -1;
       return false;
@@ -577,6 +581,7 @@ class ClosestPointSearch {
     }
     c.valid = true;
     c.reference = static_cast<const void*>(&ref_);
+    c.revision = ref_.revision();
     c.p = p_;
     c.first = first;
     c.last = last;

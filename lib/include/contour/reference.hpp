@@ -306,6 +306,11 @@ class ReferenceView {
   // True once finalize() has validated the samples and built the search bounds, or
   // attach() has checked them.
   [[nodiscard]] bool finalized() const { return finalized_; }
+  // How many times this view has been finalized (finalize(), attach()), counted from 0
+  // at construction and never reset: what was derived from the reference at one
+  // revision (a WindowCertificate) is known stale once it differs, even where the
+  // reference was rebuilt in place, at the same address. It wraps after 2^32.
+  [[nodiscard]] std::uint32_t revision() const { return revision_; }
   // A closed contour: the last sample's position is the first's (to 64 ulps of the
   // reference's extent, and for a CompactReference its first and last blocks' position
   // lsbs), as a loop run once round. The contouring-error search then
@@ -519,6 +524,7 @@ class ReferenceView {
   std::int32_t metric_end_ = 0;
   bool finalized_ = false;
   bool closed_ = false;
+  std::uint32_t revision_ = 0;  // revision(): the finalizations so far
 
  private:
   void clear() {
@@ -762,6 +768,7 @@ Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
   }
   set_closed(extent);
   finalized_ = true;
+  ++revision_;
   return Status::success();
 }
 
@@ -853,6 +860,7 @@ class OwnedReference : public ReferenceView<S> {
     }
     this->set_closed(extent, resolution);
     this->finalized_ = true;
+    ++this->revision_;
   }
 
  private:
