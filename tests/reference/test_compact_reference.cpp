@@ -326,6 +326,7 @@ TEST_CASE_TEMPLATE("CompactReference refuses what SampledReference refuses, and 
   REQUIRE(ref->reset(S(0), S(0.01)).ok());
   CHECK(ref->reset(S(0), S(0)) == Status(StatusCode::invalid_argument));
   CHECK(ref->finalize() == Status(StatusCode::empty_input, 0));
+  CHECK(ref->revision() == 0u);  // a refused finalize is no revision
   CHECK(ref->fit_velocities() == Status(StatusCode::empty_input, 0));
   const auto x = [](double v) { return Vec3d(v, 0.2, 0.3); };
   CHECK(ref->push_back(Vec3d(std::numeric_limits<double>::quiet_NaN(), 0, 0), Vec3<S>::Zero(), Quat<S>::Identity()) ==
@@ -338,6 +339,7 @@ TEST_CASE_TEMPLATE("CompactReference refuses what SampledReference refuses, and 
   CHECK(ref->set_metric_range(5, 41) == Status(StatusCode::out_of_range, 41));
   REQUIRE(ref->fit_velocities().ok());
   REQUIRE(ref->finalize().ok());
+  CHECK(ref->revision() == 1u);
   // A line at 0.1 m/s: the spline is exact for it, to the codes: half a velocity lsb, and
   // what the positions' codes (half a position lsb each) move it by, at most
   // (29 / 6) 2 dp / h at the ends' formula, and 3 (2 dp / h) / 2 inside ([1 4 1]'s

@@ -194,7 +194,9 @@ inline S refine_in_bracket(const HermiteSegment<S>& h, const Vec3<S>& origin_min
 // (step 3) runs as always, so the result is the search's own, bit for bit.
 // A certificate names the reference it was built on, the view and its revision
 // (ReferenceView::revision()); met on another reference, or on the same one finalized
-// again (rebuilt in place), it is dropped and the search builds a new one. A
+// again (rebuilt in place), it is dropped and the search builds a new one. The pair is
+// unique only while the view lives (a view constructed anew at the same address counts
+// from 0 again), so a pass makes its own certificate or calls reset() first. A
 // default-constructed one proves nothing.
 template <typename S>
 struct WindowCertificate {
