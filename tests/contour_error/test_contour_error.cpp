@@ -930,16 +930,15 @@ TEST_CASE_TEMPLATE("a window certificate is not used on its reference rebuilt in
   // result is the search's own.
   REQUIRE(paper::sample_reference(paper::Case1Ellipse<double>{}, S(5000), ref).ok());
   CHECK(ref.revision() == first_revision + 1u);
-  const Vec3<S> q = p;
   ContourError<S> certified, plain;
   GridPoint<S> guess_certified = next, guess_plain = next;
-  REQUIRE(newton_contour_error<S>(ref, j + 1, q + ref.origin(), Mat3<S>::Identity(), options, certified,
+  REQUIRE(newton_contour_error<S>(ref, j + 1, p + ref.origin(), Mat3<S>::Identity(), options, certified,
                                   &guess_certified, &certificate)
               .ok());
   CHECK(certificate.used == 0);
   CHECK(certificate.built == 2);
   CHECK(certificate.revision == ref.revision());
-  REQUIRE(newton_contour_error<S>(ref, j + 1, q + ref.origin(), Mat3<S>::Identity(), options, plain, &guess_plain).ok());
+  REQUIRE(newton_contour_error<S>(ref, j + 1, p + ref.origin(), Mat3<S>::Identity(), options, plain, &guess_plain).ok());
   CHECK(certified.position == plain.position);
   CHECK(certified.t_star.segment == plain.t_star.segment);
   CHECK(certified.t_star.tau == plain.t_star.tau);

@@ -452,6 +452,12 @@ class ReferenceView {
     closed_ = seam.norm() <= S(64) * std::numeric_limits<S>::epsilon() * extent + resolution;
   }
 
+  // The last step of finalize() and attach(): finalized, a new revision().
+  void mark_finalized() {
+    finalized_ = true;
+    ++revision_;
+  }
+
   // r_p(t_k) - origin - its block's anchor.
   [[nodiscard]] Vec3<S> local_position(std::int32_t k) const {
     if (codes_ == nullptr) return samples_[k].local_position;
@@ -767,8 +773,7 @@ Status ReferenceView<S>::attach(const ReferenceStorage<S>& storage) {
     return bounds;
   }
   set_closed(extent);
-  finalized_ = true;
-  ++revision_;
+  mark_finalized();
   return Status::success();
 }
 
@@ -859,8 +864,7 @@ class OwnedReference : public ReferenceView<S> {
       this->metric_end_ = this->size_;
     }
     this->set_closed(extent, resolution);
-    this->finalized_ = true;
-    ++this->revision_;
+    this->mark_finalized();
   }
 
  private:
