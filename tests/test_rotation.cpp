@@ -202,16 +202,15 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: random round trips", S, float, dou
   }
 }
 
-TEST_CASE_TEMPLATE("sin_cos: float by one reduction and Cephes' polynomials, double by the library; within 2 ulp",
+TEST_CASE_TEMPLATE("sin_cos: one reduction and Cephes' polynomials, within 2 ulp; sin_cos_batch the same bits",
                    S, float, double) {
   contour::test::Rng rng(139);
   const int n = contour::test::cases(20000);
   CONTOUR_RANDOM_INFO(rng, n);
   // Against sin and cos in long double. |x| <= 4 (every joint angle of the chains here):
-  // 2 ulp of the value; to the float reduction's range (|x| <= 8192; double, whose pair
-  // is the library's, to 2^21): 2 ulp of 1 absolute (the reduction's own error is far
-  // below).
-  const S range = std::is_same<S, float>::value ? S(8192) : S(2097152);
+  // 2 ulp of the value; to the reduction's range (float |x| <= 8192, double |x| <= 2^20):
+  // 2 ulp of 1 absolute (the reduction's own error is far below).
+  const S range = std::is_same<S, float>::value ? S(8192) : S(1048576);
   const auto ulp = [](long double v) {
     int e = 0;
     std::frexp(v, &e);
@@ -224,6 +223,12 @@ TEST_CASE_TEMPLATE("sin_cos: float by one reduction and Cephes' polynomials, dou
     const S x = near ? rng.uniform<S>(-4, 4) : rng.uniform<S>(-double(range), double(range));
     S s = 0, c = 0;
     contour::sin_cos(x, s, c);
+    // The batch's lane k % 6 of six angles, the others random too: the same bits.
+    S xs[6], bs[6], bc[6];
+    for (int i = 0; i < 6; ++i) xs[i] = rng.uniform<S>(-4, 4);
+    xs[k % 6] = x;
+    contour::sin_cos_batch(xs, bs, bc);
+    CHECK((bs[k % 6] == s && bc[k % 6] == c && std::signbit(bs[k % 6]) == std::signbit(s)));
     const long double ts = std::sin(static_cast<long double>(x)), tc = std::cos(static_cast<long double>(x));
     const long double es = std::abs(static_cast<long double>(s) - ts), ec = std::abs(static_cast<long double>(c) - tc);
     INFO("x = " << x << " sin " << s << " cos " << c);
@@ -257,6 +262,16 @@ TEST_CASE_TEMPLATE("sin_cos: float by one reduction and Cephes' polynomials, dou
     contour::sin_cos(x, s, c);
     INFO("x = " << x);
     CHECK(((s == std::sin(x) && c == std::cos(x)) || (std::isnan(s) && std::isnan(std::sin(x)) && std::isnan(c))));
+    // In a batch beside angles in range, that lane alone goes to the library.
+    S xs[6] = {S(0.5), x, S(-0.0), S(3), x, S(-2)}, bs[6], bc[6];
+    contour::sin_cos_batch(xs, bs, bc);
+    for (int i = 0; i < 6; ++i) {
+      S es = 0, ec = 0;
+      contour::sin_cos(xs[i], es, ec);
+      INFO("lane " << i);
+      CHECK(((bs[i] == es && bc[i] == ec && std::signbit(bs[i]) == std::signbit(es)) ||
+             (std::isnan(bs[i]) && std::isnan(es) && std::isnan(bc[i]))));
+    }
   }
 }
 
@@ -543,8 +558,11 @@ std::vector<double> probe_angles() {
   const double se = std::sqrt(static_cast<double>(eps<S>));
   // 1/16 and its neighbours: where so3_exp's series hands over to its trigonometry.
   const double sixteenth = 1.0 / 16.0;
-  return {0.0, 1e-12, 1e-8, 0.5 * se, se, 2.0 * se, 1e-3, sixteenth * (1 - 1e-7), sixteenth, sixteenth * (1 + 1e-7),
-          0.1, 0.5,   1.0,  2.0,      3.0, 3.1,     pi - 1e-3, pi - 1e-6,          pi - 1e-9, pi};
+  // asin(2^-5): where so3_log's series (sin^2(angle) <= 2^-10) hands over to the quaternion.
+  const double log_seam = std::asin(1.0 / 32.0);
+  return {0.0,  1e-12, 1e-8, 0.5 * se, se,  2.0 * se, 1e-3, log_seam * (1 - 1e-7), log_seam * (1 + 1e-7),
+          sixteenth * (1 - 1e-7), sixteenth, sixteenth * (1 + 1e-7), 0.1, 0.5, 1.0, 2.0, 3.0, 3.1, pi - 1e-3, pi - 1e-6,
+          pi - 1e-9, pi};
 }
 }  // namespace
 
@@ -617,6 +635,40 @@ TEST_CASE_TEMPLATE("so3_log: round trips near 0, moderate, near and at pi", S, f
       CHECK(max_abs_diff(reference_exp(v), r) <= S(16) * eps<S>);
     }
   }
+}
+
+TEST_CASE_TEMPLATE("so3_log near the identity: its series against the exact log, as the quaternion path", S, float,
+                   double) {
+  contour::test::Rng rng(111);
+  const int n = contour::test::cases(20000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // R = exp(w) in long double rounded to S, angles 1e-9 to 0.1 (both sides of the series'
+  // edge, sin^2 = 2^-10 at 0.03125): the log against w, and against the quaternion path
+  // (quaternion_log of quaternion_from_rotation) as the bound: at most 1 eps of the angle
+  // plus the error of the quaternion path itself on the same R.
+  using LVec = Eigen::Matrix<long double, 3, 1>;
+  using LMat = Eigen::Matrix<long double, 3, 3>;
+  double worst_series = 0, worst_quaternion = 0;
+  for (int k = 0; k < n; ++k) {
+    const Vec3<S> axis = rng.unit_vector<S>();
+    const long double angle = rng.log_uniform<double>(1e-9, 0.1);
+    const LVec w = angle * axis.template cast<long double>().normalized();
+    LMat kx;
+    kx << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    const LMat exact = LMat::Identity() + std::sin(angle) / angle * kx + (1 - std::cos(angle)) / (angle * angle) * kx * kx;
+    const Mat3<S> r = exact.template cast<S>();
+    const Vec3<S> v = contour::so3_log(r);
+    const Vec3<S> q = contour::quaternion_log(contour::quaternion_from_rotation(r));
+    const long double es = (v.template cast<long double>() - w).norm(), eq = (q.template cast<long double>() - w).norm();
+    INFO("angle = " << double(angle) << " log " << str(v) << " quaternion path " << str(q));
+    if (angle < 0.03L) {  // where the series is taken
+      worst_series = std::max(worst_series, double(es / static_cast<long double>(eps<S>)));
+      worst_quaternion = std::max(worst_quaternion, double(eq / static_cast<long double>(eps<S>)));
+    }
+    CHECK(es <= eq + static_cast<long double>(eps<S>) * angle + static_cast<long double>(eps<S>) / 8);
+  }
+  MESSAGE("so3_log below an angle of 0.03: worst " << worst_series << " eps (the quaternion path " << worst_quaternion
+                                                    << " eps)");
 }
 
 TEST_CASE_TEMPLATE("so3_log: random rotations round trip through so3_exp", S, float, double) {

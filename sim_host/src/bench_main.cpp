@@ -252,13 +252,16 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
   }
   static TaskIlc<S, n> ilc(TaskErrorEstimate::newton);
   volatile S sink = S(0);
-  const auto measure = [&] {
-    for (std::int32_t k = 0; k < n; ++k) {
-      Vec6<S> offset;
-      for (int i = 0; i < 6; ++i) offset[i] = S(1e-4) * S(std::sin(0.003 * k + i));
-      log[std::size_t(k)] = q_d[std::size_t(k)] + offset;
-    }
-  };
+  // The measured pass, made once: the update consumes its log as the work buffer, so
+  // each timed call starts from a copy (60,006 sines made inside the timing were 7-8 %
+  // of the figure).
+  std::vector<Vec6<S>> measured(static_cast<std::size_t>(n));
+  for (std::int32_t k = 0; k < n; ++k) {
+    Vec6<S> offset;
+    for (int i = 0; i < 6; ++i) offset[i] = S(1e-4) * S(std::sin(0.003 * k + i));
+    measured[std::size_t(k)] = q_d[std::size_t(k)] + offset;
+  }
+  const auto measure = [&] { log = measured; };
   sim::BenchFigure f = sim::time_per_call(std::string("learning_update_10k_") + suffix, passes, 1, [&](long) {
     if (!ilc.reset(Span<const Vec6<S>>(q_d.data(), n)).ok()) return;
     measure();

@@ -97,17 +97,20 @@ template <typename S, int Dof>
 }
 
 // The kinematic sweep: frames, axes, origins and coms of every link in the base frame
-// (dh_step of kinematics.hpp, as forward_kinematics); with_inertia also rotates
+// (dh_link of kinematics.hpp, as forward_kinematics); with_inertia also rotates
 // each link's inertia into the base frame, I_base = R I R^T.
 template <typename S, int Dof>
 [[gnu::flatten]] inline void sweep(const RigidBodyModel<S, Dof>& model, DynamicsData<S, Dof>& data,
                   const JointVector<S, Dof>& q, bool with_inertia) {
+  const JointTrig<S, Dof> trig(model.chain.joints, q);
   LinkFrame<S> f;
   data.origin[0] = f.o;
   for (int i = 0; i < Dof; ++i) {
     const std::size_t k = static_cast<std::size_t>(i);
     data.axis[k] = f.z;
-    dh_step(model.chain.joints[k], q[i], model.chain.cos_alpha[k], model.chain.sin_alpha[k], f);
+    S s, c;
+    trig.get(i, s, c);
+    dh_link(model.chain.joints[k], s, c, model.chain.cos_alpha[k], model.chain.sin_alpha[k], f);
     data.origin[k + 1] = f.o;
     Mat3<S>& r = data.rotation[k];
     r.col(0) = f.x;

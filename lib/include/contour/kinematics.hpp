@@ -143,15 +143,13 @@ struct LinkFrame {
 };
 
 // One DH step, the frame of link i-1 to that of link i (Rz(theta) Tz(d) Tx(a) Rx(alpha),
-// theta = sign q + offset; ca, sa the cosine and sine of alpha), composed as columns:
+// theta = sign q + offset, s and c its sine and cosine; ca, sa the cosine and sine of
+// alpha), composed as columns:
 // x_i = c x + s y, y' = -s x + c y, y_i = ca y' + sa z, z_i = -sa y' + ca z,
 // o_i = o_{i-1} + d z_{i-1} + a x_i; 30 multiplications a link instead of a 4x4 product.
 // The one home of the link step: forward kinematics and the dynamics' sweep use it.
 template <typename S>
-inline void dh_step(const DhJoint<S>& j, S q, S ca, S sa, LinkFrame<S>& f) {
-  const S theta = j.sign * q + j.offset;
-  S s, c;
-  sin_cos(theta, s, c);
+inline void dh_link(const DhJoint<S>& j, S s, S c, S ca, S sa, LinkFrame<S>& f) {
   const Vec3<S> x_new = c * f.x + s * f.y;
   const Vec3<S> y_rot = c * f.y - s * f.x;
   f.o += j.d * f.z + j.a * x_new;
@@ -160,18 +158,59 @@ inline void dh_step(const DhJoint<S>& j, S q, S ca, S sa, LinkFrame<S>& f) {
   f.x = x_new;
 }
 
-// Forward kinematics of flange and TCP, F(q) of eq. (2), by dh_step link by link.
+// The sines and cosines of the DH angles theta_i = sign_i q_i + offset_i of a chain,
+// as the link steps ask for them. They depend on q alone, not on the link before: on a
+// machine with vector registers (sin_cos_lanes) all joints are made at once
+// (sin_cos_batch); on the Cortex-M targets each is made where its link step asks, which
+// keeps them in registers (the values are the same bits either way).
+template <typename S, int Dof>
+class JointTrig {
+ public:
+  JointTrig(const std::array<DhJoint<S>, static_cast<std::size_t>(Dof)>& joints, const JointVector<S, Dof>& q)
+      : joints_(joints), q_(q) {
+    if constexpr (sin_cos_lanes) {
+      S theta[Dof];
+      for (int i = 0; i < Dof; ++i) theta[i] = angle(i);
+      sin_cos_batch(theta, s_, c_);
+    }
+  }
+
+  void get(int i, S& s, S& c) const {
+    if constexpr (sin_cos_lanes) {
+      s = s_[i];
+      c = c_[i];
+    } else {
+      sin_cos(angle(i), s, c);
+    }
+  }
+
+ private:
+  [[nodiscard]] S angle(int i) const {
+    const DhJoint<S>& j = joints_[static_cast<std::size_t>(i)];
+    return j.sign * q_[i] + j.offset;
+  }
+
+  const std::array<DhJoint<S>, static_cast<std::size_t>(Dof)>& joints_;
+  const JointVector<S, Dof>& q_;
+  S s_[Dof]{};
+  S c_[Dof]{};
+};
+
+// Forward kinematics of flange and TCP, F(q) of eq. (2), by dh_link link by link.
 // Writes data.axis, data.origin, data.flange and data.tcp.
 template <typename S, int Dof>
 [[nodiscard, gnu::flatten]] inline Status forward_kinematics(const SerialChain<S, Dof>& model,
                                                ChainData<S, Dof>& data,
                                                const JointVector<S, Dof>& q) {
   CONTOUR_TRY(check_joints(q));
+  const JointTrig<S, Dof> trig(model.joints, q);
   LinkFrame<S> f;
   for (int i = 0; i < Dof; ++i) {
     data.axis[i] = f.z;
     data.origin[i] = f.o;
-    dh_step(model.joints[i], q[i], model.cos_alpha[i], model.sin_alpha[i], f);
+    S s, c;
+    trig.get(i, s, c);
+    dh_link(model.joints[i], s, c, model.cos_alpha[i], model.sin_alpha[i], f);
   }
   data.flange.rotation.col(0) = f.x;
   data.flange.rotation.col(1) = f.y;

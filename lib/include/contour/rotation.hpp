@@ -184,11 +184,23 @@ template <typename S>
   return Mat3<S>::Identity() + a * k + b * (k * k);
 }
 
-// SO(3) logarithm: the rotation vector of R, angle in [0, pi]. Goes through the
-// quaternion, which stays accurate near angle 0 and near angle pi where the
+// SO(3) logarithm: the rotation vector of R, angle in [0, pi].
+//   Near the identity (the errors and corrections of a pass): v = vee(R - R^T) / 2 is
+// sin(angle) u, so omega = asin(|v|) / |v| v, and with s^2 = |v|^2 <= 2^-10 and trace
+// R > 1 (angle < pi / 2, which tells angle 0 from angle pi, where v is small too)
+//     asin(s) / s = 1 + s^2 / 6 + 3 s^4 / 40 + 5 s^6 / 112 + 35 s^8 / 1152 + O(s^10),
+// the first omitted term 63 s^10 / 2816 below 2e-17: no square root and no division,
+// and v carries the same roundoff as the quaternion's vector part made from R.
+//   Elsewhere through the quaternion, which stays accurate near angle pi where the
 // trace-based formula loses all its digits.
 template <typename S>
 [[nodiscard]] inline Vec3<S> so3_log(const Mat3<S>& r) {
+  const Vec3<S> v = S(0.5) * Vec3<S>(r(2, 1) - r(1, 2), r(0, 2) - r(2, 0), r(1, 0) - r(0, 1));
+  const S s2 = v.squaredNorm();
+  if (s2 <= S(1) / S(1024) && r(0, 0) + r(1, 1) + r(2, 2) > S(1)) {
+    const S r6 = S(1) / S(6), r3_40 = S(3) / S(40), r5_112 = S(5) / S(112), r35_1152 = S(35) / S(1152);
+    return (S(1) + s2 * (r6 + s2 * (r3_40 + s2 * (r5_112 + s2 * r35_1152)))) * v;
+  }
   return quaternion_log(quaternion_from_rotation(r));
 }
 

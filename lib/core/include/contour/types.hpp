@@ -7,7 +7,9 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <type_traits>
 
 namespace contour {
 
@@ -97,36 +99,29 @@ inline void split_to(const Vec3<P>& x, Vec3<S>& hi, Vec3<P>& lo) {
 
 template <typename S> constexpr S pi_v = S(3.14159265358979323846264338327950288);
 
-// sin x and cos x of one angle (rad), as the kinematics and dynamics need them per joint.
-// double: the standard library's (compilers fuse the pair into one sincos).
-template <typename S>
-inline void sin_cos(S x, S& s, S& c) {
-  s = std::sin(x);
-  c = std::cos(x);
+namespace detail {
+template <typename S> struct SinCosRange;
+template <> struct SinCosRange<float> { static constexpr float value = 8192.0f; };
+template <> struct SinCosRange<double> { static constexpr double value = 1048576.0; };
+
+// The bits of x as a To of the same size (std::bit_cast of C++20).
+template <typename To, typename From>
+[[gnu::always_inline]] inline To bit_copy(From x) {
+  static_assert(sizeof(To) == sizeof(From), "bit_copy: sizes differ");
+  To to;
+  std::memcpy(&to, &x, sizeof(to));
+  return to;
 }
 
-// float, the Cortex-M4F's type, where newlib's sinf and cosf each reduce the argument
-// on their own: one reduction x = k pi/2 + r, |r| <= pi/4 (Cody-Waite: pi/2 in three
-// parts, the first two with 8 and 11 significant bits so that k times each is exact for
-// |k| < 2^13, |x| <= 8192), the minimax polynomials of Cephes' sinf and cosf on
-// [-pi/4, pi/4], and the quadrant k mod 4. Within 2 ulp of the value for |x| <= 4 and
-// 2 ulp of 1 for |x| <= 8192 (tests/test_rotation.cpp, against long double); beyond
-// |x| = 8192, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0. Always
-// inlined: on the Cortex-M4F a call from the kinematics' link loop spills more than the
-// code costs (on x86, whose float path is only the host's check of the same code, the
-// inlined form is the slower one).
-template <>
-[[gnu::always_inline]] inline void sin_cos<float>(float x, float& s, float& c) {
-  if (!(std::abs(x) <= 8192.0f)) {
-    s = std::sin(x);
-    c = std::cos(x);
-    return;
-  }
-  if (x == 0.0f) {
-    s = x;
-    c = 1.0f;
-    return;
-  }
+// The polynomial path for |x| within the range (the callers check it): the reduced
+// argument's sine and cosine and the quadrant k mod 4.
+template <typename S>
+struct SinCosParts {
+  S sr, cr;
+  std::uint32_t quadrant;
+};
+
+[[gnu::always_inline]] inline SinCosParts<float> sin_cos_parts(float x) {
   const std::int32_t k = static_cast<std::int32_t>(x * 0.636619772f + (x >= 0.0f ? 0.5f : -0.5f));
   const float kf = static_cast<float>(k);
   const float r = ((x - kf * 1.5703125f) - kf * 4.837512969970703125e-4f) - kf * 7.549790126404332e-8f;
@@ -134,12 +129,109 @@ template <>
   const float sr = r + r * r2 * (-1.6666654611e-1f + r2 * (8.3321608736e-3f + r2 * -1.9515295891e-4f));
   const float cr = 1.0f - 0.5f * r2 +
                    r2 * r2 * (4.166664568298827e-2f + r2 * (-1.388731625493765e-3f + r2 * 2.443315711809948e-5f));
-  switch (static_cast<std::uint32_t>(k) & 3u) {
-    case 0u: s = sr; c = cr; break;
-    case 1u: s = cr; c = -sr; break;
-    case 2u: s = -sr; c = -cr; break;
-    default: s = -cr; c = sr; break;
+  return {sr, cr, static_cast<std::uint32_t>(k) & 3u};
+}
+
+[[gnu::always_inline]] inline SinCosParts<double> sin_cos_parts(double x) {
+  constexpr double round = 6755399441055744.0;  // 1.5 2^52: adding it rounds to an integer
+  const double shifted = x * 0.63661977236758134308 + round;
+  const double k = shifted - round;
+  const double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
+  const double z = r * r;
+  const double sr =
+      r + r * z * (-1.66666666666666307295e-1 +
+                   z * (8.33333333332211858878e-3 +
+                        z * (-1.98412698295895385996e-4 +
+                             z * (2.75573136213857245213e-6 + z * (-2.50507477628578072866e-8 + z * 1.58962301576546568060e-10)))));
+  const double cr =
+      1.0 - 0.5 * z +
+      z * z * (4.16666666666665929218e-2 +
+               z * (-1.38888888888730564116e-3 +
+                    z * (2.48015872888517045348e-5 +
+                         z * (-2.75573141792967388112e-7 + z * (2.08757008419747316778e-9 + z * -1.13585365213876817300e-11)))));
+  // The low bits of the shifted sum are k's.
+  return {sr, cr, static_cast<std::uint32_t>(bit_copy<std::uint64_t>(shifted)) & 3u};
+}
+
+// The quadrant by a switch: k odd swaps the pair, k = 2, 3 negate sin, k = 1, 2 cos.
+// sin(+-0) is x itself (the polynomial's -0 + +0 would be +0).
+template <typename S>
+[[gnu::always_inline]] inline void sin_cos_quadrant(S x, const SinCosParts<S>& p, S& s, S& c) {
+  switch (p.quadrant) {
+    case 0u: s = p.sr; c = p.cr; break;
+    case 1u: s = p.cr; c = -p.sr; break;
+    case 2u: s = -p.sr; c = -p.cr; break;
+    default: s = -p.cr; c = p.sr; break;
   }
+  if (x == S(0)) s = x;
+}
+
+// The same by bit operations on the values, without a branch (lanes that vectorize):
+// the swap by masks, the negations by the sign bit (bit 1 of k, and of k + 1).
+template <typename S>
+[[gnu::always_inline]] inline void sin_cos_quadrant_lanes(S x, const SinCosParts<S>& p, S& s, S& c) {
+  using U = typename std::conditional<sizeof(S) == 8, std::uint64_t, std::uint32_t>::type;
+  constexpr int sign_shift = static_cast<int>(8 * sizeof(S)) - 2;
+  const U q = static_cast<U>(p.quadrant);
+  const U swap = U(0) - (q & U(1));
+  const U sb = bit_copy<U>(p.sr), cb = bit_copy<U>(p.cr);
+  const S sv = bit_copy<S>(static_cast<U>(((sb & ~swap) | (cb & swap)) ^ ((q & U(2)) << sign_shift)));
+  c = bit_copy<S>(static_cast<U>(((cb & ~swap) | (sb & swap)) ^ (((q + U(1)) & U(2)) << sign_shift)));
+  s = x == S(0) ? x : sv;
+}
+}  // namespace detail
+
+// sin x and cos x of one angle (rad), as the kinematics and dynamics need them per joint:
+// one reduction x = k pi/2 + r, |r| <= pi/4 (Cody-Waite), the minimax polynomials of
+// Cephes' sin and cos (sinf and cosf in float) on [-pi/4, pi/4], and the quadrant
+// k mod 4.
+//   float (the Cortex-M4F's type, where newlib's sinf and cosf each reduce the argument
+// on their own): pi/2 in three parts, the first two with 8 and 11 significant bits so
+// that k times each is exact for |k| < 2^13 (|x| <= 8192). double (the host's and the
+// Cortex-M7's): pi/2 in two parts, the first with 33 bits, exact times k for
+// |k| < 2^20 (|x| <= 2^20), k rounded by adding 1.5 2^52. Within 2 ulp of the value
+// for |x| <= 4 and 2 ulp of 1 over the range (tests/test_rotation.cpp, against long
+// double); beyond it, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0.
+// Other scalar types: the standard library's. Always inlined: on the Cortex-M4F a call
+// from the kinematics' loops spills more than the code costs.
+template <typename S>
+[[gnu::always_inline]] inline void sin_cos(S x, S& s, S& c) {
+  if constexpr (std::is_same<S, float>::value || std::is_same<S, double>::value) {
+    if (!(std::abs(x) <= detail::SinCosRange<S>::value)) {  // true for NaN
+      s = std::sin(x);
+      c = std::cos(x);
+      return;
+    }
+    detail::sin_cos_quadrant(x, detail::sin_cos_parts(x), s, c);
+  } else {
+    s = std::sin(x);
+    c = std::cos(x);
+  }
+}
+
+// sin_cos of N angles at once, each lane's bits those of sin_cos. On a machine with
+// vector registers (x86-64's SSE2, Arm's NEON), where every angle is within the range,
+// the lanes run without a branch between them and the compiler vectorizes what the
+// joints of a chain compute one after another; elsewhere (the Cortex-M4F and M7, whose
+// FPUs are scalar and where a switch costs fewer instructions than the masks) and for
+// angles out of range, each lane is sin_cos.
+#if defined(__SSE2__) || defined(__ARM_NEON)
+inline constexpr bool sin_cos_lanes = true;
+#else
+inline constexpr bool sin_cos_lanes = false;
+#endif
+
+template <typename S, int N>
+inline void sin_cos_batch(const S (&x)[N], S (&s)[N], S (&c)[N]) {
+  if constexpr (sin_cos_lanes && (std::is_same<S, float>::value || std::is_same<S, double>::value)) {
+    bool all_in_range = true;
+    for (int i = 0; i < N; ++i) all_in_range = all_in_range && std::abs(x[i]) <= detail::SinCosRange<S>::value;
+    if (all_in_range) {
+      for (int i = 0; i < N; ++i) detail::sin_cos_quadrant_lanes(x[i], detail::sin_cos_parts(x[i]), s[i], c[i]);
+      return;
+    }
+  }
+  for (int i = 0; i < N; ++i) sin_cos(x[i], s[i], c[i]);
 }
 
 // atan2(y, x) in [-pi, pi] (-pi for y = -0, x < 0, as std::atan2), as the inverse

@@ -73,7 +73,8 @@ inline LearningDesign paper_learning() { return LearningDesign{}; }
 // adds to the next reference. Zero edges on Q keep the lifted filter a contraction (its
 // reflected edges have a 2-norm of 2.2 at 20 Hz). The guard's bound is 2: with the
 // reference frozen, the pass-to-pass scatter of the seeded disturbance alone reaches
-// 1.47 (max / min over 20 passes of Case 2), so 1.5 would refuse sound updates. C3 and
+// 1.38 (max / min over 20 passes of Case 2), close enough to 1.5 that a pass of a
+// sound update, its noise added to a learning transient, crosses it. C3 and
 // C4 remove 0.2 % of their correction's time shift at every pass: no contouring error
 // observes it, so the lifted iteration's eigenvalue there is Q's gain, 1.0004 at zeta
 // 0.7, and (1 - 0.002) 1.0004 < 1 with the removal.
