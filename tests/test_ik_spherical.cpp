@@ -91,9 +91,18 @@ TEST_CASE("has_spherical_wrist: the Racer3 has it, a changed geometry has not") 
   CHECK(contour::has_spherical_wrist(contour::racer3::model<double>()));
   CHECK(contour::has_spherical_wrist(contour::racer3::model<float>()));
   CHECK(contour::has_spherical_wrist(contour::racer3::flange_model<double>()));
+  // The forearm make() derives for the closed form: from joint 3 to the wrist centre,
+  // (a_3, -sin(alpha_3) d_4) in frame 3, by hand from the rows.
+  {
+    const Model<double> m = contour::racer3::model<double>();
+    const double a3 = m.joints[2].a, along = -std::sin(contour::racer3::dh_rows<double>()[2].alpha) * m.joints[3].d;
+    CHECK(std::abs(m.forearm_length - std::hypot(a3, along)) <= 1e-15);
+    CHECK(std::abs(m.forearm_angle - std::atan2(along, a3)) <= 1e-15);
+  }
   auto rows = contour::racer3::dh_rows<double>();
   rows[3].a = 0.01;  // joint 4's axis no longer through the wrist centre
   CHECK_FALSE(contour::has_spherical_wrist(Model<double>::make(rows, contour::racer3::default_tool<double>())));
+  CHECK(Model<double>::make(rows, contour::racer3::default_tool<double>()).forearm_length == 0.0);
   rows = contour::racer3::dh_rows<double>();
   rows[4].alpha = rows[3].alpha;  // alpha_5 = alpha_4: another wrist
   CHECK_FALSE(contour::has_spherical_wrist(Model<double>::make(rows, contour::racer3::default_tool<double>())));

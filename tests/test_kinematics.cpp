@@ -350,6 +350,36 @@ TEST_CASE_TEMPLATE("forward_kinematics: equals the 4x4 DH product at random conf
   MESSAGE("FK (", precision_name<S>(), ") worst deviation from the 4x4 DH product: ", worst / eps<S>, " eps");
 }
 
+TEST_CASE_TEMPLATE("forward_kinematics_pose: the same flange and TCP bits, the frames left as they were", S, float,
+                   double) {
+  contour::test::Rng rng(202);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  const Model<S> model = contour::racer3::model<S>();
+  for (int k = 0; k < n; ++k) {
+    const Q<S> q = random_q(rng, model, 0.0);
+    const Q<S> before = random_q(rng, model, 0.0);
+    INFO("q = ", str(q));
+    Data<S> full, pose;
+    REQUIRE(contour::forward_kinematics(model, full, q).ok());
+    REQUIRE(contour::forward_kinematics(model, pose, before).ok());
+    const Data<S> frames = pose;
+    REQUIRE(contour::forward_kinematics_pose(model, pose, q).ok());
+    CHECK(pose.flange.rotation == full.flange.rotation);
+    CHECK(pose.flange.position == full.flange.position);
+    CHECK(pose.tcp.rotation == full.tcp.rotation);
+    CHECK(pose.tcp.position == full.tcp.position);
+    for (int i = 0; i < 6; ++i) {
+      CHECK(pose.axis[i] == frames.axis[i]);
+      CHECK(pose.origin[i] == frames.origin[i]);
+    }
+  }
+  Q<S> q = make_q<S>(0.1, 0.2, -0.3, 0.4, 0.5, 0.6);
+  q[3] = std::numeric_limits<S>::quiet_NaN();
+  Data<S> data;
+  CHECK(contour::forward_kinematics_pose(model, data, q) == Status(StatusCode::non_finite_input, 3));
+}
+
 TEST_CASE_TEMPLATE("forward_kinematics: non-finite joints are rejected with their index", S, float, double) {
   const Model<S> model = contour::racer3::model<S>();
   for (int i = 0; i < 6; ++i) {

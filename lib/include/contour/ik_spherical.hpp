@@ -104,10 +104,8 @@ template <typename S>
   wp.a1 = j[0].a;
   wp.d1 = j[0].d;
   wp.a2 = j[1].a;
-  const S a3 = j[2].a, d4 = j[3].d;
-  const S e = -model.sin_alpha[2];
-  wp.length = std::sqrt(a3 * a3 + d4 * d4);
-  wp.beta = arctan2(e * d4, a3);
+  wp.length = model.forearm_length;
+  wp.beta = model.forearm_angle;
   wp.sa1 = model.sin_alpha[0];
   wp.sa4 = model.sin_alpha[3];
   // R_36 at theta_4..6 = 0 is Rx(alpha_4 + alpha_5 + alpha_6) = I for this geometry.
@@ -259,7 +257,7 @@ template <typename S>
   }
 
   // The check, and the polish where roundoff left the closed form outside the tolerances.
-  CONTOUR_TRY(forward_kinematics(model, data, best_q));
+  CONTOUR_TRY(forward_kinematics_pose(model, data, best_q));
   const Vec6<S> err = pose_error(target, data.tcp);
   IkReport<S> local;
   IkReport<S>& rep = report != nullptr ? *report : local;

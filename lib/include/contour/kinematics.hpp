@@ -80,6 +80,10 @@ struct SerialChain {
   std::array<S, Dof> cos_alpha{};
   std::array<S, Dof> sin_alpha{};
   bool spherical_wrist = false;
+  // With a spherical wrist, the forearm from joint 3 to the wrist centre in frame 3:
+  // its length |(a_3, d_4)| and its angle atan2(-sin(alpha_3) d_4, a_3) (0 otherwise).
+  S forearm_length = S(0);
+  S forearm_angle = S(0);
 
   // Build from DH rows and a tool.
   [[nodiscard]] static SerialChain make(const std::array<DhJoint<S>, Dof>& rows, const Pose<S>& tool) {
@@ -91,6 +95,11 @@ struct SerialChain {
       chain.sin_alpha[i] = std::sin(rows[i].alpha);
     }
     chain.spherical_wrist = spherical_wrist_geometry(chain);
+    if (chain.spherical_wrist) {
+      const S a3 = rows[2].a, d4 = rows[3].d;
+      chain.forearm_length = std::sqrt(a3 * a3 + d4 * d4);
+      chain.forearm_angle = arctan2(-chain.sin_alpha[2] * d4, a3);
+    }
     return chain;
   }
 
@@ -196,18 +205,18 @@ class JointTrig {
   S c_[Dof]{};
 };
 
-// Forward kinematics of flange and TCP, F(q) of eq. (2), by dh_link link by link.
-// Writes data.axis, data.origin, data.flange and data.tcp.
-template <typename S, int Dof>
-[[nodiscard, gnu::flatten]] inline Status forward_kinematics(const SerialChain<S, Dof>& model,
-                                               ChainData<S, Dof>& data,
-                                               const JointVector<S, Dof>& q) {
-  CONTOUR_TRY(check_joints(q));
+namespace detail {
+// The link chain of forward kinematics, for finite q: data.flange and data.tcp, and with
+// Frames also each joint's axis and origin (data.axis, data.origin) for the Jacobian.
+template <bool Frames, typename S, int Dof>
+inline void chain_pose(const SerialChain<S, Dof>& model, ChainData<S, Dof>& data, const JointVector<S, Dof>& q) {
   const JointTrig<S, Dof> trig(model.joints, q);
   LinkFrame<S> f;
   for (int i = 0; i < Dof; ++i) {
-    data.axis[i] = f.z;
-    data.origin[i] = f.o;
+    if constexpr (Frames) {
+      data.axis[i] = f.z;
+      data.origin[i] = f.o;
+    }
     S s, c;
     trig.get(i, s, c);
     dh_link(model.joints[i], s, c, model.cos_alpha[i], model.sin_alpha[i], f);
@@ -217,6 +226,30 @@ template <typename S, int Dof>
   data.flange.rotation.col(2) = f.z;
   data.flange.position = f.o;
   data.tcp = data.flange.compose(model.tool);
+}
+}  // namespace detail
+
+// Forward kinematics of flange and TCP, F(q) of eq. (2), by dh_link link by link.
+// Writes data.axis, data.origin, data.flange and data.tcp.
+template <typename S, int Dof>
+[[nodiscard, gnu::flatten]] inline Status forward_kinematics(const SerialChain<S, Dof>& model,
+                                               ChainData<S, Dof>& data,
+                                               const JointVector<S, Dof>& q) {
+  CONTOUR_TRY(check_joints(q));
+  detail::chain_pose<true>(model, data, q);
+  return Status::success();
+}
+
+// The same pose, bit for bit, for callers that need only the pose (the learning
+// update's passes, the inverse kinematics' check): writes data.flange and data.tcp and
+// leaves data.axis and data.origin as they were, so jacobian_from_frames still sees the
+// configuration of the last forward_kinematics call, not this one.
+template <typename S, int Dof>
+[[nodiscard, gnu::flatten]] inline Status forward_kinematics_pose(const SerialChain<S, Dof>& model,
+                                                    ChainData<S, Dof>& data,
+                                                    const JointVector<S, Dof>& q) {
+  CONTOUR_TRY(check_joints(q));
+  detail::chain_pose<false>(model, data, q);
   return Status::success();
 }
 

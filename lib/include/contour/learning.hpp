@@ -521,7 +521,7 @@ template <typename S, typename Work, typename Visitor>
   WindowCertificate<S> certificate;
   for (std::int32_t k = 0; k < n; ++k) {
     const JointVector<S, learning_dof> q = work.joints(k);
-    const Status fk = forward_kinematics(model, data, q);
+    const Status fk = forward_kinematics_pose(model, data, q);
     if (!fk.ok()) return Status(fk.code(), k);
     const Pose<S> tcp = data.tcp;
     ContourError<S> score;
@@ -1020,7 +1020,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity, Storage> {
   [[nodiscard]] Status compensated_pose(const SerialChain<S, learning_dof>& model, std::int32_t k,
                                         Pose<S>& out) {
     if (k < 0 || k >= this->size_) return Status(StatusCode::out_of_range, k);
-    CONTOUR_TRY(forward_kinematics(model, this->data_, this->reference_.get(k)));
+    CONTOUR_TRY(forward_kinematics_pose(model, this->data_, this->reference_.get(k)));
     out = this->data_.tcp;
     return Status::success();
   }
@@ -1066,7 +1066,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity, Storage> {
     // u^j = X_c^j - X_d: F(S^j[k]) against the reference sample, the rotation as
     // so3_log(R_c R_d^T) (base frame, as the orientation error).
     const auto correction = [&](std::int32_t k) -> Result<Sample> {
-      CONTOUR_TRY(forward_kinematics(model, data, this->reference_.get(k)));
+      CONTOUR_TRY(forward_kinematics_pose(model, data, this->reference_.get(k)));
       Sample u;
       u.template head<3>() = data.tcp.position - ref.sample_position(k);
       u.template tail<3>() =
@@ -1082,7 +1082,7 @@ class TaskIlc : public detail::IlcBase<S, Capacity, PadCapacity, Storage> {
         base.position = ref.sample_position(k);
         base.rotation = ref.sample_orientation(k).toRotationMatrix();
       } else {
-        const Status fk = forward_kinematics(model, data, current);
+        const Status fk = forward_kinematics_pose(model, data, current);
         if (!fk.ok()) return Status(fk.code(), k);
         base = data.tcp;
       }
