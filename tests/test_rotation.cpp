@@ -257,6 +257,42 @@ TEST_CASE_TEMPLATE("sin_cos: one reduction and Cephes' polynomials, within 2 ulp
     CHECK(std::abs(s - S(std::sin(q * 1.5707963267948966L))) <= S(8) * eps<S>);
     CHECK(std::abs(c - S(std::cos(q * 1.5707963267948966L))) <= S(8) * eps<S>);
   }
+  // Next to the multiples of pi/2, where sin or cos is small: within |x| <= 4 still
+  // 2 ulp of the value (the reduction carries pi/2 to more digits than S: three parts),
+  // beyond 2 ulp of 1 as elsewhere.
+  double worst_seam = 0;
+  for (int q = -8; q <= 8; ++q) {
+    if (q == 0) continue;
+    S x = S(q * 1.5707963267948966192L);
+    for (int step = 0; step < 4; ++step, x = std::nextafter(x, S(1e30))) {
+      contour::sin_cos(x, s, c);
+      const long double ts = std::sin(static_cast<long double>(x)), tc = std::cos(static_cast<long double>(x));
+      const long double es = std::abs(static_cast<long double>(s) - ts), ec = std::abs(static_cast<long double>(c) - tc);
+      INFO("x = " << x << " (" << q << " pi/2) sin " << s << " cos " << c);
+      if (std::abs(x) <= S(4)) {
+        const double e = double(std::max(es / ulp(ts), ec / ulp(tc)));
+        worst_seam = std::max(worst_seam, e);
+        CHECK(e <= 2.0);
+      } else {
+        CHECK(double(std::max(es, ec) / ulp_of_one) <= 2.0);
+      }
+    }
+  }
+  MESSAGE("sin_cos: worst " << worst_seam << " ulp next to the multiples of pi/2 within |x| <= 4");
+  // A batch in range with zeros of both signs and a subnormal: the lanes' path, its
+  // bits (the sign of sin(-0) included) those of sin_cos.
+  {
+    S xs[6] = {S(-0.0), S(0), S(1), S(-1), S(2), std::numeric_limits<S>::denorm_min()}, bs[6], bc[6];
+    contour::sin_cos_batch(xs, bs, bc);
+    for (int i = 0; i < 6; ++i) {
+      S es = 0, ec = 0;
+      contour::sin_cos(xs[i], es, ec);
+      INFO("lane " << i << " x = " << xs[i]);
+      CHECK((bs[i] == es && bc[i] == ec && std::signbit(bs[i]) == std::signbit(es)));
+    }
+    CHECK(std::signbit(bs[0]));
+    CHECK(bs[5] == std::numeric_limits<S>::denorm_min());
+  }
   for (const S x : {std::nextafter(range, S(1e30)), S(-1e12), std::numeric_limits<S>::infinity(),
                     std::numeric_limits<S>::quiet_NaN()}) {
     contour::sin_cos(x, s, c);
@@ -637,15 +673,17 @@ TEST_CASE_TEMPLATE("so3_log: round trips near 0, moderate, near and at pi", S, f
   }
 }
 
-TEST_CASE_TEMPLATE("so3_log near the identity: its series against the exact log, as the quaternion path", S, float,
+TEST_CASE_TEMPLATE("so3_log near the identity: its series against the exact log, relative to the angle", S, float,
                    double) {
   contour::test::Rng rng(111);
   const int n = contour::test::cases(20000);
   CONTOUR_RANDOM_INFO(rng, n);
   // R = exp(w) in long double rounded to S, angles 1e-9 to 0.1 (both sides of the series'
-  // edge, sin^2 = 2^-10 at 0.03125): the log against w, and against the quaternion path
-  // (quaternion_log of quaternion_from_rotation) as the bound: at most 1 eps of the angle
-  // plus the error of the quaternion path itself on the same R.
+  // edge, sin^2 = 2^-10 at 0.03125): |log R - w| within 4 eps of the angle. R's skew
+  // part carries the rotation vector with the relative precision of its entries: their
+  // rounding costs up to sqrt(3)/2 eps of the angle, the half difference, the sum of the
+  // series and its product about 1 eps each component, under 4 in all; the quaternion
+  // path (quaternion_log of quaternion_from_rotation) on the same R is reported beside.
   using LVec = Eigen::Matrix<long double, 3, 1>;
   using LMat = Eigen::Matrix<long double, 3, 3>;
   double worst_series = 0, worst_quaternion = 0;
@@ -659,16 +697,16 @@ TEST_CASE_TEMPLATE("so3_log near the identity: its series against the exact log,
     const Mat3<S> r = exact.template cast<S>();
     const Vec3<S> v = contour::so3_log(r);
     const Vec3<S> q = contour::quaternion_log(contour::quaternion_from_rotation(r));
-    const long double es = (v.template cast<long double>() - w).norm(), eq = (q.template cast<long double>() - w).norm();
+    const long double unit = static_cast<long double>(eps<S>) * angle;
+    const double es = double((v.template cast<long double>() - w).norm() / unit);
+    const double eq = double((q.template cast<long double>() - w).norm() / unit);
     INFO("angle = " << double(angle) << " log " << str(v) << " quaternion path " << str(q));
-    if (angle < 0.03L) {  // where the series is taken
-      worst_series = std::max(worst_series, double(es / static_cast<long double>(eps<S>)));
-      worst_quaternion = std::max(worst_quaternion, double(eq / static_cast<long double>(eps<S>)));
-    }
-    CHECK(es <= eq + static_cast<long double>(eps<S>) * angle + static_cast<long double>(eps<S>) / 8);
+    worst_series = std::max(worst_series, es);
+    worst_quaternion = std::max(worst_quaternion, eq);
+    CHECK(es <= 4.0);
   }
-  MESSAGE("so3_log below an angle of 0.03: worst " << worst_series << " eps (the quaternion path " << worst_quaternion
-                                                    << " eps)");
+  MESSAGE("so3_log near the identity: worst " << worst_series << " eps of the angle (the quaternion path "
+                                              << worst_quaternion << ")");
 }
 
 TEST_CASE_TEMPLATE("so3_log: random rotations round trip through so3_exp", S, float, double) {

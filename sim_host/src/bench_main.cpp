@@ -253,8 +253,8 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
   static TaskIlc<S, n> ilc(TaskErrorEstimate::newton);
   volatile S sink = S(0);
   // The measured pass, made once: the update consumes its log as the work buffer, so
-  // each timed call starts from a copy (60,006 sines made inside the timing were 7-8 %
-  // of the figure).
+  // each timed call starts from a copy (making the pass there would add its 60,006
+  // sines, 7-8 % of the figure, to the update's time).
   std::vector<Vec6<S>> measured(static_cast<std::size_t>(n));
   for (std::int32_t k = 0; k < n; ++k) {
     Vec6<S> offset;

@@ -102,7 +102,7 @@ template <typename S, int Dof>
 template <typename S, int Dof>
 [[gnu::flatten]] inline void sweep(const RigidBodyModel<S, Dof>& model, DynamicsData<S, Dof>& data,
                   const JointVector<S, Dof>& q, bool with_inertia) {
-  const JointTrig<S, Dof> trig(model.chain.joints, q);
+  const detail::JointTrig<S, Dof> trig(model.chain.joints, q);
   LinkFrame<S> f;
   data.origin[0] = f.o;
   for (int i = 0; i < Dof; ++i) {

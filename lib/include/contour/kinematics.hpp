@@ -167,22 +167,27 @@ inline void dh_link(const DhJoint<S>& j, S s, S c, S ca, S sa, LinkFrame<S>& f) 
   f.x = x_new;
 }
 
+namespace detail {
 // The sines and cosines of the DH angles theta_i = sign_i q_i + offset_i of a chain,
 // as the link steps ask for them. They depend on q alone, not on the link before: on a
 // machine with vector registers (sin_cos_lanes) all joints are made at once
 // (sin_cos_batch); on the Cortex-M targets each is made where its link step asks, which
-// keeps them in registers (the values are the same bits either way).
+// keeps them in registers (the values are the same bits either way). It holds the
+// joints and q by reference, so both must outlive it (a temporary q is refused).
 template <typename S, int Dof>
 class JointTrig {
  public:
-  JointTrig(const std::array<DhJoint<S>, static_cast<std::size_t>(Dof)>& joints, const JointVector<S, Dof>& q)
-      : joints_(joints), q_(q) {
+  using Joints = std::array<DhJoint<S>, static_cast<std::size_t>(Dof)>;
+
+  JointTrig(const Joints& joints, const JointVector<S, Dof>& q) : joints_(joints), q_(q) {
     if constexpr (sin_cos_lanes) {
       S theta[Dof];
       for (int i = 0; i < Dof; ++i) theta[i] = angle(i);
       sin_cos_batch(theta, s_, c_);
     }
   }
+  JointTrig(const Joints&, JointVector<S, Dof>&&) = delete;
+  JointTrig(Joints&&, const JointVector<S, Dof>&) = delete;
 
   void get(int i, S& s, S& c) const {
     if constexpr (sin_cos_lanes) {
@@ -199,11 +204,12 @@ class JointTrig {
     return j.sign * q_[i] + j.offset;
   }
 
-  const std::array<DhJoint<S>, static_cast<std::size_t>(Dof)>& joints_;
+  const Joints& joints_;
   const JointVector<S, Dof>& q_;
   S s_[Dof]{};
   S c_[Dof]{};
 };
+}  // namespace detail
 
 namespace detail {
 // The link chain of forward kinematics, for finite q: data.flange and data.tcp, and with

@@ -106,7 +106,7 @@ template <> struct SinCosRange<double> { static constexpr double value = 1048576
 
 // The bits of x as a To of the same size (std::bit_cast of C++20).
 template <typename To, typename From>
-[[gnu::always_inline]] inline To bit_copy(From x) {
+[[nodiscard, gnu::always_inline]] inline To bit_copy(From x) {
   static_assert(sizeof(To) == sizeof(From), "bit_copy: sizes differ");
   To to;
   std::memcpy(&to, &x, sizeof(to));
@@ -121,7 +121,7 @@ struct SinCosParts {
   std::uint32_t quadrant;
 };
 
-[[gnu::always_inline]] inline SinCosParts<float> sin_cos_parts(float x) {
+[[nodiscard, gnu::always_inline]] inline SinCosParts<float> sin_cos_parts(float x) {
   const std::int32_t k = static_cast<std::int32_t>(x * 0.636619772f + (x >= 0.0f ? 0.5f : -0.5f));
   const float kf = static_cast<float>(k);
   const float r = ((x - kf * 1.5703125f) - kf * 4.837512969970703125e-4f) - kf * 7.549790126404332e-8f;
@@ -132,11 +132,10 @@ struct SinCosParts {
   return {sr, cr, static_cast<std::uint32_t>(k) & 3u};
 }
 
-[[gnu::always_inline]] inline SinCosParts<double> sin_cos_parts(double x) {
-  constexpr double round = 6755399441055744.0;  // 1.5 2^52: adding it rounds to an integer
-  const double shifted = x * 0.63661977236758134308 + round;
-  const double k = shifted - round;
-  const double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
+[[nodiscard, gnu::always_inline]] inline SinCosParts<double> sin_cos_parts(double x) {
+  const std::int32_t ki = static_cast<std::int32_t>(x * 0.63661977236758134308 + (x >= 0.0 ? 0.5 : -0.5));
+  const double k = static_cast<double>(ki);
+  const double r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) - k * 2.02226624879595063154e-21;
   const double z = r * r;
   const double sr =
       r + r * z * (-1.66666666666666307295e-1 +
@@ -149,8 +148,7 @@ struct SinCosParts {
                z * (-1.38888888888730564116e-3 +
                     z * (2.48015872888517045348e-5 +
                          z * (-2.75573141792967388112e-7 + z * (2.08757008419747316778e-9 + z * -1.13585365213876817300e-11)))));
-  // The low bits of the shifted sum are k's.
-  return {sr, cr, static_cast<std::uint32_t>(bit_copy<std::uint64_t>(shifted)) & 3u};
+  return {sr, cr, static_cast<std::uint32_t>(ki) & 3u};
 }
 
 // The quadrant by a switch: k odd swaps the pair, k = 2, 3 negate sin, k = 1, 2 cos.
@@ -188,10 +186,13 @@ template <typename S>
 //   float (the Cortex-M4F's type, where newlib's sinf and cosf each reduce the argument
 // on their own): pi/2 in three parts, the first two with 8 and 11 significant bits so
 // that k times each is exact for |k| < 2^13 (|x| <= 8192). double (the host's and the
-// Cortex-M7's): pi/2 in two parts, the first with 33 bits, exact times k for
-// |k| < 2^20 (|x| <= 2^20), k rounded by adding 1.5 2^52. Within 2 ulp of the value
-// for |x| <= 4 and 2 ulp of 1 over the range (tests/test_rotation.cpp, against long
-// double); beyond it, and for NaN and infinities, std::sin and std::cos. sin(-0) = -0.
+// Cortex-M7's): pi/2 in three parts (fdlibm's pio2_1, pio2_2, pio2_2t), the first two
+// of 33 bits, exact times k for |k| < 2^20 (|x| <= 2^20), so r keeps its digits next to
+// a multiple of pi/2 too. k by an integer conversion in both, which no reassociation of
+// the arithmetic (-ffast-math) can undo. Within 2 ulp of the value for |x| <= 4 (also
+// next to the multiples of pi/2) and 2 ulp of 1 over the range (tests/test_rotation.cpp,
+// against long double); beyond it, and for NaN and infinities, std::sin and std::cos.
+// sin(-0) = -0.
 // Other scalar types: the standard library's. Always inlined: on the Cortex-M4F a call
 // from the kinematics' loops spills more than the code costs.
 template <typename S>
@@ -211,7 +212,7 @@ template <typename S>
 
 // sin_cos of N angles at once, each lane's bits those of sin_cos. On a machine with
 // vector registers (x86-64's SSE2, Arm's NEON), where every angle is within the range,
-// the lanes run without a branch between them and the compiler vectorizes what the
+// the lanes run without a branch between them and the compiler (GCC at -O3) vectorizes what the
 // joints of a chain compute one after another; elsewhere (the Cortex-M4F and M7, whose
 // FPUs are scalar and where a switch costs fewer instructions than the masks) and for
 // angles out of range, each lane is sin_cos.
