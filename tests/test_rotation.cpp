@@ -689,7 +689,7 @@ TEST_CASE_TEMPLATE("so3_log near the identity: its series against the exact log,
   double worst_series = 0, worst_quaternion = 0;
   for (int k = 0; k < n; ++k) {
     const Vec3<S> axis = rng.unit_vector<S>();
-    const long double angle = rng.log_uniform<double>(1e-9, 0.1);
+    const long double angle = static_cast<long double>(rng.log_uniform<double>(1e-9, 0.1));
     const LVec w = angle * axis.template cast<long double>().normalized();
     LMat kx;
     kx << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
