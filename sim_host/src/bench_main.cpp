@@ -261,10 +261,9 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
     for (int i = 0; i < 6; ++i) offset[i] = S(1e-4) * S(std::sin(0.003 * k + i));
     measured[std::size_t(k)] = q_d[std::size_t(k)] + offset;
   }
-  const auto measure = [&] { log = measured; };
   sim::BenchFigure f = sim::time_per_call(std::string("learning_update_10k_") + suffix, passes, 1, [&](long) {
     if (!ilc.reset(Span<const Vec6<S>>(q_d.data(), n)).ok()) return;
-    measure();
+    log = measured;
     const LearningReport<S> r = ilc.update(model, ref, Span<Vec6<S>>(log.data(), n));
     if (r.committed) sink = sink + r.indexes.eps_p_rms;
   });
@@ -276,7 +275,7 @@ void bench_learning(const char* suffix, int passes, std::vector<sim::BenchFigure
   // joint reference the correction is added to).
   std::vector<Pose<S>> tcp(static_cast<std::size_t>(n)), target(static_cast<std::size_t>(n));
   std::vector<ContourError<S>> error(static_cast<std::size_t>(n));
-  measure();
+  log = measured;
   const NewtonCeeOptions<S> cee;
   const auto stage = [&](const char* name, auto&& body) {
     sim::BenchFigure g = sim::time_per_call(std::string("learning_stage_") + name + "_" + suffix, passes, 1, [&](long) {

@@ -209,9 +209,7 @@ class JointTrig {
   S s_[Dof]{};
   S c_[Dof]{};
 };
-}  // namespace detail
 
-namespace detail {
 // The link chain of forward kinematics, for finite q: data.flange and data.tcp, and with
 // Frames also each joint's axis and origin (data.axis, data.origin) for the Jacobian.
 template <bool Frames, typename S, int Dof>

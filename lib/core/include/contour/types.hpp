@@ -198,6 +198,9 @@ template <typename S>
 template <typename S>
 [[gnu::always_inline]] inline void sin_cos(S x, S& s, S& c) {
   if constexpr (std::is_same<S, float>::value || std::is_same<S, double>::value) {
+    // The range test as the exception, not the polynomial under `if (in range)`: GCC
+    // then lays the polynomial out as the straight path (on the M4F forward kinematics
+    // took 139 counts the other way, 133 this way).
     if (!(std::abs(x) <= detail::SinCosRange<S>::value)) {  // true for NaN
       s = std::sin(x);
       c = std::cos(x);
