@@ -416,6 +416,89 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: small rotations (the contouring er
   }
 }
 
+TEST_CASE_TEMPLATE("atan_series and asin_series: each cut of the series against long double", S, float, double) {
+  contour::test::Rng rng(139);
+  const int n = contour::test::cases(4000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  using contour::detail::asin_series;
+  using contour::detail::atan_series;
+  // Each cut leaves out less than 2^-54 |z| and the polynomial rounds ~1.5 ulp: 2 eps
+  // relative. Arguments log-uniform over every cut, with both signs.
+  const auto atan_close = [](S z) {
+    const long double truth = std::atan(static_cast<long double>(z));
+    return std::abs(static_cast<long double>(atan_series(z)) - truth) <=
+           2.0L * static_cast<long double>(eps<S>) * std::abs(truth);
+  };
+  const auto asin_close = [](S x) {
+    const long double truth = std::asin(static_cast<long double>(x));
+    return std::abs(static_cast<long double>(asin_series(x)) - truth) <=
+           2.0L * static_cast<long double>(eps<S>) * std::abs(truth);
+  };
+  for (int k = 0; k < n; ++k) {
+    const S sign = rng.uniform<S>(-1, 1) < S(0) ? S(-1) : S(1);
+    const S z = sign * rng.log_uniform<S>(1e-12, 1.0 / 16);
+    const S x = sign * rng.log_uniform<S>(1e-12, 1.0 / 32);
+    INFO("z = " << z << " x = " << x);
+    CHECK(atan_close(z));
+    CHECK(asin_close(x));
+  }
+  // On each cut and next to it: z^2 = 2^-26 and 2^-14 (|z| = 2^-13, 2^-7), the domain's
+  // ends 1/16 and 1/32.
+  for (const S at : {S(1) / S(8192), S(1) / S(128), S(1) / S(16)}) {
+    for (const S z : {at, std::nextafter(at, S(1)), std::nextafter(at, S(0)), -at}) {
+      INFO("z = " << z);
+      CHECK(atan_close(z));
+    }
+  }
+  for (const S at : {S(1) / S(8192), S(1) / S(32)}) {
+    for (const S x : {at, std::nextafter(at, S(1)), std::nextafter(at, S(0)), -at}) {
+      INFO("x = " << x);
+      CHECK(asin_close(x));
+    }
+  }
+  // Zeros keep their sign; NaN stays NaN.
+  CHECK(std::signbit(atan_series(S(-0.0))));
+  CHECK(std::signbit(asin_series(S(-0.0))));
+  CHECK(std::isnan(atan_series(std::numeric_limits<S>::quiet_NaN())));
+  CHECK(std::isnan(asin_series(std::numeric_limits<S>::quiet_NaN())));
+}
+
+TEST_CASE_TEMPLATE("xyz_angles_from_rotation: the small rotation's way against the general formulas", S, float, double) {
+  contour::test::Rng rng(149);
+  const int n = contour::test::cases(2000);
+  CONTOUR_RANDOM_INFO(rng, n);
+  // The general way's formulas in long double on the same entries (theta = atan2(-R20,
+  // |(R00, R10)|), psi = atan2(R10, R00), phi = atan2(n, d) as in the comment): the
+  // entries are orthonormal to ~2 eps only, so the two ways part by that, relative;
+  // the roundings of n, d, the quotient and the series add ~3 ulp: 6 eps relative plus
+  // 2 eps absolute (an angle that the roundoff of O(1) entries decides).
+  const auto ld = [](S v) { return static_cast<long double>(v); };
+  for (int k = 0; k < n; ++k) {
+    const S scale = rng.log_uniform<S>(1e-7, 0.03);
+    const Vec3<S> a(scale * rng.uniform<S>(-1, 1), scale * rng.uniform<S>(-1, 1), scale * rng.uniform<S>(-1, 1));
+    const Mat3<S> r = contour::rotation_from_xyz_angles(a);
+    INFO("angles = ", str(a));
+    const Vec3<S> b = contour::xyz_angles_from_rotation(r);
+    INFO("returned = ", str(b));
+    const long double theta = std::atan2(-ld(r(2, 0)), std::sqrt(ld(r(0, 0)) * ld(r(0, 0)) + ld(r(1, 0)) * ld(r(1, 0))));
+    const long double psi = std::atan2(ld(r(1, 0)), ld(r(0, 0)));
+    const long double phi = std::atan2(ld(r(1, 0)) * ld(r(0, 2)) - ld(r(0, 0)) * ld(r(1, 2)),
+                                       ld(r(0, 0)) * ld(r(1, 1)) - ld(r(1, 0)) * ld(r(0, 1)));
+    const long double e = static_cast<long double>(eps<S>);
+    CHECK(std::abs(ld(b.x()) - phi) <= 6.0L * e * std::abs(phi) + 2.0L * e);
+    CHECK(std::abs(ld(b.y()) - theta) <= 6.0L * e * std::abs(theta) + 2.0L * e);
+    CHECK(std::abs(ld(b.z()) - psi) <= 6.0L * e * std::abs(psi) + 2.0L * e);
+  }
+  // Across the small way's edge, |sin theta| = 1/32: the two ways agree to an ulp.
+  const S edge = std::asin(S(1) / S(32));
+  for (const S theta : {std::nextafter(edge, S(0)), edge, std::nextafter(edge, S(1))}) {
+    const Vec3<S> a(S(0.01), theta, S(-0.02));
+    const Vec3<S> b = contour::xyz_angles_from_rotation(contour::rotation_from_xyz_angles(a));
+    INFO("angles = ", str(a), " returned = ", str(b));
+    CHECK((b - a).cwiseAbs().maxCoeff() <= S(8) * eps<S>);
+  }
+}
+
 TEST_CASE_TEMPLATE("xyz_angles_from_rotation: exactly at the gimbal lock", S, float, double) {
   // theta = +pi/2 (st = 1, ct = 0), d = psi - phi:
   //   R = [0 -sin d  cos d; 0 cos d  sin d; -1 0 0].

@@ -499,6 +499,8 @@ class ClosestPointSearch {
     bool holds = newton_ok_ && k_lo_ >= c.first && k_hi_ <= c.last && newton_point_.segment >= c.convex_first &&
                  newton_point_.segment <= c.convex_last;
     if (holds) {
+      // delta + margin < slack and d + delta + margin < outside, delta = |p - p_c|:
+      // delta below the smaller bound, compared squared.
       const S delta = (p_ - c.p).norm();
       const S margin = certificate_margin(c.outside);
       holds = delta + margin < c.slack && best_distance_ + delta + margin < c.outside;
@@ -755,11 +757,13 @@ template <typename S>
                                             const Mat3<S>& actual_rotation) {
   if (!ref.finalized()) return Status(StatusCode::invalid_argument);
   if (sample < 0 || sample >= ref.size()) return Status(StatusCode::out_of_range, sample);
-  if (!all_finite(p) || !all_finite(actual_rotation)) return Status(StatusCode::non_finite_input, sample);
   // A point so far from the contour that its squared distance overflows (|p| ~ 1e154 m
-  // in double, 1e19 m in float) has no meaningful contouring error.
-  if (!std::isfinite((p - ref.origin()).squaredNorm())) return Status(StatusCode::out_of_range, sample);
-  return Status::success();
+  // in double, 1e19 m in float) has no meaningful contouring error. That distance is
+  // finite only for a finite p, so one test passes the common case.
+  const bool near = std::isfinite((p - ref.origin()).squaredNorm());
+  if (near && all_finite(actual_rotation)) return Status::success();
+  if (!all_finite(p) || !all_finite(actual_rotation)) return Status(StatusCode::non_finite_input, sample);
+  return Status(StatusCode::out_of_range, sample);
 }
 
 // The last check of every estimator: a result that is not finite (an overflow the

@@ -80,6 +80,38 @@ template <typename S>
   return arctan2(y, x);
 }
 
+// atan(z) for |z| <= 1/16 by the series of atan2_small, cut where the first omitted
+// term is below 2^-54 |z| (under a quarter of an ulp in double, far under in float):
+//     z^2 <= 2^-26:  z - z^3 / 3               (omitted z^5 / 5 <= 2^-54 |z|)
+//     z^2 <= 2^-14:  to z^7 / 7                (omitted z^9 / 9 <= 2^-59 |z|)
+//     else:          to z^13 / 13, as atan2_small.
+// An error angle of a few mrad needs four terms, not seven, and the terms it drops
+// would be subnormal in float (z^8 of 1e-5 rad).
+template <typename S>
+[[nodiscard]] inline S atan_series(S z) {
+  const S z2 = z * z;
+  if (z2 <= S(1) / S(16384)) {
+    if (z2 <= S(1) / S(67108864)) return z * (S(1) - z2 * (S(1) / S(3)));
+    return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7)))));
+  }
+  const S tail = S(1) / S(9) - z2 * (S(1) / S(11) - z2 * (S(1) / S(13)));
+  return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7) - z2 * tail))));
+}
+
+// asin(x) for |x| <= 1/32 by its series x (1 + x^2 / 6 + 3 x^4 / 40 + 5 x^6 / 112 +
+// 35 x^8 / 1152 + 63 x^10 / 2816 + ...), whose coefficients fall, so that the omitted
+// tail is at most its first term / (1 - x^2):
+//     x^2 <= 2^-26:  x (1 + x^2 / 6)           (omitted 3 x^5 / 40 < 2^-55 |x|)
+//     else:          to 35 x^9 / 1152          (omitted 63 x^11 / 2816 < 2^-55 |x|)
+template <typename S>
+[[nodiscard]] inline S asin_series(S x) {
+  const S x2 = x * x;
+  const S r6 = S(1) / S(6);
+  if (x2 <= S(1) / S(67108864)) return x * (S(1) + x2 * r6);
+  const S r3_40 = S(3) / S(40), r5_112 = S(5) / S(112), r35_1152 = S(35) / S(1152);
+  return x * (S(1) + x2 * (r6 + x2 * (r3_40 + x2 * (r5_112 + x2 * r35_1152))));
+}
+
 }  // namespace detail
 
 // The inverse of rotation_from_xyz_angles. psi and theta come from the first column;
@@ -90,8 +122,24 @@ template <typename S>
 // At the lock itself (|cos theta| within a few ulps of 0) phi is set to 0 and psi
 // carries the whole rotation about the vertical: R(0,1) = -sin(psi -+ phi),
 // R(1,1) = cos(psi -+ phi).
+//   A small rotation (every error of a pass) takes a shorter way, with neither square
+// root nor trigonometry: where |R(2,0)| = |sin theta| <= 1/32 and the tangents of psi
+// and phi are at most 1/16,
+//     theta = asin(-R(2,0)),  psi = atan(R(1,0) / R(0,0)),  phi = atan(n / d),
+// n = R(1,0) R(0,2) - R(0,0) R(1,2) and d = R(0,0) R(1,1) - R(1,0) R(0,1): the general
+// way's atan2 of (sp R(0,2) - cp R(1,2), cp R(1,1) - sp R(0,1)) with both scaled by
+// cos theta > 0, which leaves the angle as it is. Each is within an ulp of the general
+// way's (tests/test_rotation.cpp).
 template <typename S>
 [[nodiscard]] inline Vec3<S> xyz_angles_from_rotation(const Mat3<S>& r) {
+  {
+    const S n = r(1, 0) * r(0, 2) - r(0, 0) * r(1, 2);
+    const S d = r(0, 0) * r(1, 1) - r(1, 0) * r(0, 1);
+    if (S(32) * std::abs(r(2, 0)) <= S(1) && S(16) * std::abs(r(1, 0)) <= r(0, 0) && S(16) * std::abs(n) <= d) {
+      return Vec3<S>(detail::atan_series(n / d), detail::asin_series(-r(2, 0)),
+                     detail::atan_series(r(1, 0) / r(0, 0)));
+    }
+  }
   const S cos_theta = std::sqrt(r(0, 0) * r(0, 0) + r(1, 0) * r(1, 0));
   const S theta = detail::atan2_small(-r(2, 0), cos_theta);
   if (cos_theta <= S(16) * std::numeric_limits<S>::epsilon()) {

@@ -59,8 +59,19 @@ template <typename S>
   return true;
 }
 
+// x - x is +0 for every finite x and NaN for an infinity or a NaN, so one sum answers
+// for all the entries without a branch each; the loop after it only names the first
+// bad one. (Under -ffinite-math-only the compiler may fold x - x to 0: the library is
+// built with IEEE semantics, as its range reductions need too.)
 template <typename Derived>
 [[nodiscard]] inline bool all_finite(const Eigen::MatrixBase<Derived>& m, int* first_bad = nullptr) {
+  using Scalar = typename Derived::Scalar;
+  Scalar sum(0);
+  for (Eigen::Index i = 0; i < m.size(); ++i) {
+    const Scalar v = m(i);
+    sum += v - v;
+  }
+  if (sum == Scalar(0)) return true;
   for (Eigen::Index i = 0; i < m.size(); ++i) {
     if (!std::isfinite(m(i))) {
       if (first_bad != nullptr) *first_bad = static_cast<int>(i);
