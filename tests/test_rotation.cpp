@@ -416,6 +416,36 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: small rotations (the contouring er
   }
 }
 
+// The cuts themselves, evaluated in long double (its roundoff ~1e-19 relative, far
+// below the bound): what each cut leaves out is at most 2^-54 of the value, on both
+// sides of every cut, so a cut moved by a factor 2 fails.
+TEST_CASE("atan_series and asin_series: what each cut leaves out, in long double") {
+  using contour::detail::asin_series;
+  using contour::detail::atan_series;
+  const long double bound = std::ldexp(1.0L, -54);
+  const long double roundoff = 16.0L * std::numeric_limits<long double>::epsilon();
+  long double worst_atan = 0, worst_asin = 0;
+  for (int e = -40; e <= -4; ++e) {
+    for (int m = 0; m < 64; ++m) {
+      const long double z = std::ldexp(1.0L + m / 64.0L, e);
+      if (z <= 1.0L / 16) {
+        const long double rel = std::abs(atan_series(z) - std::atan(z)) / z;
+        worst_atan = std::max(worst_atan, rel);
+        INFO("z = " << static_cast<double>(z) << " relative " << static_cast<double>(rel));
+        CHECK(rel <= bound + roundoff);
+      }
+      if (z <= 1.0L / 32) {
+        const long double rel = std::abs(asin_series(z) - std::asin(z)) / z;
+        worst_asin = std::max(worst_asin, rel);
+        INFO("x = " << static_cast<double>(z) << " relative " << static_cast<double>(rel));
+        CHECK(rel <= bound + roundoff);
+      }
+    }
+  }
+  MESSAGE("worst omitted part: atan 2^" << std::log2(static_cast<double>(worst_atan)) << ", asin 2^"
+                                        << std::log2(static_cast<double>(worst_asin)));
+}
+
 TEST_CASE_TEMPLATE("atan_series and asin_series: each cut of the series against long double", S, float, double) {
   contour::test::Rng rng(139);
   const int n = contour::test::cases(4000);
@@ -465,16 +495,20 @@ TEST_CASE_TEMPLATE("atan_series and asin_series: each cut of the series against 
 
 TEST_CASE_TEMPLATE("xyz_angles_from_rotation: the small rotation's way against the general formulas", S, float, double) {
   contour::test::Rng rng(149);
-  const int n = contour::test::cases(2000);
+  const int n = contour::test::cases(4000);
   CONTOUR_RANDOM_INFO(rng, n);
   // The general way's formulas in long double on the same entries (theta = atan2(-R20,
-  // |(R00, R10)|), psi = atan2(R10, R00), phi = atan2(n, d) as in the comment): the
-  // entries are orthonormal to ~2 eps only, so the two ways part by that, relative;
-  // the roundings of n, d, the quotient and the series add ~3 ulp: 6 eps relative plus
-  // 2 eps absolute (an angle that the roundoff of O(1) entries decides).
+  // |(R00, R10)|), psi = atan2(R10, R00), phi = atan2(n, d) as in the comment). Angles up
+  // to 0.2 rad, past the short way's edges (|sin theta| = 1/32, tangents 1/16), so both
+  // ways are compared: 2 eps relative (a quotient, a series, the entries' own roundoff)
+  // plus 0.25 eps absolute (an angle that the roundoff of O(1) entries decides).
   const auto ld = [](S v) { return static_cast<long double>(v); };
+  const long double e = static_cast<long double>(eps<S>);
+  const auto close = [&](S value, long double truth) {
+    return std::abs(ld(value) - truth) <= 2.0L * e * std::abs(truth) + 0.25L * e;
+  };
   for (int k = 0; k < n; ++k) {
-    const S scale = rng.log_uniform<S>(1e-7, 0.03);
+    const S scale = rng.log_uniform<S>(1e-7, 0.2);
     const Vec3<S> a(scale * rng.uniform<S>(-1, 1), scale * rng.uniform<S>(-1, 1), scale * rng.uniform<S>(-1, 1));
     const Mat3<S> r = contour::rotation_from_xyz_angles(a);
     INFO("angles = ", str(a));
@@ -484,18 +518,35 @@ TEST_CASE_TEMPLATE("xyz_angles_from_rotation: the small rotation's way against t
     const long double psi = std::atan2(ld(r(1, 0)), ld(r(0, 0)));
     const long double phi = std::atan2(ld(r(1, 0)) * ld(r(0, 2)) - ld(r(0, 0)) * ld(r(1, 2)),
                                        ld(r(0, 0)) * ld(r(1, 1)) - ld(r(1, 0)) * ld(r(0, 1)));
-    const long double e = static_cast<long double>(eps<S>);
-    CHECK(std::abs(ld(b.x()) - phi) <= 6.0L * e * std::abs(phi) + 2.0L * e);
-    CHECK(std::abs(ld(b.y()) - theta) <= 6.0L * e * std::abs(theta) + 2.0L * e);
-    CHECK(std::abs(ld(b.z()) - psi) <= 6.0L * e * std::abs(psi) + 2.0L * e);
+    CHECK(close(b.x(), phi));
+    CHECK(close(b.y(), theta));
+    CHECK(close(b.z(), psi));
   }
-  // Across the small way's edge, |sin theta| = 1/32: the two ways agree to an ulp.
+  // Across the short way's edge, |sin theta| = 1/32: the two ways agree to an ulp.
   const S edge = std::asin(S(1) / S(32));
   for (const S theta : {std::nextafter(edge, S(0)), edge, std::nextafter(edge, S(1))}) {
     const Vec3<S> a(S(0.01), theta, S(-0.02));
     const Vec3<S> b = contour::xyz_angles_from_rotation(contour::rotation_from_xyz_angles(a));
     INFO("angles = ", str(a), " returned = ", str(b));
     CHECK((b - a).cwiseAbs().maxCoeff() <= S(8) * eps<S>);
+  }
+  // A rotation whose first column is off unit length by delta: theta does not move with
+  // delta to first order (the general way's does not at all). delta = 1e-8 in double,
+  // 1e-4 in float, where a first-order error (theta delta) would be over 100 eps.
+  const S delta = std::is_same_v<S, double> ? S(1e-8) : S(1e-4);
+  for (const S theta : {S(0.03), S(-0.02), S(0.001)}) {
+    const Vec3<S> a(S(0.004), theta, S(-0.005));
+    Mat3<S> r = contour::rotation_from_xyz_angles(a);
+    const S exact = contour::xyz_angles_from_rotation(r).y();
+    r.col(0) *= S(1) + delta;
+    INFO("theta = " << theta);
+    CHECK(std::abs(contour::xyz_angles_from_rotation(r).y() - exact) <= S(4) * eps<S>);
+  }
+  // Degenerate entries (d = 0: the zero matrix, a first column along z) take the
+  // general way and give its finite angles, not 0 / 0.
+  for (const Mat3<S>& r : {Mat3<S>(Mat3<S>::Zero()), Mat3<S>((Mat3<S>() << 0, 0, 1, 0, 1, 0, S(-0.01), 0, 0).finished())}) {
+    INFO("R = ", str(r));
+    CHECK(finite(contour::xyz_angles_from_rotation(r)));
   }
 }
 

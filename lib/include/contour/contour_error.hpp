@@ -499,8 +499,6 @@ class ClosestPointSearch {
     bool holds = newton_ok_ && k_lo_ >= c.first && k_hi_ <= c.last && newton_point_.segment >= c.convex_first &&
                  newton_point_.segment <= c.convex_last;
     if (holds) {
-      // delta + margin < slack and d + delta + margin < outside, delta = |p - p_c|:
-      // delta below the smaller bound, compared squared.
       const S delta = (p_ - c.p).norm();
       const S margin = certificate_margin(c.outside);
       holds = delta + margin < c.slack && best_distance_ + delta + margin < c.outside;

@@ -81,7 +81,7 @@ template <typename S>
 }
 
 // atan(z) for |z| <= 1/16 by the series of atan2_small, cut where the first omitted
-// term is below 2^-54 |z| (under a quarter of an ulp in double, far under in float):
+// term is at most 2^-54 |z| (under half an ulp in double, far under in float):
 //     z^2 <= 2^-26:  z - z^3 / 3               (omitted z^5 / 5 <= 2^-54 |z|)
 //     z^2 <= 2^-14:  to z^7 / 7                (omitted z^9 / 9 <= 2^-59 |z|)
 //     else:          to z^13 / 13, as atan2_small.
@@ -122,21 +122,28 @@ template <typename S>
 // At the lock itself (|cos theta| within a few ulps of 0) phi is set to 0 and psi
 // carries the whole rotation about the vertical: R(0,1) = -sin(psi -+ phi),
 // R(1,1) = cos(psi -+ phi).
-//   A small rotation (every error of a pass) takes a shorter way, with neither square
-// root nor trigonometry: where |R(2,0)| = |sin theta| <= 1/32 and the tangents of psi
-// and phi are at most 1/16,
-//     theta = asin(-R(2,0)),  psi = atan(R(1,0) / R(0,0)),  phi = atan(n / d),
-// n = R(1,0) R(0,2) - R(0,0) R(1,2) and d = R(0,0) R(1,1) - R(1,0) R(0,1): the general
-// way's atan2 of (sp R(0,2) - cp R(1,2), cp R(1,1) - sp R(0,1)) with both scaled by
-// cos theta > 0, which leaves the angle as it is. Each is within an ulp of the general
-// way's (tests/test_rotation.cpp).
+//   Where theta, psi and phi are small (every error of a pass) the angles take a
+// shorter way, with neither square root nor trigonometry: where |sin theta| <= 1/32
+// and the tangents of psi and phi are below 1/16,
+//     theta = asin(s),  psi = atan(R(1,0) / R(0,0)),  phi = atan(n / d),
+// n = R(1,0) R(0,2) - R(0,0) R(1,2) and d = R(0,0) R(1,1) - R(1,0) R(0,1): phi is the
+// general way's atan2 of (sp R(0,2) - cp R(1,2), cp R(1,1) - sp R(0,1)) with both
+// arguments times cos theta > 0, which leaves the angle as it is (d > 0, strictly: a
+// degenerate R with d = 0 takes the general way). s = -R(2,0) (3 - c) / 2, c the first
+// column's squared length: sin theta with that column brought to unit length to first
+// order, as the general way's atan2 of -R(2,0) and |(R(0,0), R(1,0))| does not depend
+// on it; so a rotation matrix whose columns are of unit length to delta gives theta
+// within O(delta^2) of the general way. Both ways agree to a few eps, against the
+// general formulas in long double (tests/test_rotation.cpp).
 template <typename S>
 [[nodiscard]] inline Vec3<S> xyz_angles_from_rotation(const Mat3<S>& r) {
   {
     const S n = r(1, 0) * r(0, 2) - r(0, 0) * r(1, 2);
     const S d = r(0, 0) * r(1, 1) - r(1, 0) * r(0, 1);
-    if (S(32) * std::abs(r(2, 0)) <= S(1) && S(16) * std::abs(r(1, 0)) <= r(0, 0) && S(16) * std::abs(n) <= d) {
-      return Vec3<S>(detail::atan_series(n / d), detail::asin_series(-r(2, 0)),
+    const S c = r(0, 0) * r(0, 0) + r(1, 0) * r(1, 0) + r(2, 0) * r(2, 0);
+    const S sin_theta = -r(2, 0) * (S(1.5) - S(0.5) * c);
+    if (S(32) * std::abs(sin_theta) <= S(1) && S(16) * std::abs(r(1, 0)) < r(0, 0) && S(16) * std::abs(n) < d) {
+      return Vec3<S>(detail::atan_series(n / d), detail::asin_series(sin_theta),
                      detail::atan_series(r(1, 0) / r(0, 0)));
     }
   }
@@ -261,9 +268,10 @@ template <typename S>
 //     delta^dt = (cos(dt h), sin(dt h) / sin(h) * sin(h) u),
 //     x = asin^2(sin h) = s + s^2 / 3 + 8 s^3 / 45 + O(s^4),   s = sin^2 h,
 //     cos(dt h) = 1 - a / 2 + a^2 / 24 - O(a^3),   a = dt^2 x,
-//     sin(dt h) / sin(h) = dt (1 - a / 6 + a^2 / 120 - O(a^3)) / (1 - x / 6 + x^2 / 120 - O(x^3)),
-// whose first omitted terms are below x^3 / 720: under 1e-16 for x <= 4e-5 (h <= 6.3 mrad)
-// and max(1, dt^2) x within that. Elsewhere the log / exp form.
+//     sin(dt h) / sin(h) = dt (1 - a / 6 + a^2 / 120 - O(a^3)) (h / sin h),
+//     h / sin h = 1 + x / 6 + 7 x^2 / 360 + 31 x^3 / 15120 + O(x^4),
+// without a division; the first omitted terms are below a^3 / 720: under 1e-16 for
+// x <= 4e-5 (h <= 6.3 mrad) and max(1, dt^2) x within that. Elsewhere the log / exp form.
 //   Between equal quaternions (a reference of one orientation) the result is q1
 // normalized, without the two products. Where the products are not fused (x86-64's
 // default) q2 q1^* then has a vector part of exact zeros, its power is exactly
@@ -281,8 +289,11 @@ template <typename S>
   const S a = t2 * x;
   Quat<S> out;
   if (x <= S(4e-5) && a <= S(4e-5)) {
-    const S k = dt * (S(1) - a / S(6) * (S(1) - a / S(20))) / (S(1) - x / S(6) * (S(1) - x / S(20)));
-    const Quat<S> power(S(1) - a / S(2) * (S(1) - a / S(12)), k * delta.x(), k * delta.y(), k * delta.z());
+    // (The reciprocals are constants: multiplications, not divisions.)
+    const S r6 = S(1) / S(6), r12 = S(1) / S(12), r20 = S(1) / S(20);
+    const S r7_360 = S(7) / S(360), r31_15120 = S(31) / S(15120);
+    const S k = dt * (S(1) - a * r6 * (S(1) - a * r20)) * (S(1) + x * (r6 + x * (r7_360 + x * r31_15120)));
+    const Quat<S> power(S(1) - S(0.5) * a * (S(1) - a * r12), k * delta.x(), k * delta.y(), k * delta.z());
     out = power * q1;
   } else {
     out = quaternion_exp<S>(dt * quaternion_log(delta)) * q1;

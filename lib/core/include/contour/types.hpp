@@ -66,12 +66,7 @@ template <typename S>
 template <typename Derived>
 [[nodiscard]] inline bool all_finite(const Eigen::MatrixBase<Derived>& m, int* first_bad = nullptr) {
   using Scalar = typename Derived::Scalar;
-  Scalar sum(0);
-  for (Eigen::Index i = 0; i < m.size(); ++i) {
-    const Scalar v = m(i);
-    sum += v - v;
-  }
-  if (sum == Scalar(0)) return true;
+  if ((m.array() - m.array()).sum() == Scalar(0)) return true;
   for (Eigen::Index i = 0; i < m.size(); ++i) {
     if (!std::isfinite(m(i))) {
       if (first_bad != nullptr) *first_bad = static_cast<int>(i);
