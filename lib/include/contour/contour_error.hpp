@@ -759,8 +759,9 @@ template <typename S>
   // in double, 1e19 m in float) has no meaningful contouring error. That distance is
   // finite only for a finite p, so one test passes the common case.
   const bool near = std::isfinite((p - ref.origin()).squaredNorm());
-  if (near && all_finite(actual_rotation)) return Status::success();
-  if (!all_finite(p) || !all_finite(actual_rotation)) return Status(StatusCode::non_finite_input, sample);
+  const bool rotation_finite = all_finite(actual_rotation);
+  if (near && rotation_finite) return Status::success();
+  if (!rotation_finite || !all_finite(p)) return Status(StatusCode::non_finite_input, sample);
   return Status(StatusCode::out_of_range, sample);
 }
 

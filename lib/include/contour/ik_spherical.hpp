@@ -58,16 +58,23 @@ template <typename S>
   return part >= S(0.5) ? whole + S(1) : (part <= S(-0.5) ? whole - S(1) : whole);
 }
 
+// The whole turns in `angle` (rad), nearest integer, by the reciprocal of 2 pi (a
+// multiplication): it differs from the quotient's only where that is within an ulp or
+// two of a half-integer, an angle pi from a whole turn, where either count is as near.
+template <typename S>
+[[nodiscard]] inline S whole_turns(S angle) {
+  return nearest_integer(angle * (S(1) / (S(2) * pi_v<S>)));
+}
+
 // q of joint i for the DH angle theta, at the 2 pi turn nearest `near` inside the limits;
 // false when no turn is inside them.
 template <typename S>
 [[nodiscard]] inline bool joint_from_theta(const DhJoint<S>& j, S theta, S near, S& q) {
   const S two_pi = S(2) * pi_v<S>;
   const S raw = (theta - j.offset) * j.sign;  // sign is +-1: its own inverse
-  // The turn count by the reciprocal of 2 pi (a multiplication): it differs from the
-  // quotient's only where that is within an ulp or two of a half-integer, a seed pi away,
-  // where either turn is as near and the test of the other turn below decides.
-  S best = raw + two_pi * nearest_integer((near - raw) * (S(1) / two_pi));
+  // (A seed pi away, where whole_turns may round either way, the other turn's test below
+  // decides.)
+  S best = raw + two_pi * whole_turns(near - raw);
   if (best < j.q_min) best += two_pi;
   if (best > j.q_max) best -= two_pi;
   if (!(best >= j.q_min && best <= j.q_max)) return false;
@@ -195,11 +202,9 @@ template <typename S>
 inline void seed_branch(const SerialChain<S, 6>& model, const WristProblem<S>& wp, const JointVector<S, 6>& seed,
                         int& shoulder, int& up, int& flip) {
   const std::array<DhJoint<S>, 6>& j = model.joints;
-  // (The turn count by the reciprocal of 2 pi: it differs from the quotient's only for
-  // an angle within an ulp or two of +-pi, a seed on the boundary between two branches,
-  // where they meet.)
-  const S two_pi = S(2) * pi_v<S>;
-  const auto wrap = [&](S angle) { return angle - two_pi * nearest_integer(angle * (S(1) / two_pi)); };
+  // (An angle at +-pi, where whole_turns may round either way, is a seed on the
+  // boundary between two branches, where they meet.)
+  const auto wrap = [](S angle) { return angle - S(2) * pi_v<S> * whole_turns(angle); };
   const S theta1_seed = j[0].sign * seed[0] + j[0].offset;
   const S theta3_seed = j[2].sign * seed[2] + j[2].offset;
   const S theta5_seed = j[4].sign * seed[4] + j[4].offset;

@@ -64,19 +64,32 @@ template <typename S>
 
 namespace detail {
 
-// atan2(y, x). Where x > 0 and |y| <= x / 16, as for every angle of a small rotation,
-// by the series of atan(z), z = y / x, to z^13 / 13: an alternating series whose error
+// atan(z) for |z| <= 1/16 by its series to z^13 / 13: an alternating series whose error
 // is below its first omitted term, |z|^15 / 15 <= 1e-18 |z|, under an ulp in float and
-// double; a division and a polynomial, cheaper still than arctan2 (types.hpp), which it
-// falls back to elsewhere (and for NaN: std::atan2 through arctan2).
+// double.
+template <typename S>
+[[nodiscard]] inline S atan_to_z13(S z) {
+  const S z2 = z * z;
+  const S tail = S(1) / S(9) - z2 * (S(1) / S(11) - z2 * (S(1) / S(13)));
+  return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7) - z2 * tail))));
+}
+
+// asin(x) / x = 1 + x^2 / 6 + 3 x^4 / 40 + 5 x^6 / 112 + 35 x^8 / 1152 as a polynomial in
+// x2 = x^2, for x^2 <= 2^-10: the first omitted term, 63 x^10 / 2816, is below 2e-17,
+// and the coefficients fall, so the omitted tail is at most that term / (1 - x^2).
+template <typename S>
+[[nodiscard]] inline S asin_ratio(S x2) {
+  const S r6 = S(1) / S(6), r3_40 = S(3) / S(40), r5_112 = S(5) / S(112), r35_1152 = S(35) / S(1152);
+  return S(1) + x2 * (r6 + x2 * (r3_40 + x2 * (r5_112 + x2 * r35_1152)));
+}
+
+// atan2(y, x). Where x > 0 and |y| <= x / 16, as for every angle of a small rotation,
+// atan_to_z13(y / x): a division and a polynomial, cheaper still than arctan2
+// (types.hpp), which it falls back to elsewhere (and for NaN: std::atan2 through
+// arctan2).
 template <typename S>
 [[nodiscard]] inline S atan2_small(S y, S x) {
-  if (x > S(0) && S(16) * std::abs(y) <= x) {
-    const S z = y / x;
-    const S z2 = z * z;
-    const S tail = S(1) / S(9) - z2 * (S(1) / S(11) - z2 * (S(1) / S(13)));
-    return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7) - z2 * tail))));
-  }
+  if (x > S(0) && S(16) * std::abs(y) <= x) return atan_to_z13(y / x);
   return arctan2(y, x);
 }
 
@@ -84,7 +97,7 @@ template <typename S>
 // term is at most 2^-54 |z| (under half an ulp in double, far under in float):
 //     z^2 <= 2^-26:  z - z^3 / 3               (omitted z^5 / 5 <= 2^-54 |z|)
 //     z^2 <= 2^-14:  to z^7 / 7                (omitted z^9 / 9 <= 2^-59 |z|)
-//     else:          to z^13 / 13, as atan2_small.
+//     else:          atan_to_z13.
 // An error angle of a few mrad needs four terms, not seven, and the terms it drops
 // would be subnormal in float (z^8 of 1e-5 rad).
 template <typename S>
@@ -94,22 +107,17 @@ template <typename S>
     if (z2 <= S(1) / S(67108864)) return z * (S(1) - z2 * (S(1) / S(3)));
     return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7)))));
   }
-  const S tail = S(1) / S(9) - z2 * (S(1) / S(11) - z2 * (S(1) / S(13)));
-  return z * (S(1) - z2 * (S(1) / S(3) - z2 * (S(1) / S(5) - z2 * (S(1) / S(7) - z2 * tail))));
+  return atan_to_z13(z);
 }
 
-// asin(x) for |x| <= 1/32 by its series x (1 + x^2 / 6 + 3 x^4 / 40 + 5 x^6 / 112 +
-// 35 x^8 / 1152 + 63 x^10 / 2816 + ...), whose coefficients fall, so that the omitted
-// tail is at most its first term / (1 - x^2):
+// asin(x) for |x| <= 1/32 by its series, cut as atan_series:
 //     x^2 <= 2^-26:  x (1 + x^2 / 6)           (omitted 3 x^5 / 40 < 2^-55 |x|)
-//     else:          to 35 x^9 / 1152          (omitted 63 x^11 / 2816 < 2^-55 |x|)
+//     else:          x asin_ratio(x^2)         (omitted 63 x^11 / 2816 < 2^-55 |x|)
 template <typename S>
 [[nodiscard]] inline S asin_series(S x) {
   const S x2 = x * x;
-  const S r6 = S(1) / S(6);
-  if (x2 <= S(1) / S(67108864)) return x * (S(1) + x2 * r6);
-  const S r3_40 = S(3) / S(40), r5_112 = S(5) / S(112), r35_1152 = S(35) / S(1152);
-  return x * (S(1) + x2 * (r6 + x2 * (r3_40 + x2 * (r5_112 + x2 * r35_1152))));
+  if (x2 <= S(1) / S(67108864)) return x * (S(1) + x2 * (S(1) / S(6)));
+  return x * asin_ratio(x2);
 }
 
 }  // namespace detail
@@ -243,19 +251,17 @@ template <typename S>
 //   Near the identity (the errors and corrections of a pass): v = vee(R - R^T) / 2 is
 // sin(angle) u, so omega = asin(|v|) / |v| v, and with s^2 = |v|^2 <= 2^-10 and trace
 // R > 1 (angle < pi / 2, which tells angle 0 from angle pi, where v is small too)
-//     asin(s) / s = 1 + s^2 / 6 + 3 s^4 / 40 + 5 s^6 / 112 + 35 s^8 / 1152 + O(s^10),
-// the first omitted term 63 s^10 / 2816 below 2e-17: no square root and no division,
-// and v carries the same roundoff as the quaternion's vector part made from R.
+//     asin(s) / s = 1 + s^2 / 6 + 3 s^4 / 40 + 5 s^6 / 112 + 35 s^8 / 1152 + O(s^10)
+// (detail::asin_ratio), the first omitted term 63 s^10 / 2816 below 2e-17: no square
+// root and no division, and v carries the same roundoff as the quaternion's vector part
+// made from R.
 //   Elsewhere through the quaternion, which stays accurate near angle pi where the
 // trace-based formula loses all its digits.
 template <typename S>
 [[nodiscard]] inline Vec3<S> so3_log(const Mat3<S>& r) {
   const Vec3<S> v = S(0.5) * Vec3<S>(r(2, 1) - r(1, 2), r(0, 2) - r(2, 0), r(1, 0) - r(0, 1));
   const S s2 = v.squaredNorm();
-  if (s2 <= S(1) / S(1024) && r(0, 0) + r(1, 1) + r(2, 2) > S(1)) {
-    const S r6 = S(1) / S(6), r3_40 = S(3) / S(40), r5_112 = S(5) / S(112), r35_1152 = S(35) / S(1152);
-    return (S(1) + s2 * (r6 + s2 * (r3_40 + s2 * (r5_112 + s2 * r35_1152)))) * v;
-  }
+  if (s2 <= S(1) / S(1024) && r(0, 0) + r(1, 1) + r(2, 2) > S(1)) return detail::asin_ratio(s2) * v;
   return quaternion_log(quaternion_from_rotation(r));
 }
 
