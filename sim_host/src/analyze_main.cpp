@@ -40,7 +40,7 @@ int usage(const std::string& why) {
   std::fprintf(stderr,
                "contour_analyze: %s\nusage: contour_analyze --case ellipse|astroid|FILE.csv --controller "
                "joint-ilc|ccilc|newton-ilc --out DIR [--learning paper|default] [--gain L] [--q-cutoff HZ] "
-               "[--q-zeta Z] [--form increment|accumulated] [--q-edge reflect|zero] [--lead SECONDS] [--markov-length SECONDS] "
+               "[--q-zeta Z] [--form increment|accumulated] [--q-edge reflect|zero|mirror] [--lead SECONDS] [--markov-length SECONDS] "
                "[--pulse-spacing SECONDS] [--pulse-amplitude RAD] [--steps N] [--seed S] [--orientation-weight M] "
                "[--no-plots]\n",
                why.c_str());

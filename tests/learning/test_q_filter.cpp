@@ -89,10 +89,23 @@ Fit fit_sinusoid(const std::vector<V1<S>>& y, int lo, int hi, double rate, doubl
 }
 
 template <typename S, int C>
-Status run(const Biquad<S>& q, std::vector<Eigen::Matrix<S, C, 1>>& x, int pad) {
+Status run(const Biquad<S>& q, std::vector<Eigen::Matrix<S, C, 1>>& x, int pad, QEdge edge = QEdge::reflect) {
   std::vector<Eigen::Matrix<S, C, 1>> scratch(static_cast<std::size_t>(pad));
   return zero_phase_filter<S, C>(q, Span<Eigen::Matrix<S, C, 1>>(x.data(), static_cast<std::int32_t>(x.size())),
-                                 Span<Eigen::Matrix<S, C, 1>>(scratch.data(), pad));
+                                 Span<Eigen::Matrix<S, C, 1>>(scratch.data(), pad), edge);
+}
+
+// |Q_d(e^{jw})|^2 of the biquad b0 (1 + z^-1)^2 / (1 + a1 z^-1 + a2 z^-2) from its
+// coefficients, in long double: what the zero-phase filter's symbol must be.
+template <typename S>
+double q2_discrete(const Biquad<S>& q, double w) {
+  const W b0 = static_cast<W>(q.b0()), a2 = static_cast<W>(q.a2), a1 = static_cast<W>(q.d) - 1 - a2;
+  const W c = std::cos(static_cast<W>(w)), s = std::sin(static_cast<W>(w));
+  const W c2 = std::cos(2 * static_cast<W>(w)), s2 = std::sin(2 * static_cast<W>(w));
+  // |1 + z^-1|^2 = 2 + 2 cos w;  |1 + a1 z^-1 + a2 z^-2|^2 from its real and imaginary parts.
+  const W num = b0 * (2 + 2 * c);
+  const W re = 1 + a1 * c + a2 * c2, im = -(a1 * s + a2 * s2);
+  return static_cast<double>(num * num / (re * re + im * im));
 }
 
 }  // namespace
@@ -393,37 +406,188 @@ TEST_CASE_TEMPLATE("Zero-phase Q: linear, channels independent, end transient de
   }
 }
 
-TEST_CASE_TEMPLATE("Zero-phase Q: errors name the sample and write nothing", S, float, double) {
-  const Biquad<S> q = paper_q<S>(1000);
-  const int pad = 16;
-  std::vector<V6<S>> x(100);
-  for (int k = 0; k < 100; ++k) x[static_cast<std::size_t>(k)] = V6<S>::Constant(static_cast<S>(std::sin(0.1 * k)));
-  auto check_untouched = [&](std::vector<V6<S>>& y) { return std::memcmp(y.data(), x.data(), x.size() * sizeof(V6<S>)) == 0; };
+// The mirror edges against two independent constructions:
+//  * the explicit even extension: the signal mirrored between samples by M > 30 time
+//    constants on each side, filtered with any edge and cut back to the data, is the
+//    infinitely long extension's response to far below the tolerances; the mirror
+//    edges with a pad of P samples must equal it up to the start's truncation, which
+//    decays as r^P = e^(-P / time constant);
+//  * the DCT-II: the 2N-periodic even extension's filter is diagonal in the cosines
+//    c_k[n] = cos(w_k (n + 1/2)), w_k = pi k / N, with the eigenvalues |Q_d(e^{j w_k})|^2
+//    computed above from the coefficients (so the lifted filter is symmetric, with the
+//    2-norm of the symbol's maximum, tests/sim/test_analysis.cpp).
+// And the property the learning wants from it: a constant passes bit-exactly.
+TEST_CASE_TEMPLATE("Zero-phase Q, mirror edges: the even extension's response, DCT-II eigenvectors, constants exact", S,
+                   float, double) {
+  for (const double rate : {1000.0, 5000.0}) {
+    CAPTURE(rate);
+    const Biquad<S> q = make_q_filter<S>(S(20), S(0.7), static_cast<S>(rate)).value();
+    const double tc = static_cast<double>(q.time_constant_samples());
+    const int n = static_cast<int>(0.4 * rate);  // 0.4 s: shorter than the reference's mirror
+    test::Rng rng(907);
+    std::vector<V1<S>> x(static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) {
+      x[static_cast<std::size_t>(k)](0) = static_cast<S>(0.7 + std::sin(9.0 * k / rate) + 0.3 * rng.uniform(-1, 1));
+    }
+    // The reference: mirror by m = n - 1 samples each side (one reflection reaches), filter, cut.
+    const int m = n - 1;
+    REQUIRE(m > 30 * tc);
+    std::vector<V1<S>> ext(static_cast<std::size_t>(n + 2 * m));
+    for (int i = 0; i < n + 2 * m; ++i) {
+      const int k = i - m;
+      const int src = k < 0 ? -1 - k : (k >= n ? 2 * n - 1 - k : k);
+      ext[static_cast<std::size_t>(i)] = x[static_cast<std::size_t>(src)];
+    }
+    REQUIRE(run<S, 1>(q, ext, static_cast<int>(3 * tc) + 1, QEdge::zero).ok());
+    for (const double time_constants : {3.0, 6.0, 12.0}) {
+      const int pad = static_cast<int>(std::ceil(time_constants * tc));
+      CAPTURE(pad);
+      auto y = x;
+      REQUIRE(run<S, 1>(q, y, pad, QEdge::mirror).ok());
+      double worst = 0;
+      for (int k = 0; k < n; ++k) {
+        worst = std::max(worst, std::abs(static_cast<double>(y[static_cast<std::size_t>(k)](0) -
+                                                             ext[static_cast<std::size_t>(k + m)](0))));
+      }
+      // The start's mismatch (at most the signal's range, 2.6) decays by e^(-pad / tc);
+      // float adds the recursion's roundoff, which the poles amplify (1e-5 at 1 kHz, 1e-4 at 5 kHz).
+      const double bound = 2.6 * std::exp(-pad / tc) + (is_double<S> ? 1e-12 : (rate > 2000 ? 1e-4 : 1e-5));
+      MESSAGE(std::string(is_double<S> ? "double " : "float "), rate, " Hz, pad ", pad, ": max |mirror - explicit extension| ",
+              worst, " (bound ", bound, ")");
+      CHECK(worst <= bound);
+    }
+    // DCT-II cosines are eigenvectors, with the symbol as eigenvalue (pad of 12 time constants).
+    const int pad = static_cast<int>(std::ceil(12 * tc));
+    double worst = 0;
+    for (const int k : {0, 1, 3, 10, 25, 60, n / 4, n / 2, n - 1}) {
+      std::vector<V1<S>> c(static_cast<std::size_t>(n));
+      const double w = pi * k / n;
+      for (int i = 0; i < n; ++i) c[static_cast<std::size_t>(i)](0) = static_cast<S>(std::cos(w * (i + 0.5)));
+      const auto c0 = c;
+      REQUIRE(run<S, 1>(q, c, pad, QEdge::mirror).ok());
+      const double lambda = q2_discrete(q, w);
+      double r2 = 0, n2 = 0;
+      for (int i = 0; i < n; ++i) {
+        const double c0i = static_cast<double>(c0[static_cast<std::size_t>(i)](0));
+        const double d = static_cast<double>(c[static_cast<std::size_t>(i)](0)) - lambda * c0i;
+        r2 += d * d;
+        n2 += c0i * c0i;
+      }
+      worst = std::max(worst, std::sqrt(r2 / n2));
+    }
+    MESSAGE(std::string(is_double<S> ? "double " : "float "), rate, " Hz: max |Q c_k - |Q_d(w_k)|^2 c_k| / |c_k| = ", worst);
+    CHECK(worst <= (is_double<S> ? 1e-5 : (rate > 2000 ? 2e-4 : 2e-5)));
+    // The finite pad exactly: the mirrored signal of N + 2P samples run through the
+    // biquad's direct form in long double, forward from the steady state of its first
+    // sample, then backward from the steady state of the last forward output, cut back
+    // to the data. Short pads and the shortest data (N = P + 1) make each start matter.
+    for (const int p : {1, 2, 7, static_cast<int>(std::ceil(3 * tc))}) {
+      for (const int len : {p + 1, 2 * p + 1, 100 + p}) {
+        CAPTURE(p);
+        CAPTURE(len);
+        std::vector<V1<S>> z(static_cast<std::size_t>(len));
+        for (int k = 0; k < len; ++k) z[static_cast<std::size_t>(k)](0) = static_cast<S>(1.5 + std::sin(0.37 * k) + 0.2 * k / len);
+        std::vector<W> e(static_cast<std::size_t>(len + 2 * p));
+        for (int i = 0; i < len + 2 * p; ++i) {
+          const int k = i - p;
+          e[static_cast<std::size_t>(i)] = static_cast<W>(z[static_cast<std::size_t>(k < 0 ? -1 - k : (k >= len ? 2 * len - 1 - k : k))](0));
+        }
+        const W b0 = static_cast<W>(q.b0()), a2 = static_cast<W>(q.a2), a1 = static_cast<W>(q.d) - 1 - a2;
+        const auto one_pass = [&](std::vector<W>& v) {
+          W x1 = v[0], x2 = v[0], y1 = v[0], y2 = v[0];
+          for (W& xi : v) {
+            const W yi = b0 * (xi + 2 * x1 + x2) - a1 * y1 - a2 * y2;
+            x2 = x1;
+            x1 = xi;
+            y2 = y1;
+            y1 = yi;
+            xi = yi;
+          }
+        };
+        one_pass(e);
+        std::reverse(e.begin(), e.end());
+        one_pass(e);
+        std::reverse(e.begin(), e.end());
+        auto y = z;
+        REQUIRE(run<S, 1>(q, y, p, QEdge::mirror).ok());
+        double gap = 0;
+        for (int k = 0; k < len; ++k) {
+          gap = std::max(gap, std::abs(static_cast<double>(static_cast<W>(y[static_cast<std::size_t>(k)](0)) -
+                                                           e[static_cast<std::size_t>(k + p)])));
+        }
+        // Signals of magnitude ~2.7: double's roundoff; float's, which the poles amplify.
+        CHECK(gap <= (is_double<S> ? 1e-12 : (rate > 2000 ? 2e-4 : 2e-5)));
+      }
+    }
+    // An offset costs no roundoff: 1 + 1e-3 sin, against the same without the 1.
+    {
+      const int p = static_cast<int>(std::ceil(3 * tc));
+      std::vector<V1<S>> u(static_cast<std::size_t>(n)), v(static_cast<std::size_t>(n));
+      for (int k = 0; k < n; ++k) {
+        u[static_cast<std::size_t>(k)](0) = static_cast<S>(1e-3 * std::sin(40.0 * k / rate));
+        v[static_cast<std::size_t>(k)](0) = S(1) + u[static_cast<std::size_t>(k)](0);
+      }
+      REQUIRE(run<S, 1>(q, u, p, QEdge::mirror).ok());
+      REQUIRE(run<S, 1>(q, v, p, QEdge::mirror).ok());
+      double offset_gap = 0;
+      for (int k = 0; k < n; ++k) {
+        offset_gap = std::max(offset_gap, std::abs(static_cast<double>(v[static_cast<std::size_t>(k)](0)) - 1.0 -
+                                                   static_cast<double>(u[static_cast<std::size_t>(k)](0))));
+      }
+      MESSAGE(std::string(is_double<S> ? "double " : "float "), rate, " Hz: 1 + 1e-3 sin against 1e-3 sin, max difference ", offset_gap);
+      // Without the deviation from the first sample float loses 1.4e-4 here (5 kHz); with
+      // it what is left is the rounding of 1 + u (6e-8) and the deviations' own roundoff.
+      CHECK(offset_gap <= (is_double<S> ? 1e-15 : 2e-6));
+    }
+    // Constants, one per channel, bit-exact for any pad (each pass starts in its steady state).
+    for (const int p : {1, 7, static_cast<int>(std::ceil(3 * tc))}) {
+      std::vector<V6<S>> cst(static_cast<std::size_t>(3 * p + 50));
+      V6<S> value;
+      value << S(0.123456789), S(-2.5), S(0), S(1e-7), S(3.14159), S(-0.55);
+      for (auto& v : cst) v = value;
+      REQUIRE(run<S, 6>(q, cst, p, QEdge::mirror).ok());
+      bool exact = true;
+      for (const auto& v : cst) exact = exact && (v.array() == value.array()).all();
+      CHECK(exact);
+    }
+  }
+}
 
-  // Shorter than the pad + 1 samples: empty_input naming the length needed.
-  auto y = x;
-  std::vector<V6<S>> scratch(static_cast<std::size_t>(pad));
-  Span<V6<S>> pad_span(scratch.data(), pad);
-  CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(y.data(), pad), pad_span) == Status(StatusCode::empty_input, pad + 1));
-  CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(y.data(), pad + 1), pad_span).ok());  // exactly enough
-  y = x;
-  CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(y.data(), 100), Span<V6<S>>()) == Status(StatusCode::invalid_argument));
-  CHECK(check_untouched(y));
-  // Non-finite at sample 57 (channel 3), then at the last sample: named, nothing written.
-  for (const int bad : {57, 99, 0}) {
-    CAPTURE(bad);
-    for (const S v : {std::numeric_limits<S>::quiet_NaN(), std::numeric_limits<S>::infinity()}) {
+TEST_CASE_TEMPLATE("Zero-phase Q: errors name the sample and write nothing", S, float, double) {
+  // Every edge: the checks come before the edge's own work.
+  for (const QEdge edge : {QEdge::reflect, QEdge::zero, QEdge::mirror}) {
+    CAPTURE(static_cast<int>(edge));
+    const Biquad<S> q = paper_q<S>(1000);
+    const int pad = 16;
+    std::vector<V6<S>> x(100);
+    for (int k = 0; k < 100; ++k) x[static_cast<std::size_t>(k)] = V6<S>::Constant(static_cast<S>(std::sin(0.1 * k)));
+    auto check_untouched = [&](std::vector<V6<S>>& y) { return std::memcmp(y.data(), x.data(), x.size() * sizeof(V6<S>)) == 0; };
+
+    // Shorter than the pad + 1 samples: empty_input naming the length needed.
+    auto y = x;
+    std::vector<V6<S>> scratch(static_cast<std::size_t>(pad));
+    Span<V6<S>> pad_span(scratch.data(), pad);
+    CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(y.data(), pad), pad_span, edge) == Status(StatusCode::empty_input, pad + 1));
+    CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(y.data(), pad + 1), pad_span, edge).ok());  // exactly enough
+    y = x;
+    CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(y.data(), 100), Span<V6<S>>(), edge) == Status(StatusCode::invalid_argument));
+    CHECK(check_untouched(y));
+    // Non-finite at sample 57 (channel 3), then at the last sample: named, nothing written.
+    for (const int bad : {57, 99, 0}) {
+      CAPTURE(bad);
+      for (const S v : {std::numeric_limits<S>::quiet_NaN(), std::numeric_limits<S>::infinity()}) {
+        auto z = x;
+        z[static_cast<std::size_t>(bad)](3) = v;
+        const auto before = z;
+        CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(z.data(), 100), pad_span, edge) == Status(StatusCode::non_finite_input, bad));
+        CHECK(std::memcmp(z.data(), before.data(), z.size() * sizeof(V6<S>)) == 0);
+      }
       auto z = x;
-      z[static_cast<std::size_t>(bad)](3) = v;
+      z[static_cast<std::size_t>(bad)](5) = std::numeric_limits<S>::max() / S(4);
       const auto before = z;
-      CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(z.data(), 100), pad_span) == Status(StatusCode::non_finite_input, bad));
+      CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(z.data(), 100), pad_span, edge) == Status(StatusCode::out_of_range, bad));
       CHECK(std::memcmp(z.data(), before.data(), z.size() * sizeof(V6<S>)) == 0);
     }
-    auto z = x;
-    z[static_cast<std::size_t>(bad)](5) = std::numeric_limits<S>::max() / S(4);
-    const auto before = z;
-    CHECK(zero_phase_filter<S, 6>(q, Span<V6<S>>(z.data(), 100), pad_span) == Status(StatusCode::out_of_range, bad));
-    CHECK(std::memcmp(z.data(), before.data(), z.size() * sizeof(V6<S>)) == 0);
   }
   // ZeroPhaseScratch clamps its span to its capacity.
   ZeroPhaseScratch<S, 6, 8> ws;

@@ -48,3 +48,12 @@ if(TARGET contour_analyze)
            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/analysis_claims -P ${CMAKE_CURRENT_SOURCE_DIR}/analysis_claims.cmake)
   set_tests_properties(analysis_claims PROPERTIES LABELS sim COST 40)
 endif()
+
+# ./run seeds (sim_host/tools/seed_stats.py): its statistics against figures derived by
+# hand, from a stand-in for contour_sim (tests/sim/test_seed_stats.py). Debian's python3.
+find_program(CONTOUR_PYTHON3 python3)
+if(CONTOUR_PYTHON3 AND NOT CONTOUR_SANITIZE)
+  add_test(NAME seed_stats COMMAND ${CONTOUR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_seed_stats.py
+           ${contour_SOURCE_DIR}/sim_host/tools/seed_stats.py)
+  set_tests_properties(seed_stats PROPERTIES LABELS sim COST 7)
+endif()

@@ -10,7 +10,8 @@
 //   equal the dense eigenvalues and SVD of the operator built column by column;
 // - a lower-triangular case (no Q, lead 1, increment form) whose eigenvalues are its
 //   diagonal, 1 - L b (and 1 at the last sample, which no lead can reach);
-// - Q with zero edges is a contraction (2-norm max |Q|^2), the reflected edges are not;
+// - Q with zero or mirrored edges is a contraction (2-norm max |Q|^2), the reflected
+//   edges are not;
 // - on a long pass the largest singular value approaches the symbol's maximum (the
 //   Avram-Parter theorem for Toeplitz sections);
 // - a time-varying first-order plant, identified with a pulse at every sample, is
@@ -127,7 +128,7 @@ TEST_CASE("matrix-free spectral radius and largest singular value equal the dens
   for (int i = 0; i < 40; ++i) m.h.push_back(p.h(i));
   const int n = 60, dof = 2;
   const contour::Biquad<double> q = q20();
-  for (const contour::QEdge edge : {contour::QEdge::reflect, contour::QEdge::zero}) {
+  for (const contour::QEdge edge : {contour::QEdge::reflect, contour::QEdge::zero, contour::QEdge::mirror}) {
     const Eigen::SparseMatrix<double> ql = an::lifted_q(q, n, 20, edge);
     for (const bool accumulated : {false, true}) {
       CAPTURE(accumulated);
@@ -171,7 +172,7 @@ TEST_CASE("a lower-triangular operator's spectrum is its diagonal") {
   CHECK(d(10, 7) == doctest::Approx(-l * b * std::pow(a, 3)));
 }
 
-TEST_CASE("Q with zero edges is a contraction; with reflected edges it is not") {
+TEST_CASE("Q with zero or mirrored edges is a contraction; with reflected edges it is not") {
   struct QOp {
     const Eigen::SparseMatrix<double>* q;
     Signal apply(const Signal& x) const { return x * q->transpose(); }
@@ -186,6 +187,15 @@ TEST_CASE("Q with zero edges is a contraction; with reflected edges it is not") 
   const double sz = an::max_singular_value(QOp{&qz}, 1, n, 80, 2);
   CHECK(sz <= peak * (1 + 1e-6));
   CHECK(sz > 0.999);
+  // The mirror: symmetric, its eigenvalues the symbol on the DCT-II grid (test_q_filter.cpp),
+  // up to the pad's truncation of each pass's start (three time constants here: measured
+  // 1.00048, 8e-5 above the peak).
+  const Eigen::SparseMatrix<double> qm = an::lifted_q(q, n, pad, contour::QEdge::mirror);
+  const double sm = an::max_singular_value(QOp{&qm}, 1, n, 80, 2);
+  CHECK(sm <= peak * (1 + 2e-4));
+  CHECK(sm > 0.999);
+  const Eigen::MatrixXd dm(qm);
+  CHECK((dm - dm.transpose()).norm() <= 0.02 * dm.norm());
   // The reflection carries the chord through a unit end sample into the whole pass.
   CHECK(an::max_singular_value(QOp{&qr}, 1, n, 80, 2) > 2.0);
 }

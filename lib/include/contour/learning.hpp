@@ -145,7 +145,9 @@ struct LearningOptions {
   S q_cutoff_hz = paper_q_cutoff_hz<S>;
   S q_zeta = paper_q_zeta<S>;
   // Q's edges (q_filter.hpp): the odd reflection passes ramps; zeros make the lifted Q
-  // a contraction, which the accumulated form's convergence rests on.
+  // a contraction, which the accumulated form's convergence rests on, and so does the
+  // mirror with a pad of three time constants or more (pad below), which also passes a
+  // constant at the ends, where zeros pull the correction towards 0.
   QEdge q_edge = QEdge::reflect;
   LearningForm form = LearningForm::increment;  // the paper's
   // Phase lead, grid samples: the correction of sample k is learned from the error
@@ -229,7 +231,7 @@ template <typename S>
                   std::isfinite(o.learning_window) &&
                   o.time_shift_removal >= S(0) && o.time_shift_removal <= S(1) &&
                   (o.form == LearningForm::increment || o.form == LearningForm::accumulated) &&
-                  (o.q_edge == QEdge::reflect || o.q_edge == QEdge::zero);
+                  (o.q_edge == QEdge::reflect || o.q_edge == QEdge::zero || o.q_edge == QEdge::mirror);
   return ok ? Status::success() : Status(StatusCode::invalid_argument);
 }
 

@@ -65,10 +65,28 @@
 // 2-norm of 2.5 for the paper's Q at 1 kHz. The price of zeros is that a signal is pulled
 // towards 0 within a few time constants of each end.
 //
+// Edges, the mirror (QEdge::mirror): each end is extended by its even reflection between
+// samples, x[-1-i] = x[i] and x[N+i] = x[N-1-i], and each pass starts at the far end
+// of its pad in the steady state of the sample there. On the infinitely long extension
+// this is the periodic convolution of the 2N-periodic even signal with the zero-phase
+// kernel h2, which the DCT-II diagonalizes: the lifted filter is symmetric, and
+//     Q c_k = |Q_d(e^{j w_k})|^2 c_k,   c_k[n] = cos(w_k (n + 1/2)),  w_k = pi k / N,
+// so its 2-norm is max_k |Q_d(e^{j w_k})|^2 (<= 1.0004 at zeta 0.7), as for zero edges,
+// while a constant passes bit-exactly (each pass starts in its steady state) instead of
+// being pulled towards 0 at the ends. The finite pad truncates each pass's start, and
+// the departure from the relation above decays as r^P; unlike the zero edges' bound,
+// this one needs the pad. Measured at 20 Hz / 1 kHz on 200 to 2001 samples: the
+// cosines' residual up to 8e-3 of |c_k| with a pad of three time constants (35
+// samples, suggested_pad(q, 3, ...)), 5e-4 at six, 1e-6 at twelve; the lifted 2-norm
+// 1.27 with a pad of 1, 1.02 of 5, 1.003 of 16, 1.0005 of 35 (at 5 kHz, three time
+// constants: 1.0012). Use a pad of three time constants or more. A ramp is not
+// continued: its end bends towards the mirrored ramp (by about its slope times the
+// kernel's width). Scratch: P samples, the raw right-hand pad, as for the reflection.
+//
 // Errors (data untouched, all checked before any write): empty_input (index = the
 // number of samples needed, P + 1), invalid_argument (P < 1), non_finite_input and
-// out_of_range (index = the sample; out_of_range for a magnitude above max/16, where the
-// reflection could overflow).
+// out_of_range (index = the sample; out_of_range for a magnitude above sqrt(max), 1e154
+// in double and 1.8e19 in float, where the reflection or the gain could overflow).
 #pragma once
 
 #include "contour/span.hpp"
@@ -165,6 +183,9 @@ template <typename S>
 enum class QEdge : std::uint8_t {
   reflect,  // odd reflection about the end samples: ramps pass unchanged
   zero,     // zeros, both passes from rest: the lifted filter's 2-norm is <= max |Q|^2
+  mirror,   // even reflection between samples (x[-1-i] = x[i]): constants pass, and with a
+            // pad of three time constants or more the lifted filter is symmetric with the
+            // eigenvalues |Q|^2 on the DCT-II grid, up to the pad's truncation
 };
 
 namespace detail {
@@ -287,6 +308,39 @@ template <typename S, int C, typename Data>
   return Status::success();
 }
 
+// QEdge::mirror: each end is padded by its even reflection between samples,
+// x[-1-i] = x[i] and x[N+i] = x[N-1-i], and each pass starts at the far end of its pad
+// in the steady state of that sample. The recursion runs on the deviation from the
+// first sample, added back at the end (a constant passes exactly, so the result is the
+// same in exact arithmetic, and an offset costs no roundoff). The raw right-hand pad is
+// kept in the scratch before the forward pass overwrites the data; the left pad is read
+// on the fly.
+template <typename S, int C, typename Data>
+[[nodiscard, gnu::flatten]] inline Status zero_phase_mirror_edge(const Biquad<S>& q, Data& data,
+                                                   Span<Eigen::Matrix<S, C, 1>> scratch) {
+  using Sample = Eigen::Matrix<S, C, 1>;
+  const std::int32_t n = data.size();
+  const std::int32_t pad = scratch.size();
+  const Sample base = data.get(0);
+  const auto deviation = [&](std::int32_t k) -> Sample { return data.get(k) - base; };
+  for (std::int32_t i = 0; i < pad; ++i) scratch[i] = deviation(n - 1 - i);
+
+  BiquadState<S, C> st;
+  st.start_on_ramp(q, deviation(pad - 1), Sample::Zero());
+  for (std::int32_t i = pad - 1; i >= 0; --i) st.step(q, deviation(i));
+  for (std::int32_t k = 0; k < n; ++k) {
+    if (!data.set(k, st.step(q, deviation(k)))) return Status(StatusCode::out_of_range, k);
+  }
+  for (std::int32_t i = 0; i < pad; ++i) scratch[i] = st.step(q, scratch[i]);
+
+  st.start_on_ramp(q, scratch[pad - 1], Sample::Zero());
+  for (std::int32_t i = pad - 1; i >= 0; --i) st.step(q, scratch[i]);
+  for (std::int32_t k = n - 1; k >= 0; --k) {
+    if (!data.set(k, Sample(st.step(q, data.get(k)) + base))) return Status(StatusCode::out_of_range, k);
+  }
+  return Status::success();
+}
+
 }  // namespace detail
 
 // Zero-phase Q (forward, then backward) in place on `data`, C channels a sample, with a
@@ -296,8 +350,9 @@ template <typename S, int C, typename Data>
 // `data` is any sample store with size(), get(k) -> Eigen::Matrix<S, C, 1> and
 // set(k, sample) -> bool (false: the value cannot be stored; the filter then stops with
 // out_of_range, index = k, and the store holds partial work). Between the two passes
-// the store holds the forward pass's output (the deviation from the chord, below), so
-// a store that quantizes rounds twice. The Span overload below is the plain case.
+// the store holds the forward pass's output (QEdge::reflect: of the deviation from the
+// chord through the end samples; QEdge::mirror: from the first sample; QEdge::zero: of
+// the signal itself), so a store that quantizes rounds twice. The Span overload below is the plain case.
 template <typename S, int C, typename Data>
 [[nodiscard]] inline Status zero_phase_filter_store(const Biquad<S>& q, Data& data,
                                                     Span<Eigen::Matrix<S, C, 1>> scratch,
@@ -307,8 +362,15 @@ template <typename S, int C, typename Data>
   if (pad < 1) return Status(StatusCode::invalid_argument);
   if (n < pad + 1) return Status(StatusCode::empty_input, pad + 1);
   CONTOUR_TRY(detail::check_filter_input<S>(data));
-  return edge == QEdge::zero ? detail::zero_phase_zero_edge<S, C>(q, data, scratch)
-                             : detail::zero_phase_reflect_edge<S, C>(q, data, scratch);
+  switch (edge) {
+    case QEdge::zero:
+      return detail::zero_phase_zero_edge<S, C>(q, data, scratch);
+    case QEdge::mirror:
+      return detail::zero_phase_mirror_edge<S, C>(q, data, scratch);
+    case QEdge::reflect:
+      break;
+  }
+  return detail::zero_phase_reflect_edge<S, C>(q, data, scratch);
 }
 
 namespace detail {

@@ -70,7 +70,7 @@ LearningOptions<S> learning_options(const LearningDesign& d, double rate_hz) {
   o.q_cutoff_hz = S(d.q_cutoff_hz);
   o.q_zeta = S(d.q_zeta);
   o.form = d.accumulated ? LearningForm::accumulated : LearningForm::increment;
-  o.q_edge = d.q_zero_edges ? QEdge::zero : QEdge::reflect;
+  o.q_edge = d.q_edge;
   o.growth_bound = S(d.growth_bound);
   o.lead = static_cast<std::int32_t>(std::lround(d.lead_s * rate_hz));
   o.time_shift_removal = S(d.time_shift_removal);

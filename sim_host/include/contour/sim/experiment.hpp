@@ -27,6 +27,8 @@
 #include "contour/sim/controller.hpp"
 #include "contour/sim/report.hpp"
 
+#include "contour/q_filter.hpp"
+
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -53,7 +55,7 @@ struct LearningDesign {
   double q_cutoff_hz = 15;  // Q
   double q_zeta = 0.7;
   bool accumulated = false;        // LearningForm::accumulated (else increment, eq. 23)
-  bool q_zero_edges = false;       // QEdge::zero (else the odd reflection)
+  QEdge q_edge = QEdge::reflect;   // Q's edges (q_filter.hpp)
   double lead_s = 0;               // phase lead, s (rounded to grid samples)
   double time_shift_removal = 0;   // task space: the fraction of the time shift removed per update
   double learning_window_s = 0;    // C4: the learning error's closest-point window (0: the score's)
@@ -64,14 +66,25 @@ struct LearningDesign {
 
 inline LearningDesign paper_learning() { return LearningDesign{}; }
 
+// The --q-edge value of an edge, and its name in describe().
+inline const char* edge_flag(QEdge e) {
+  return e == QEdge::zero ? "zero" : (e == QEdge::mirror ? "mirror" : "reflect");
+}
+inline const char* edge_name(QEdge e) {
+  return e == QEdge::zero ? "zero" : (e == QEdge::mirror ? "mirrored" : "reflected");
+}
+
 // The project's design (README, "The learning design"): what the analysis of
 // ./run analyze showed the paper's law needs on this plant. Q on the accumulated
 // correction makes the iteration a contraction in the band the paper's increment form
 // leaves at 1 (the along-path direction, what Q only partly passes); the lead of 8 ms,
 // about the closed loop's delay at its bandwidth, keeps |1 - L e^{jwp} T| below 1 up to
 // Q's band, which can then be 20 Hz; L = 0.5 halves what one pass's non-repeating error
-// adds to the next reference. Zero edges on Q keep the lifted filter a contraction (its
-// reflected edges have a 2-norm of 2.2 at 20 Hz). The guard's bound is 2: with the
+// adds to the next reference. Q's edges are mirrored (an even reflection between
+// samples): the lifted filter is then symmetric with the eigenvalues |Q|^2 on the
+// DCT-II grid, a contraction like zero edges (the reflected edges have a 2-norm of 2.2
+// at 20 Hz), and a constant passes it, so the correction an arm at rest at either end of
+// the pass needs is learned in full (zeros halve it there). The guard's bound is 2: with the
 // reference frozen, the pass-to-pass scatter of the seeded disturbance alone reaches
 // 1.38 (max / min over 20 passes of Case 2), close enough to 1.5 that a pass of a
 // sound update, its noise added to a learning transient, crosses it. C3 and
@@ -84,7 +97,7 @@ inline LearningDesign default_learning() {
   d.gain = 0.5;
   d.q_cutoff_hz = 20;
   d.accumulated = true;
-  d.q_zero_edges = true;
+  d.q_edge = QEdge::mirror;
   d.lead_s = 0.008;
   d.time_shift_removal = 0.002;
   return d;
@@ -108,14 +121,14 @@ inline std::string describe(const LearningDesign& d) {
   char buf[320];
   std::snprintf(buf, sizeof buf, "L %.3g, Q %.3g Hz zeta %.3g on the %s (%s edges), lead %.3g ms, time-shift removal %.3g, guard %.3g",
                 d.gain, d.q_cutoff_hz, d.q_zeta, d.accumulated ? "accumulated correction" : "increment",
-                d.q_zero_edges ? "zero" : "reflected", d.lead_s * 1e3,
+                edge_name(d.q_edge), d.lead_s * 1e3,
                 d.time_shift_removal, d.growth_bound);
   return buf;
 }
 
 // One learning flag of the tools (contour_sim, contour_analyze) and its value:
 //   --learning paper|default   --gain L   --q-cutoff HZ   --q-zeta Z
-//   --form increment|accumulated   --q-edge reflect|zero   --lead SECONDS
+//   --form increment|accumulated   --q-edge reflect|zero|mirror   --lead SECONDS
 //   --time-shift-removal F   --normal-projection on|off (= --time-shift-removal 1|0)
 //   --learning-window SECONDS   --growth-bound F
 // Returns 1 when `flag` is one of them (applied to d), 0 when it is not, -1 when its
@@ -153,12 +166,14 @@ inline int parse_learning_flag(const std::string& flag, const std::string& value
     return 1;
   }
   if (flag == "--q-edge") {
-    if (value != "reflect" && value != "zero") {
-      error = "--q-edge is reflect or zero";
-      return -1;
+    for (const QEdge e : {QEdge::reflect, QEdge::zero, QEdge::mirror}) {
+      if (value == edge_flag(e)) {
+        d.q_edge = e;
+        return 1;
+      }
     }
-    d.q_zero_edges = value == "zero";
-    return 1;
+    error = "--q-edge is reflect, zero or mirror";
+    return -1;
   }
   if (flag == "--normal-projection") {
     if (value != "on" && value != "off") {
