@@ -67,8 +67,13 @@ def main():
     a, b = pair
     last = args.iterations
 
+    def figure(value, what):
+        if not (isinstance(value, (int, float)) and value >= 0 and value != float("inf")):
+            sys.exit(f"seed_stats: {what} is {value}, not a figure")
+        return value
+
     def ratio(num, den, what):
-        if not (isinstance(num, (int, float)) and isinstance(den, (int, float)) and den > 0 and num >= 0):
+        if not den > 0:
             sys.exit(f"seed_stats: {what}: {b} {num} / {a} {den} is not a ratio of figures")
         return num / den
 
@@ -80,8 +85,8 @@ def main():
         averaged, at_last, at_10 = [], [], []
         for s in range(1, args.seeds + 1):
             pa, pb = runs[(a, s)], runs[(b, s)]
-            for p in pa[args.first:] + pb[args.first:]:
-                ratio(p[idx], 1, f"{idx} at seed {s}, pass {p['iteration']}")
+            for p in pa + pb:
+                figure(p[idx], f"{idx} at seed {s}, pass {p['iteration']}")
             ma = statistics.mean(p[idx] for p in pa[args.first:])
             mb = statistics.mean(p[idx] for p in pb[args.first:])
             averaged.append(ratio(mb, ma, f"{idx} averaged at seed {s}"))

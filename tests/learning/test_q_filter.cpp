@@ -95,6 +95,10 @@ Status run(const Biquad<S>& q, std::vector<Eigen::Matrix<S, C, 1>>& x, int pad, 
                                  Span<Eigen::Matrix<S, C, 1>>(scratch.data(), pad), edge);
 }
 
+// The sample of N that index k of the even extension between samples repeats
+// (x[-1-i] = x[i], x[N+i] = x[N-1-i]), for -N <= k < 2N.
+int mirrored(int k, int n) { return k < 0 ? -1 - k : (k >= n ? 2 * n - 1 - k : k); }
+
 // |Q_d(e^{jw})|^2 of the biquad b0 (1 + z^-1)^2 / (1 + a1 z^-1 + a2 z^-2) from its
 // coefficients, in long double: what the zero-phase filter's symbol must be.
 template <typename S>
@@ -435,8 +439,7 @@ TEST_CASE_TEMPLATE("Zero-phase Q, mirror edges: the even extension's response, D
     std::vector<V1<S>> ext(static_cast<std::size_t>(n + 2 * m));
     for (int i = 0; i < n + 2 * m; ++i) {
       const int k = i - m;
-      const int src = k < 0 ? -1 - k : (k >= n ? 2 * n - 1 - k : k);
-      ext[static_cast<std::size_t>(i)] = x[static_cast<std::size_t>(src)];
+      ext[static_cast<std::size_t>(i)] = x[static_cast<std::size_t>(mirrored(k, n))];
     }
     REQUIRE(run<S, 1>(q, ext, static_cast<int>(3 * tc) + 1, QEdge::zero).ok());
     for (const double time_constants : {3.0, 6.0, 12.0}) {
@@ -490,7 +493,7 @@ TEST_CASE_TEMPLATE("Zero-phase Q, mirror edges: the even extension's response, D
         std::vector<W> e(static_cast<std::size_t>(len + 2 * p));
         for (int i = 0; i < len + 2 * p; ++i) {
           const int k = i - p;
-          e[static_cast<std::size_t>(i)] = static_cast<W>(z[static_cast<std::size_t>(k < 0 ? -1 - k : (k >= len ? 2 * len - 1 - k : k))](0));
+          e[static_cast<std::size_t>(i)] = static_cast<W>(z[static_cast<std::size_t>(mirrored(k, len))](0));
         }
         const W b0 = static_cast<W>(q.b0()), a2 = static_cast<W>(q.a2), a1 = static_cast<W>(q.d) - 1 - a2;
         const auto one_pass = [&](std::vector<W>& v) {

@@ -352,7 +352,8 @@ template <typename S, int C, typename Data>
 // out_of_range, index = k, and the store holds partial work). Between the two passes
 // the store holds the forward pass's output (QEdge::reflect: of the deviation from the
 // chord through the end samples; QEdge::mirror: from the first sample; QEdge::zero: of
-// the signal itself), so a store that quantizes rounds twice. The Span overload below is the plain case.
+// the signal itself), so a store that quantizes rounds twice. The Span overload below
+// is the plain case.
 template <typename S, int C, typename Data>
 [[nodiscard]] inline Status zero_phase_filter_store(const Biquad<S>& q, Data& data,
                                                     Span<Eigen::Matrix<S, C, 1>> scratch,

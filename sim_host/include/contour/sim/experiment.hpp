@@ -66,12 +66,19 @@ struct LearningDesign {
 
 inline LearningDesign paper_learning() { return LearningDesign{}; }
 
-// The --q-edge value of an edge, and its name in describe().
-inline const char* edge_flag(QEdge e) {
-  return e == QEdge::zero ? "zero" : (e == QEdge::mirror ? "mirror" : "reflect");
-}
+// Q's edges: the --q-edge value of each, and its name in describe().
+struct EdgeName {
+  QEdge edge;
+  const char* flag;
+  const char* name;
+};
+inline constexpr EdgeName edge_names[] = {
+    {QEdge::reflect, "reflect", "reflected"}, {QEdge::zero, "zero", "zero"}, {QEdge::mirror, "mirror", "mirrored"}};
 inline const char* edge_name(QEdge e) {
-  return e == QEdge::zero ? "zero" : (e == QEdge::mirror ? "mirrored" : "reflected");
+  for (const EdgeName& n : edge_names) {
+    if (n.edge == e) return n.name;
+  }
+  return "unknown";
 }
 
 // The project's design (README, "The learning design"): what the analysis of
@@ -83,9 +90,9 @@ inline const char* edge_name(QEdge e) {
 // adds to the next reference. Q's edges are mirrored (an even reflection between
 // samples): the lifted filter is then symmetric with the eigenvalues |Q|^2 on the
 // DCT-II grid, a contraction like zero edges (the reflected edges have a 2-norm of 2.2
-// at 20 Hz), and a constant passes it, so the correction an arm at rest at either end of
-// the pass needs is learned in full (zeros halve it there). The guard's bound is 2: with the
-// reference frozen, the pass-to-pass scatter of the seeded disturbance alone reaches
+// at 20 Hz), and a constant passes it, so the correction an arm at rest at either end
+// of the pass needs is learned in full (zeros halve it there). The guard's bound is 2:
+// with the reference frozen, the pass-to-pass scatter of the seeded disturbance alone reaches
 // 1.38 (max / min over 20 passes of Case 2), close enough to 1.5 that a pass of a
 // sound update, its noise added to a learning transient, crosses it. C3 and
 // C4 remove 0.2 % of their correction's time shift at every pass: no contouring error
@@ -166,9 +173,9 @@ inline int parse_learning_flag(const std::string& flag, const std::string& value
     return 1;
   }
   if (flag == "--q-edge") {
-    for (const QEdge e : {QEdge::reflect, QEdge::zero, QEdge::mirror}) {
-      if (value == edge_flag(e)) {
-        d.q_edge = e;
+    for (const EdgeName& n : edge_names) {
+      if (value == n.flag) {
+        d.q_edge = n.edge;
         return 1;
       }
     }
